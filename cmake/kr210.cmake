@@ -1,0 +1,55 @@
+# Shared build settings for every kr210ctl target.
+include(GoogleTest)
+
+# Warnings live on one INTERFACE target that our targets link PRIVATE, so they never leak into
+# exported flags.
+add_library(kr210_warnings INTERFACE)
+target_compile_options(kr210_warnings INTERFACE -Wall -Wextra -Wpedantic -Werror)
+
+add_library(kr210_sanitizers INTERFACE)
+if(KR210_SANITIZE)
+  target_compile_options(kr210_sanitizers INTERFACE -fsanitize=address,undefined
+                                                    -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(kr210_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()
+
+# kr210_add_module(NAME <module> [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# One library per top-level folder: headers in <module>/include/kr210/<module>/, sources in
+# <module>/src/ (every .cpp there is part of the module).
+function(kr210_add_module)
+  cmake_parse_arguments(ARG "" "NAME" "PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+  if(sources)
+    add_library(kr210_${ARG_NAME} STATIC ${sources})
+    target_include_directories(kr210_${ARG_NAME} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_link_libraries(kr210_${ARG_NAME} PUBLIC ${ARG_PUBLIC_DEPS} kr210_sanitizers
+                                            PRIVATE ${ARG_PRIVATE_DEPS} kr210_warnings)
+  else()
+    add_library(kr210_${ARG_NAME} INTERFACE)
+    target_include_directories(kr210_${ARG_NAME} INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_link_libraries(kr210_${ARG_NAME} INTERFACE ${ARG_PUBLIC_DEPS})
+  endif()
+  add_library(kr210::${ARG_NAME} ALIAS kr210_${ARG_NAME})
+endfunction()
+
+# kr210_add_test(NAME <exe> SOURCES ... LIBS ...)
+# One GoogleTest executable per module. Each test case becomes a CTest test. Its label comes from
+# the suite name: suites ending in Timing get `timing`, in Sim `sim`, in Vcan `vcan`, the rest `unit`.
+function(kr210_add_test)
+  cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_SOURCES})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
+                                            kr210_warnings kr210_sanitizers)
+  target_compile_definitions(${ARG_NAME} PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                 KR210_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  gtest_discover_tests(${ARG_NAME} TEST_FILTER "-*Timing.*:*Sim.*:*Vcan.*"
+                       PROPERTIES LABELS unit TIMEOUT ${ARG_TIMEOUT} DISCOVERY_TIMEOUT 60)
+  foreach(kind IN ITEMS Timing Sim Vcan)
+    string(TOLOWER ${kind} label)
+    gtest_discover_tests(${ARG_NAME} TEST_FILTER "*${kind}.*" TEST_SUFFIX ""
+                         PROPERTIES LABELS ${label} TIMEOUT ${ARG_TIMEOUT} DISCOVERY_TIMEOUT 60)
+  endforeach()
+endfunction()

@@ -1,0 +1,1 @@
+kr210_add_module(NAME kinematics PUBLIC_DEPS Eigen3::Eigen)

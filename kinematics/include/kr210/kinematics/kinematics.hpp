@@ -1,0 +1,60 @@
+#pragma once
+/// kr210::kinematics, the front door: forward and inverse kinematics of the KR210.
+///
+/// Poses are gripper_link in base_link in the URDF convention (the DH-to-URDF rotation applied).
+/// Every function here is noexcept, allocates nothing and may be called from any thread,
+/// including the real-time control thread.
+
+#include "kr210/kinematics/model.hpp"
+
+#include <optional>
+
+namespace kr210::kinematics {
+
+/// One DH transform, the only place the DH formula is written.
+[[nodiscard]] Pose dh_transform(const DhRow& row, double q_rad) noexcept;
+
+/// Gripper pose (gripper_link in base_link, URDF convention).
+[[nodiscard]] Pose forward(const RobotModel& model, const JointVector& q) noexcept;
+
+/// Frames of links 1..6 (DH frames, base_link coordinates) and, last, the gripper (URDF).
+struct LinkFrames {
+  std::array<Pose, kNumJoints + 1> frames;
+};
+void forward_all(const RobotModel& model, const JointVector& q, LinkFrames& out) noexcept;
+
+enum class IkStatus { ok, unreachable, invalid_input };
+
+struct IkSolution {
+  JointVector q = JointVector::Zero();
+  bool within_limits = false;
+  bool singular = false;
+};
+
+/// Up to 8 geometric branches times the +-2pi copies of q4 and q6 that fall within limits.
+inline constexpr int kMaxIkSolutions = 32;
+
+struct IkResult {
+  IkStatus status = IkStatus::invalid_input;
+  int count = 0;  ///< valid entries in solutions
+  std::array<IkSolution, kMaxIkSolutions> solutions{};
+};
+
+/// Every candidate solution of `target`. `seed` (the current joints) resolves the singular cases:
+/// at the wrist singularity q4 keeps the seed's value, at the shoulder singularity q1 does.
+/// Never writes NaN: an unreachable or invalid target gives count 0 and the status.
+[[nodiscard]] IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector& seed,
+                               IkResult& out) noexcept;
+
+/// Index of the within-limits solution nearest `seed` (weighted joint distance), if any.
+[[nodiscard]] std::optional<int> select_nearest(const RobotModel& model, const IkResult& result,
+                                                const JointVector& seed) noexcept;
+
+/// Geometric Jacobian at the gripper point in base_link: rows 0-2 linear, 3-5 angular.
+using Jacobian = Eigen::Matrix<double, 6, kNumJoints>;
+[[nodiscard]] Jacobian jacobian(const RobotModel& model, const JointVector& q) noexcept;
+
+/// Yoshikawa manipulability sqrt(det(J J^T)).
+[[nodiscard]] double manipulability(const RobotModel& model, const JointVector& q) noexcept;
+
+}  // namespace kr210::kinematics
