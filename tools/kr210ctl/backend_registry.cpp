@@ -1,0 +1,25 @@
+#include "backend_registry.hpp"
+
+#include <stdexcept>
+
+namespace kr210::cli {
+
+std::map<std::string, BackendFactory>& backend_registry() {
+  static std::map<std::string, BackendFactory> factories;
+  return factories;
+}
+
+std::unique_ptr<hal::HardwareInterface> make_backend(const std::string& name,
+                                                     const BackendContext& context) {
+  const auto& factories = backend_registry();
+  const auto it = factories.find(name);
+  if (it == factories.end()) {
+    std::string known;
+    for (const auto& [key, factory] : factories)
+      known += (known.empty() ? "" : ", ") + key;
+    throw std::runtime_error("unknown backend '" + name + "'; known backends: " + known);
+  }
+  return it->second(context);
+}
+
+}  // namespace kr210::cli
