@@ -1,0 +1,49 @@
+#pragma once
+/// LIN: straight-line Cartesian motion, planned and checked in full before it runs.
+/// Planning allocates and is not real-time; the result is a Trajectory table sampled on the cycle.
+
+#include "kr210/control/trajectory.hpp"
+
+#include <string>
+
+namespace kr210::control {
+
+/// Cartesian limits of a LIN at 100 % speed. The path parameter u in [0, 1] follows a 1-D
+/// jerk-limited profile whose limits are the tighter of translation (over the line length) and
+/// rotation (over the slerp angle), so neither the gripper point nor its orientation exceeds them.
+struct LinLimits {
+  double velocity_m_s = 2.0;  ///< gripper point speed along the line
+  double acceleration_m_s2 = 5.0;
+  double jerk_m_s3 = 25.0;
+  double angular_velocity_rad_s = 2.0;  ///< orientation rate along the slerp
+  double angular_acceleration_rad_s2 = 5.0;
+  double angular_jerk_rad_s3 = 25.0;
+  /// Samples with manipulability below this are refused as singular.
+  double min_manipulability = 1e-3;
+  /// A joint step between samples above this [rad] is an IK branch change: refused.
+  double max_joint_step_rad = 0.1;
+  /// Lowest speed fraction the automatic speed reduction may go to before refusing.
+  double min_speed_fraction = 0.01;
+};
+
+struct LinPlan {
+  PlanStatus status = PlanStatus::invalid_input;
+  std::string reason;          ///< empty on ok; otherwise what fails and where
+  double fail_fraction = 0.0;  ///< path fraction u in [0, 1] of the failing sample
+  bool speed_reduced = false;  ///< the path speed was lowered to keep joint vel/acc in limits
+  double speed_fraction_used = 0.0;
+  Trajectory trajectory;
+};
+
+/// Plans a LIN from FK(start_q) to `target`: position on the line, orientation by slerp, both by
+/// the same path parameter; every sample (at period_s) solved by IK seeded with the previous
+/// sample's joints. Refused unless every sample is reachable, within joint limits, away from
+/// singularity, without joint jumps; joint velocity and acceleration (finite differences) over
+/// their limits lower the speed (speed_reduced) instead. Allocates; not real-time.
+[[nodiscard]] LinPlan plan_lin(const RobotModel& model, const JointVector& start_q,
+                               const Pose& target, double speed_fraction, double period_s);
+[[nodiscard]] LinPlan plan_lin(const RobotModel& model, const JointVector& start_q,
+                               const Pose& target, double speed_fraction, double period_s,
+                               const LinLimits& lin_limits);
+
+}  // namespace kr210::control
