@@ -38,6 +38,9 @@ struct IkResult {
   IkStatus status = IkStatus::invalid_input;
   int count = 0;  ///< valid entries in solutions
   std::array<IkSolution, kMaxIkSolutions> solutions{};
+  /// More in-limit +-2pi copies existed than fit in `solutions` (not seen for the KR210 limits;
+  /// the copies dropped are the last ones of the enumeration).
+  bool truncated = false;
 };
 
 /// Every candidate solution of `target`. `seed` (the current joints) resolves the singular cases:
@@ -56,5 +59,13 @@ using Jacobian = Eigen::Matrix<double, 6, kNumJoints>;
 
 /// Yoshikawa manipulability sqrt(det(J J^T)).
 [[nodiscard]] double manipulability(const RobotModel& model, const JointVector& q) noexcept;
+
+/// R = Rz(yaw) * Ry(pitch) * Rx(roll), the URDF fixed-axis roll-pitch-yaw [rad]. Angles that are
+/// exact multiples of pi/2 give exact 0 and +-1 entries.
+[[nodiscard]] Eigen::Matrix3d rotation_from_rpy(double roll_rad, double pitch_rad,
+                                                double yaw_rad) noexcept;
+/// (roll, pitch, yaw) [rad] of a rotation, pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi]; at
+/// pitch = +-pi/2 (gimbal lock) roll is 0 and yaw takes the whole rotation about z.
+[[nodiscard]] Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& rotation) noexcept;
 
 }  // namespace kr210::kinematics

@@ -6,10 +6,20 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <optional>
 
 namespace kr210::kinematics {
 
 inline constexpr int kNumJoints = 6;
+inline constexpr double kPi = 3.14159265358979323846;
+
+/// Degrees to radians as deg / 180 * pi, so that 90 and 180 degrees give exactly pi/2 and pi.
+[[nodiscard]] constexpr double deg_to_rad(double deg) noexcept {
+  return deg / 180.0 * kPi;
+}
+[[nodiscard]] constexpr double rad_to_deg(double rad) noexcept {
+  return rad / kPi * 180.0;
+}
 using JointVector = Eigen::Matrix<double, kNumJoints, 1>;
 using Pose = Eigen::Isometry3d;
 
@@ -43,7 +53,31 @@ struct RobotModel {
   double wrist_singularity_rad = 1e-3;
   /// Wrist centre closer than this to the base axis [m] is the shoulder singularity.
   double shoulder_singularity_m = 1e-3;
+  /// Elbow within this angle [rad] of fully stretched or fully folded is the elbow singularity
+  /// (the boundary of the workspace).
+  double elbow_singularity_rad = 1e-3;
 };
+
+/// The arm in the ortho-parallel (OPW) parametrisation (Brandstoetter et al. 2014), derived from
+/// the DH table: a1, a2 (= -DH a3), b (lateral offset), c1 (= d1), c2 (= DH a2), c3 (= d4),
+/// c4 (= tool d) [m] and the joint offsets [rad]: q = q_opw + offsets_rad, i.e. the offsets are the
+/// joint positions of the OPW zero pose (upper arm and forearm straight up).
+struct OpwParameters {
+  double a1_m = 0.0;
+  double a2_m = 0.0;
+  double b_m = 0.0;
+  double c1_m = 0.0;
+  double c2_m = 0.0;
+  double c3_m = 0.0;
+  double c4_m = 0.0;
+  JointVector offsets_rad = JointVector::Zero();
+};
+
+/// The OPW parameters of `model`, or nothing when the DH table is not an ortho-parallel arm with
+/// a spherical wrist of the KR210's axis layout (alpha = 0, -pi/2, 0, -pi/2, pi/2, -pi/2; a0 = a4
+/// = a5 = 0; d5 = d6 = 0; tool row alpha = a = 0). The closed-form IK needs this structure.
+/// noexcept, no allocation.
+[[nodiscard]] std::optional<OpwParameters> opw_parameters(const RobotModel& model) noexcept;
 
 /// The KR210 defaults (Udacity kr210.urdf.xacro geometry); tests check them against
 /// config/kr210.yaml.

@@ -1,0 +1,91 @@
+// Forward kinematics, Jacobian and rotation helpers of the KR210 (modified DH, URDF output).
+#include "kr210/kinematics/kinematics.hpp"
+#include "trig.hpp"
+
+#include <cmath>
+
+namespace kr210::kinematics {
+
+using detail::sincos_exact;
+
+Pose dh_transform(const DhRow& row, double q_rad) noexcept {
+  // T = Rx(alpha) * Tx(a) * Rz(theta) * Tz(d), multiplied out.
+  const auto [sa, ca] = sincos_exact(row.alpha_rad);
+  const auto [st, ct] = sincos_exact(q_rad + row.theta_offset_rad);
+  Pose t;
+  // clang-format off
+  t.matrix() << ct,      -st,      0.0,  row.a_m,
+                st * ca, ct * ca,  -sa,  -sa * row.d_m,
+                st * sa, ct * sa,  ca,   ca * row.d_m,
+                0.0,     0.0,      0.0,  1.0;
+  // clang-format on
+  return t;
+}
+
+Pose forward(const RobotModel& model, const JointVector& q) noexcept {
+  Pose t = dh_transform(model.joints[0], q[0]);
+  for (int i = 1; i < kNumJoints; ++i) {
+    t = t * dh_transform(model.joints[static_cast<std::size_t>(i)], q[i]);
+  }
+  t = t * dh_transform(model.tool, 0.0);
+  t.linear() = t.linear() * model.dh_to_urdf;
+  return t;
+}
+
+void forward_all(const RobotModel& model, const JointVector& q, LinkFrames& out) noexcept {
+  Pose t = Pose::Identity();
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto index = static_cast<std::size_t>(i);
+    t = t * dh_transform(model.joints[index], q[i]);
+    out.frames[index] = t;
+  }
+  t = t * dh_transform(model.tool, 0.0);
+  t.linear() = t.linear() * model.dh_to_urdf;
+  out.frames[kNumJoints] = t;
+}
+
+Jacobian jacobian(const RobotModel& model, const JointVector& q) noexcept {
+  LinkFrames frames;
+  forward_all(model, q, frames);
+  const Eigen::Vector3d tip = frames.frames[kNumJoints].translation();
+  Jacobian j;
+  for (int i = 0; i < kNumJoints; ++i) {
+    // Modified DH: joint i turns about z of frame i, through the origin of frame i.
+    const Pose& frame = frames.frames[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d axis = frame.linear().col(2);
+    j.block<3, 1>(0, i) = axis.cross(tip - frame.translation());
+    j.block<3, 1>(3, i) = axis;
+  }
+  return j;
+}
+
+double manipulability(const RobotModel& model, const JointVector& q) noexcept {
+  // For a square Jacobian sqrt(det(J J^T)) = |det J|, which avoids the product and the root.
+  return std::abs(jacobian(model, q).determinant());
+}
+
+Eigen::Matrix3d rotation_from_rpy(double roll_rad, double pitch_rad, double yaw_rad) noexcept {
+  const auto [sr, cr] = sincos_exact(roll_rad);
+  const auto [sp, cp] = sincos_exact(pitch_rad);
+  const auto [sy, cy] = sincos_exact(yaw_rad);
+  Eigen::Matrix3d r;
+  // clang-format off
+  r << cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+       sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+       -sp,     cp * sr,                cp * cr;
+  // clang-format on
+  return r;
+}
+
+Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& r) noexcept {
+  const double cos_pitch = std::hypot(r(0, 0), r(1, 0));
+  const double pitch = std::atan2(-r(2, 0), cos_pitch);
+  // Below this cos(pitch) roll and yaw are one rotation about z; give it all to yaw.
+  constexpr double kGimbalLock = 1e-12;
+  if (cos_pitch < kGimbalLock) {
+    return {0.0, pitch, std::atan2(-r(0, 1), r(1, 1))};
+  }
+  return {std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))};
+}
+
+}  // namespace kr210::kinematics
