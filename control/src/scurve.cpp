@@ -1,0 +1,389 @@
+// One-axis jerk-limited profiles. The building block is the time-optimal change of velocity from
+// (v0, a0) to (vt, 0) under |a| <= a_max, |j| <= j_max, which has a closed form of at most three
+// pieces (jerk, hold, jerk). A move to rest is "change to a peak velocity vp, cruise at vp, change
+// to zero"; its displacement grows monotonically with vp, so the fastest move and the stretched
+// moves are found by a bracketed root search on vp.
+#include "kr210/control/scurve.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace kr210::control {
+
+AxisState integrate(const AxisState& s, double jerk, double t_s) noexcept {
+  const double t = t_s;
+  return {s.p + t * (s.v + t * (0.5 * s.a + t * (jerk / 6.0))), s.v + t * (s.a + t * 0.5 * jerk),
+          s.a + t * jerk};
+}
+
+void AxisProfile::reset(const AxisState& start) noexcept {
+  count_ = 0;
+  duration_s_ = 0.0;
+  start_ = start;
+  end_ = start;
+  cursor_ = start;
+}
+
+void AxisProfile::set_rest(double position) noexcept {
+  reset({position, 0.0, 0.0});
+}
+
+void AxisProfile::push(double duration_s, double jerk) noexcept {
+  if (!(duration_s > 0.0) || count_ >= kMaxSegments) {
+    return;
+  }
+  segments_[count_] = {duration_s_, duration_s, jerk, cursor_};
+  cursor_ = integrate(cursor_, jerk, duration_s);
+  duration_s_ += duration_s;
+  ++count_;
+  end_ = cursor_;
+}
+
+void AxisProfile::finish(const AxisState& end) noexcept {
+  end_ = end;
+}
+
+AxisState AxisProfile::sample(double t_s) const noexcept {
+  if (!(t_s < duration_s_)) {
+    return end_;
+  }
+  if (!(t_s > 0.0)) {
+    return start_;
+  }
+  int i = count_ - 1;
+  while (i > 0 && segments_[i].t0_s > t_s) {
+    --i;
+  }
+  const Segment& s = segments_[i];
+  return integrate(s.start, s.jerk, t_s - s.t0_s);
+}
+
+double AxisProfile::jerk_at(double t_s) const noexcept {
+  if (!(t_s < duration_s_) || t_s < 0.0) {
+    return 0.0;
+  }
+  int i = count_ - 1;
+  while (i > 0 && segments_[i].t0_s > t_s) {
+    --i;
+  }
+  return segments_[i].jerk;
+}
+
+void AxisProfile::position_range(double& min_p, double& max_p) const noexcept {
+  min_p = std::min(start_.p, end_.p);
+  max_p = std::max(start_.p, end_.p);
+  for (int i = 0; i < count_; ++i) {
+    const Segment& s = segments_[i];
+    const AxisState e = integrate(s.start, s.jerk, s.duration_s);
+    min_p = std::min({min_p, s.start.p, e.p});
+    max_p = std::max({max_p, s.start.p, e.p});
+    // Interior extremes of p are where v(t) = v + a t + j t^2 / 2 = 0.
+    double roots[2];
+    int n = 0;
+    if (s.jerk == 0.0) {
+      if (s.start.a != 0.0) {
+        roots[n++] = -s.start.v / s.start.a;
+      }
+    } else {
+      const double disc = s.start.a * s.start.a - 2.0 * s.jerk * s.start.v;
+      if (disc >= 0.0) {
+        const double r = std::sqrt(disc);
+        roots[n++] = (-s.start.a + r) / s.jerk;
+        roots[n++] = (-s.start.a - r) / s.jerk;
+      }
+    }
+    for (int k = 0; k < n; ++k) {
+      if (roots[k] > 0.0 && roots[k] < s.duration_s) {
+        const double p = integrate(s.start, s.jerk, roots[k]).p;
+        min_p = std::min(min_p, p);
+        max_p = std::max(max_p, p);
+      }
+    }
+  }
+}
+
+namespace {
+
+struct Piece {
+  double t = 0.0;
+  double j = 0.0;
+};
+
+/// Time-optimal (v0, a0) -> (vt, 0): pieces, duration and displacement.
+struct VelocityChange {
+  Piece pieces[3];
+  double duration_s = 0.0;
+  double displacement = 0.0;
+};
+
+VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
+                               double j_max) noexcept {
+  // Bringing a to zero at once ends at v_stop; whether vt lies above or below decides whether the
+  // acceleration must go positive or negative. Mirror so that it goes positive.
+  const double v_stop = v0 + a0 * std::fabs(a0) / (2.0 * j_max);
+  const double d = vt >= v_stop ? 1.0 : -1.0;
+  const double a0m = d * a0;
+  const double dv = d * (vt - v0);
+  double ap = 0.0;
+  double t1 = 0.0;
+  double j1 = j_max;
+  double th = 0.0;
+  if (a0m > a_max) {
+    ap = a_max;
+    t1 = (a0m - a_max) / j_max;
+    j1 = -j_max;
+    th = (dv - a0m * a0m / (2.0 * j_max)) / a_max;
+  } else {
+    ap = std::sqrt(std::max(0.0, (2.0 * j_max * dv + a0m * a0m) * 0.5));
+    if (ap > a_max) {
+      ap = a_max;
+      th = (dv - (2.0 * a_max * a_max - a0m * a0m) / (2.0 * j_max)) / a_max;
+    }
+    t1 = (ap - a0m) / j_max;
+  }
+  VelocityChange out;
+  out.pieces[0] = {std::max(0.0, t1), d * j1};
+  out.pieces[1] = {std::max(0.0, th), 0.0};
+  out.pieces[2] = {ap / j_max, -d * j_max};
+  AxisState s{0.0, v0, a0};
+  for (const Piece& piece : out.pieces) {
+    s = integrate(s, piece.j, piece.t);
+    out.duration_s += piece.t;
+  }
+  out.displacement = s.p;
+  return out;
+}
+
+bool valid_limits(const AxisLimits& l) noexcept {
+  return std::isfinite(l.velocity) && std::isfinite(l.acceleration) && std::isfinite(l.jerk) &&
+         l.velocity > 0.0 && l.acceleration > 0.0 && l.jerk > 0.0;
+}
+
+bool finite_state(const AxisState& s) noexcept {
+  return std::isfinite(s.p) && std::isfinite(s.v) && std::isfinite(s.a);
+}
+
+/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak).
+struct Candidate {
+  VelocityChange up;
+  VelocityChange down;
+  double residual = 0.0;  ///< displacement the cruise must cover
+};
+
+Candidate candidate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+  Candidate c;
+  c.up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
+  c.down = velocity_change(vp, 0.0, 0.0, l.acceleration, l.jerk);
+  c.residual = distance - c.up.displacement - c.down.displacement;
+  return c;
+}
+
+void build(const AxisState& start, double target, const Candidate& c, double cruise_s, double vp,
+           AxisProfile& out) noexcept {
+  out.reset(start);
+  for (const Piece& piece : c.up.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  // A cruise is exactly a zero-jerk piece at velocity vp (the up-change ends there with a = 0).
+  (void)vp;
+  out.push(cruise_s, 0.0);
+  for (const Piece& piece : c.down.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  out.finish({target, 0.0, 0.0});
+}
+
+/// Illinois (modified regula falsi) on a bracket [lo, hi] with f(lo) < 0 < f(hi) (either order
+/// of lo and hi). Keeps the bracket; returns it narrowed.
+template <typename F>
+void narrow(F&& f, double& neg, double& f_neg, double& pos, double& f_pos) noexcept {
+  int side = 0;
+  for (int iter = 0; iter < 200; ++iter) {
+    const double width = std::fabs(pos - neg);
+    if (width <= 1e-15 * std::max(std::fabs(pos), std::fabs(neg)) || width < 1e-300) {
+      return;
+    }
+    double x = (neg * f_pos - pos * f_neg) / (f_pos - f_neg);
+    // Fall back to bisection when the secant step lands on or outside the bracket.
+    const double lo = std::min(neg, pos);
+    const double hi = std::max(neg, pos);
+    if (!(x > lo && x < hi) || (iter % 8 == 7)) {
+      x = 0.5 * (neg + pos);
+      if (!(x > lo && x < hi)) {
+        return;
+      }
+    }
+    const double fx = f(x);
+    if (fx == 0.0) {
+      neg = pos = x;
+      f_neg = f_pos = 0.0;
+      return;
+    }
+    if (fx < 0.0) {
+      neg = x;
+      f_neg = fx;
+      if (side == -1) {
+        f_pos *= 0.5;
+      }
+      side = -1;
+    } else {
+      pos = x;
+      f_pos = fx;
+      if (side == +1) {
+        f_neg *= 0.5;
+      }
+      side = +1;
+    }
+  }
+}
+
+}  // namespace
+
+ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
+                            AxisProfile& out) noexcept {
+  if (!valid_limits(limits) || !finite_state(start)) {
+    return ScurveStatus::invalid_input;
+  }
+  const VelocityChange c = velocity_change(start.v, start.a, 0.0, limits.acceleration, limits.jerk);
+  out.reset(start);
+  for (const Piece& piece : c.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  out.finish({start.p + c.displacement, 0.0, 0.0});
+  return ScurveStatus::ok;
+}
+
+ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
+                               AxisProfile& out) noexcept {
+  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target)) {
+    return ScurveStatus::invalid_input;
+  }
+  const double distance = target - start.p;
+  if (start.v == 0.0 && start.a == 0.0 && distance == 0.0) {
+    out.set_rest(target);
+    return ScurveStatus::ok;
+  }
+  const double vmax = limits.velocity;
+  // f(vp) = displacement without cruise - distance, non-decreasing in vp.
+  auto f = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
+  const Candidate c_max = candidate(limits, start, distance, vmax);
+  if (c_max.residual >= 0.0) {
+    build(start, target, c_max, c_max.residual / vmax, vmax, out);
+    return ScurveStatus::ok;
+  }
+  const Candidate c_min = candidate(limits, start, distance, -vmax);
+  if (c_min.residual <= 0.0) {
+    build(start, target, c_min, c_min.residual / -vmax, -vmax, out);
+    return ScurveStatus::ok;
+  }
+  double neg = -vmax;
+  double f_neg = -c_min.residual;  // > 0
+  double pos = vmax;
+  double f_pos = -c_max.residual;  // < 0
+  // narrow() wants f(neg) < 0 < f(pos): here the roles are swapped, so pass them that way.
+  narrow(f, pos, f_pos, neg, f_neg);
+  // Pick the side whose residual has the sign of vp, so the cruise time is >= 0.
+  const double x = std::fabs(pos - neg) < 1e-300 ? pos : (0.5 * (pos + neg) > 0.0 ? pos : neg);
+  const Candidate c = candidate(limits, start, distance, x);
+  double cruise = 0.0;
+  if (std::fabs(x) > 1e-12 * vmax) {
+    cruise = std::max(0.0, c.residual / x);
+  }
+  build(start, target, c, cruise, x, out);
+  return ScurveStatus::ok;
+}
+
+namespace {
+
+/// Total time of the candidate through vp (vp != 0) with the cruise covering the residual;
+/// negative when the cruise would have to run backwards.
+double candidate_time(const AxisLimits& l, const AxisState& s, double distance, double vp,
+                      Candidate& c) noexcept {
+  c = candidate(l, s, distance, vp);
+  const double cruise = c.residual / vp;
+  if (cruise < -1e-12) {
+    return -1.0;
+  }
+  return c.up.duration_s + c.down.duration_s + std::max(0.0, cruise);
+}
+
+/// Searches vp in the open interval between 0 and `edge` (same sign) for total time T.
+bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target, double T,
+                     double edge, AxisProfile& out) noexcept {
+  const double distance = target - start.p;
+  Candidate c;
+  const double t_edge = candidate_time(l, start, distance, edge, c);
+  if (t_edge < 0.0 || t_edge > T) {
+    return false;
+  }
+  const double near_zero = edge * 1e-13;
+  const double t_zero = candidate_time(l, start, distance, near_zero, c);
+  if (t_zero >= 0.0 && t_zero < T) {
+    return false;
+  }
+  // g(vp) = T - time(vp): negative near zero (too slow), >= 0 at the edge.
+  auto g = [&](double vp) {
+    Candidate cc;
+    const double t = candidate_time(l, start, distance, vp, cc);
+    return t < 0.0 ? -1.0 : T - t;
+  };
+  double neg = near_zero;
+  double f_neg = t_zero < 0.0 ? -1.0 : T - t_zero;
+  double pos = edge;
+  double f_pos = T - t_edge;
+  if (f_pos > 0.0) {
+    narrow(g, neg, f_neg, pos, f_pos);
+  }
+  // The root side with time <= T keeps the cruise non-negative; take it (the axis is at most a
+  // rounding error early and then rests).
+  const double vp = pos;
+  c = candidate(l, start, distance, vp);
+  build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
+  return true;
+}
+
+}  // namespace
+
+ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, double target,
+                             double duration_s, AxisProfile& out) noexcept {
+  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target) ||
+      !std::isfinite(duration_s)) {
+    return ScurveStatus::invalid_input;
+  }
+  const double distance = target - start.p;
+  if (start.v == 0.0 && start.a == 0.0 && distance == 0.0) {
+    out.set_rest(target);
+    return ScurveStatus::ok;
+  }
+  // Try the branch of the fastest move first (lower peak velocity), then the other direction
+  // (overshoot and return).
+  const double vmax = limits.velocity;
+  const double f_zero = -candidate(limits, start, distance, 0.0).residual;
+  const double first = f_zero <= 0.0 ? vmax : -vmax;
+  if (timed_on_branch(limits, start, target, duration_s, first, out)) {
+    return ScurveStatus::ok;
+  }
+  if (timed_on_branch(limits, start, target, duration_s, -first, out)) {
+    return ScurveStatus::ok;
+  }
+  return ScurveStatus::infeasible;
+}
+
+double axis_next_feasible_duration(const AxisLimits& limits, const AxisState& start, double target,
+                                   double at_least_s) noexcept {
+  AxisProfile p;
+  if (plan_axis_timed(limits, start, target, at_least_s, p) == ScurveStatus::ok) {
+    return at_least_s;
+  }
+  // Coarse scan upward; the gaps of this family only appear in degenerate cases.
+  double t = at_least_s;
+  for (int i = 0; i < 60; ++i) {
+    t = t * 1.05 + 1e-6;
+    if (plan_axis_timed(limits, start, target, t, p) == ScurveStatus::ok) {
+      return t;
+    }
+  }
+  return -1.0;
+}
+
+}  // namespace kr210::control
