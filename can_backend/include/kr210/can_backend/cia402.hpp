@@ -139,6 +139,7 @@ class DriveStateMachine {
   Duration since_{0};  // when the drive entered state_ (or the target was set)
   std::uint16_t last_cw_ = cw::kDisableVoltage;
   bool timed_out_ = false;
+  bool reset_sent_ = false;  // this fault reset has raised bit 7 (edge made)
 };
 
 }  // namespace kr210::can_backend::cia402
