@@ -1,0 +1,69 @@
+#pragma once
+/// The drive bus configuration (config/can.yaml): interface, cycle rate, bit rates, the six
+/// CiA 402 drives (node id and unit scaling per joint), heartbeat and timeout settings, and the
+/// PDO mappings every drive uses. Loading is set-up code: it allocates and throws ConfigError
+/// (file:line:col, the value found and what is allowed).
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace kr210::config {
+
+inline constexpr int kCanJoints = 6;
+
+/// One mapped object: (index, sub, length in bits: 8, 16 or 32).
+struct CanPdoEntry {
+  std::uint16_t index = 0;
+  std::uint8_t sub = 0;
+  std::uint8_t bits = 0;
+};
+
+/// One PDO of every drive: number 1..4 (COB-ID 0x180/0x200 + 0x100 * (n - 1) + node id),
+/// transmission type (1..240 = every n-th SYNC, 254/255 = event driven) and its mapping.
+struct CanPdoConfig {
+  int number = 1;
+  int transmission_type = 1;
+  std::vector<CanPdoEntry> entries;
+  /// Payload bytes (sum of entry bits, rounded up).
+  [[nodiscard]] std::size_t byte_length() const noexcept;
+};
+
+/// One drive. Joint angle [rad] = direction * 2 pi * (counts - zero_offset_counts) /
+/// (counts_per_motor_turn * gear_ratio).
+struct CanNodeConfig {
+  int joint = 1;  ///< 1..6 (A1..A6)
+  int node_id = 1;
+  double counts_per_motor_turn = 1 << 20;  ///< encoder counts per motor revolution
+  double gear_ratio = 100.0;               ///< motor turns per joint turn, > 0
+  int direction = 1;                       ///< +1 or -1
+  std::int64_t zero_offset_counts = 0;     ///< counts at joint angle 0 (int32 range)
+};
+
+struct CanConfig {
+  std::string interface = "vcan0";
+  double rate_hz = 250.0;                    ///< SYNC / PDO cycle rate
+  std::int64_t bitrate = 1'000'000;          ///< nominal (arbitration) bit rate [bit/s]
+  bool fd = false;                           ///< CAN FD frames with bit-rate switch
+  std::int64_t fd_data_bitrate = 5'000'000;  ///< data-phase bit rate with fd [bit/s]
+  int heartbeat_producer_ms = 100;           ///< each drive's 0x1017 (0 = off)
+  int heartbeat_consumer_ms = 300;           ///< master declares a node lost after this silence
+  int tpdo_timeout_cycles = 3;               ///< feedback missing this many cycles is a fault
+  int sdo_timeout_ms = 20;                   ///< one SDO request to its response
+  int transition_timeout_ms = 5000;          ///< longest stay in one CiA 402 state while commanded
+  std::vector<CanPdoConfig> rpdo;            ///< master -> drive (same mapping on every drive)
+  std::vector<CanPdoConfig> tpdo;            ///< drive -> master
+  std::array<CanNodeConfig, kCanJoints> nodes{};  ///< indexed by joint - 1
+};
+
+/// Loads and validates a can.yaml. Every key is required except fd_data_bitrate (needed with
+/// fd: true); an unknown key is an error naming the nearest allowed one.
+CanConfig load_can_config(const std::string& path);
+/// The same from text; `name` stands for the file in messages.
+CanConfig parse_can_config(const std::string& text, const std::string& name);
+
+/// config/can.yaml in the source tree.
+std::string default_can_config_path();
+
+}  // namespace kr210::config

@@ -1,0 +1,161 @@
+// Strict loader of config/can.yaml.
+#include "kr210/config/can.hpp"
+
+#include "kr210/config/yaml_reader.hpp"
+
+#include <set>
+
+namespace kr210::config {
+namespace {
+
+constexpr std::int64_t kInt32Min = -2147483648LL;
+constexpr std::int64_t kInt32Max = 2147483647LL;
+
+CanPdoConfig read_pdo(const YamlNode& node, bool fd) {
+  node.expect_keys({"number", "transmission_type", "entries"});
+  CanPdoConfig pdo;
+  pdo.number = static_cast<int>(node["number"].as_int(1, 4));
+  const YamlNode tt = node["transmission_type"];
+  pdo.transmission_type = static_cast<int>(tt.as_int(1, 255));
+  if (pdo.transmission_type > 240 && pdo.transmission_type < 254) {
+    tt.fail(tt.text(), "1..240 (synchronous, every n-th SYNC) or 254/255 (event driven)");
+  }
+  const YamlNode entries = node["entries"];
+  const auto items = entries.items();
+  const std::size_t max_entries = fd ? 16 : 8;
+  if (items.empty() || items.size() > max_entries) {
+    entries.fail(std::to_string(items.size()) + " entries",
+                 "1.." + std::to_string(max_entries) + " mapped objects");
+  }
+  std::size_t bits = 0;
+  for (const YamlNode& item : items) {
+    item.expect_keys({"index", "sub", "bits"});
+    CanPdoEntry e;
+    e.index = static_cast<std::uint16_t>(item["index"].as_int(0x1000, 0xFFFF));
+    e.sub = static_cast<std::uint8_t>(item["sub"].as_int(0, 255));
+    const YamlNode b = item["bits"];
+    const auto value = b.as_int(8, 32);
+    if (value != 8 && value != 16 && value != 32) {
+      b.fail(b.text(), "8, 16 or 32");
+    }
+    e.bits = static_cast<std::uint8_t>(value);
+    bits += e.bits;
+    pdo.entries.push_back(e);
+  }
+  const std::size_t max_bits = fd ? 64 * 8 : 8 * 8;
+  if (bits > max_bits) {
+    entries.fail(std::to_string(bits) + " bits", "at most " + std::to_string(max_bits) + " bits (" +
+                                                     (fd ? "CAN FD" : "classical") + " frame)");
+  }
+  return pdo;
+}
+
+std::vector<CanPdoConfig> read_pdos(const YamlNode& node, bool fd) {
+  const auto items = node.items();
+  if (items.empty() || items.size() > 4) {
+    node.fail(std::to_string(items.size()) + " PDOs", "1..4 PDOs");
+  }
+  std::vector<CanPdoConfig> out;
+  std::set<int> numbers;
+  for (const YamlNode& item : items) {
+    out.push_back(read_pdo(item, fd));
+    if (!numbers.insert(out.back().number).second) {
+      item["number"].fail(std::to_string(out.back().number), "each PDO number once");
+    }
+  }
+  return out;
+}
+
+CanNodeConfig read_node(const YamlNode& node) {
+  node.expect_keys({"joint", "node_id", "counts_per_motor_turn", "gear_ratio", "direction",
+                    "zero_offset_counts"});
+  CanNodeConfig n;
+  n.joint = static_cast<int>(node["joint"].as_int(1, kCanJoints));
+  n.node_id = static_cast<int>(node["node_id"].as_int(1, 127));
+  n.counts_per_motor_turn = node["counts_per_motor_turn"].as_double(1.0, 1e9);
+  n.gear_ratio = node["gear_ratio"].as_double(1e-3, 1e5);
+  const YamlNode dir = node["direction"];
+  n.direction = static_cast<int>(dir.as_int(-1, 1));
+  if (n.direction == 0) {
+    dir.fail("0", "1 or -1");
+  }
+  n.zero_offset_counts = node["zero_offset_counts"].as_int(kInt32Min, kInt32Max);
+  return n;
+}
+
+CanConfig read_can(const YamlNode& root) {
+  root.expect_keys({"interface", "rate_hz", "bitrate", "fd", "fd_data_bitrate",
+                    "heartbeat_producer_ms", "heartbeat_consumer_ms", "tpdo_timeout_cycles",
+                    "sdo_timeout_ms", "transition_timeout_ms", "pdo", "nodes"});
+  CanConfig c;
+  const YamlNode iface = root["interface"];
+  c.interface = iface.as_string();
+  if (c.interface.empty() || c.interface.size() > 15) {
+    iface.fail("'" + c.interface + "'", "a network interface name of 1..15 characters");
+  }
+  c.rate_hz = root["rate_hz"].as_double(1.0, 4000.0);
+  c.bitrate = root["bitrate"].as_int(10'000, 1'000'000);
+  c.fd = root["fd"].as_bool();
+  if (auto v = root.get("fd_data_bitrate")) {
+    c.fd_data_bitrate = v->as_int(c.bitrate, 8'000'000);
+  } else if (c.fd) {
+    root["fd_data_bitrate"];  // throws: required with fd
+  }
+  c.heartbeat_producer_ms = static_cast<int>(root["heartbeat_producer_ms"].as_int(0, 65535));
+  const YamlNode consumer = root["heartbeat_consumer_ms"];
+  c.heartbeat_consumer_ms = static_cast<int>(consumer.as_int(0, 65535));
+  if (c.heartbeat_producer_ms > 0 && c.heartbeat_consumer_ms > 0 &&
+      c.heartbeat_consumer_ms <= c.heartbeat_producer_ms) {
+    consumer.fail(consumer.text(), "more than heartbeat_producer_ms (" +
+                                       std::to_string(c.heartbeat_producer_ms) +
+                                       "), e.g. 2 to 3 times it");
+  }
+  c.tpdo_timeout_cycles = static_cast<int>(root["tpdo_timeout_cycles"].as_int(1, 1000));
+  c.sdo_timeout_ms = static_cast<int>(root["sdo_timeout_ms"].as_int(1, 10'000));
+  c.transition_timeout_ms = static_cast<int>(root["transition_timeout_ms"].as_int(1, 60'000));
+
+  const YamlNode pdo = root["pdo"];
+  pdo.expect_keys({"rpdo", "tpdo"});
+  c.rpdo = read_pdos(pdo["rpdo"], c.fd);
+  c.tpdo = read_pdos(pdo["tpdo"], c.fd);
+
+  const YamlNode nodes = root["nodes"];
+  const auto items = nodes.items(kCanJoints);
+  std::set<int> joints;
+  std::set<int> ids;
+  for (const YamlNode& item : items) {
+    const CanNodeConfig n = read_node(item);
+    if (!joints.insert(n.joint).second) {
+      item["joint"].fail(std::to_string(n.joint), "each joint 1..6 once");
+    }
+    if (!ids.insert(n.node_id).second) {
+      item["node_id"].fail(std::to_string(n.node_id), "a node id no other drive uses");
+    }
+    c.nodes[static_cast<std::size_t>(n.joint - 1)] = n;
+  }
+  return c;
+}
+
+}  // namespace
+
+std::size_t CanPdoConfig::byte_length() const noexcept {
+  std::size_t bits = 0;
+  for (const CanPdoEntry& e : entries) {
+    bits += e.bits;
+  }
+  return (bits + 7) / 8;
+}
+
+CanConfig load_can_config(const std::string& path) {
+  return read_can(YamlNode::load_file(path));
+}
+
+CanConfig parse_can_config(const std::string& text, const std::string& name) {
+  return read_can(YamlNode::load_string(text, name));
+}
+
+std::string default_can_config_path() {
+  return std::string(KR210_CONFIG_DIR) + "/can.yaml";
+}
+
+}  // namespace kr210::config
