@@ -1,0 +1,234 @@
+#pragma once
+/// kr210::control::Controller, the front door of the control loop.
+///
+/// One fixed-rate cycle talks to the hardware only through hal::HardwareInterface, so the same
+/// controller drives the loopback machine, the simulator and the CAN drives:
+///
+///   hw.read -> commands from other threads -> safety check of the state -> motion sample
+///   (SequenceRunner, a Trajectory, or the stop) -> cycle hook -> safety check of the command
+///   -> hw.write -> statistics, events, telemetry
+///
+/// No allocation, no blocking lock, no logging I/O inside the cycle. Two clock modes run the very
+/// same cycle code:
+/// - realtime: start_realtime() spawns the control thread (best-effort mlockall, SCHED_FIFO,
+///   affinity, pre-faulted stack, each step logged before the first cycle), which sleeps to
+///   absolute CLOCK_MONOTONIC deadlines. Overruns are counted; missed periods are skipped, not
+///   caught up; overrun.max_consecutive overruns in a row latch a fault.
+/// - stepped: no thread, no sleeping. step() / run_until() run cycles back to back on the
+///   caller's thread, the loop clock advancing one period per cycle (deterministic; wake-up
+///   latency is 0).
+///
+/// Typical use (the simulator's pick-and-place, either mode):
+///
+///   Controller controller(robot, controller_config, hardware);
+///   controller.configure();                  // hw.configure
+///   controller.activate();                   // hw.activate: the first command = measured q
+///   MotionSequence seq = ...;                // plan from controller.status().q_cmd
+///   if (!seq.plan(robot.model, controller.status().q_cmd, 1.0, period).ok()) ...;
+///   controller.submit(seq);                  // copied: the caller may drop `seq` at once
+///   // stepped:  controller.run_until([](const ControllerStatus& s) { return s.finished(); });
+///   // realtime: controller.start_realtime(); then poll status()/poll_event() until finished
+///   controller.shutdown();                   // controlled stop, stop thread, hw.deactivate
+///
+/// Threads: the constructor, configure, activate, start_realtime, shutdown and the destructor run
+/// on one set-up thread. submit, request_stop, acknowledge_fault and command_gripper may be
+/// called from one command thread (single producer of the command ring); poll_event from one
+/// event thread; status and statistics from any thread. In stepped mode all of these usually run
+/// on the caller's one thread, which is fine.
+///
+/// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
+/// starts the jerk-limited stop from the last command (or holds position when the backend itself
+/// failed) and refuses new motion until acknowledge_fault() (effective once the stop has ended;
+/// the command is then re-synchronised to the measured position).
+
+#include "kr210/config/controller.hpp"
+#include "kr210/config/robot.hpp"
+#include "kr210/control/loop.hpp"
+#include "kr210/control/phase.hpp"
+#include "kr210/control/safety.hpp"
+#include "kr210/control/sequence.hpp"
+#include "kr210/control/stats.hpp"
+#include "kr210/control/trajectory.hpp"
+#include "kr210/hal/hardware.hpp"
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace kr210::control {
+
+enum class SafetyState : std::uint8_t { ok = 0, stopping = 1, fault = 2 };
+
+/// What the cycle is executing.
+enum class MotionMode : std::uint8_t {
+  idle,        ///< holding the last command at rest
+  sequence,    ///< a MotionSequence through the SequenceRunner
+  trajectory,  ///< a single submitted Trajectory
+  stopping,    ///< the jerk-limited stop (request_stop or a fault)
+  holding,     ///< a backend fault: the last commanded position, velocity zero
+};
+[[nodiscard]] const char* to_string(MotionMode mode) noexcept;
+
+struct FaultInfo {
+  FaultReason reason = FaultReason::none;
+  std::uint64_t cycle = 0;
+  double t_s = 0.0;
+  int joint = -1;  ///< 0-based, -1 when not joint specific
+  double value = 0.0;
+  double limit = 0.0;
+  std::array<char, 192> message{};  ///< human-readable, includes hw.error_message() if any
+  [[nodiscard]] bool latched() const noexcept { return reason != FaultReason::none; }
+};
+
+/// A snapshot of the controller, published every cycle.
+struct ControllerStatus {
+  std::uint64_t cycle = 0;  ///< cycles run so far
+  double t_s = 0.0;         ///< loop clock of the last cycle
+  Phase phase = Phase::idle;
+  SafetyState safety = SafetyState::ok;
+  MotionMode motion = MotionMode::idle;
+  RunnerStatus runner = RunnerStatus::idle;
+  RunnerFailure runner_failure = RunnerFailure::none;
+  int step = 0;                        ///< current step of the running sequence
+  std::uint64_t motion_id = 0;         ///< id of the motion running or last run (submit's result)
+  std::uint64_t last_finished_id = 0;  ///< highest motion id that ended (done, failed, stopped)
+  JointVector q_cmd = JointVector::Zero();  ///< last command written (plan new motions from it)
+  JointVector qd_cmd = JointVector::Zero();
+  JointVector q = JointVector::Zero();  ///< last measured position
+  hal::GripperState gripper{};
+  FaultInfo fault{};  ///< reason none unless a fault is latched
+  bool configured = false;
+  bool active = false;
+
+  /// No motion running or stopping (idle or holding) and nothing still queued.
+  [[nodiscard]] bool at_rest() const noexcept {
+    return motion == MotionMode::idle || motion == MotionMode::holding;
+  }
+};
+
+enum class EventKind : std::uint8_t {
+  motion_accepted,  ///< a submitted sequence/trajectory started (motion_id)
+  motion_rejected,  ///< refused: fault latched, busy, or not starting at the command (message)
+  phase_changed,    ///< phase -> new phase; previous_phase lasted duration_s
+  step_finished,    ///< step `step` of the sequence ended
+  sequence_done,    ///< the motion `motion_id` completed
+  sequence_failed,  ///< the runner failed (failure)
+  stop_requested,   ///< request_stop() took effect: the stop trajectory started
+  stopped,          ///< the stop ended: at rest
+  fault_latched,    ///< fault (reason, joint, value, limit, message)
+  fault_acknowledged,
+};
+[[nodiscard]] const char* to_string(EventKind kind) noexcept;
+
+struct Event {
+  EventKind kind = EventKind::phase_changed;
+  std::uint64_t cycle = 0;
+  double t_s = 0.0;
+  Phase phase = Phase::idle;           ///< the phase now
+  Phase previous_phase = Phase::idle;  ///< phase_changed: the phase that ended
+  double duration_s = 0.0;             ///< phase_changed: how long previous_phase lasted
+  int step = -1;
+  std::uint64_t motion_id = 0;
+  FaultReason fault = FaultReason::none;
+  RunnerFailure failure = RunnerFailure::none;
+  std::array<char, 192> message{};
+};
+/// One line describing an event (allocates: not for the control thread).
+[[nodiscard]] std::string describe(const Event& event);
+
+/// Submission result: the id of the queued motion, or 0 and why not.
+struct SubmitResult {
+  std::uint64_t id = 0;
+  const char* error = nullptr;  ///< static text when refused before queueing
+  [[nodiscard]] bool ok() const noexcept { return id != 0; }
+};
+
+/// Optional per-cycle extension (a workload, an online filter). Runs on the control thread after
+/// the motion sample and before the command checks, so anything it does to `setpoint` is
+/// checked. Must be noexcept and allocation free.
+class CycleHook {
+ public:
+  virtual ~CycleHook() = default;
+  virtual void on_cycle(double t_s, const hal::JointState& measured,
+                        JointState& setpoint) noexcept = 0;
+};
+
+class Controller {
+ public:
+  /// Keeps references to all three: they must outlive the controller. Allocates the rings.
+  Controller(const config::RobotConfig& robot, const config::ControllerConfig& config,
+             hal::HardwareInterface& hardware);
+  Controller(const Controller&) = delete;
+  Controller& operator=(const Controller&) = delete;
+  Controller(Controller&&) = delete;
+  Controller& operator=(Controller&&) = delete;
+  /// shutdown() if still active (errors are swallowed here: call shutdown() to see them).
+  ~Controller();
+
+  // ---- Lifecycle (set-up thread; throw std::runtime_error with the backend's message) ----
+  void configure();
+  /// hw.activate; the first command is the measured position. Opens the telemetry file
+  /// (config.telemetry) and starts its writer thread. After this, either start_realtime() or
+  /// step() — not both.
+  void activate();
+  /// Spawns the control thread; returns once the RT set-up is logged and the loop is running.
+  void start_realtime();
+  /// Controlled stop (waits until at rest, at most `timeout_s` of loop time), stops the control
+  /// thread, hw.deactivate, writes the remaining telemetry and closes the file. Idempotent.
+  void shutdown(double timeout_s = 30.0);
+
+  // ---- Stepped clock (caller's thread; never with start_realtime) ----
+  /// Runs one cycle at loop time cycle * period. Returns false if not active.
+  bool step();
+  /// Runs cycles until `done(status())` is true or `max_cycles` ran; returns the cycles run.
+  template <typename Predicate>
+  std::uint64_t run_until(Predicate&& done, std::uint64_t max_cycles = UINT64_MAX) {
+    std::uint64_t n = 0;
+    while (n < max_cycles && !done(status())) {
+      if (!step()) {
+        break;
+      }
+      ++n;
+    }
+    return n;
+  }
+
+  // ---- Commands (command thread; through the lock-free command ring) ----
+  /// Copies a planned sequence (it must start at status().q_cmd); the copy is owned here and
+  /// freed once the control thread is done with it. Refused (id 0) if not planned, the ring is
+  /// full, or not active; refused later (event motion_rejected) if a fault is latched or a motion
+  /// is running.
+  SubmitResult submit(const MotionSequence& sequence);
+  /// The same for one trajectory (started at its time 0), recorded with `phase`.
+  SubmitResult submit(const Trajectory& trajectory, Phase phase = Phase::user_motion);
+  /// Jerk-limited stop of the running motion (no-op at rest). False if the ring is full.
+  bool request_stop();
+  /// Clears the latched fault once the stop has ended. False if the ring is full.
+  bool acknowledge_fault();
+  /// Gripper action while no sequence runs (a sequence drives the gripper itself).
+  bool command_gripper(const hal::GripperCommand& command);
+
+  /// Before start_realtime()/the first step() only. The hook must outlive the controller.
+  void set_cycle_hook(CycleHook* hook) noexcept;
+
+  // ---- Observation ----
+  /// The next event, if any (event thread).
+  bool poll_event(Event& out);
+  /// The newest published status (any thread).
+  [[nodiscard]] ControllerStatus status() const;
+  [[nodiscard]] FaultInfo last_fault() const { return status().fault; }
+  /// Statistics so far (any thread, also while running).
+  [[nodiscard]] StatsReport statistics() const;
+  /// Rows the telemetry writer has written (header excluded).
+  [[nodiscard]] std::uint64_t telemetry_rows_written() const noexcept;
+  [[nodiscard]] ClockMode clock_mode() const noexcept;
+  [[nodiscard]] double period_s() const noexcept;
+
+  class Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace kr210::control

@@ -1,0 +1,131 @@
+#include "kr210/control/rt_setup.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <alloca.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstring>
+
+namespace kr210::control {
+namespace {
+
+std::string errno_text(int error) {
+  return std::string(std::strerror(error)) + (error == EPERM
+                                                  ? " (run as root or raise RLIMIT_RTPRIO/"
+                                                    "RLIMIT_MEMLOCK)"
+                                                  : "");
+}
+
+// Touches `bytes` of stack below the caller so the first cycles take no page faults.
+[[gnu::noinline]] void prefault_stack(std::size_t bytes) {
+  auto* stack = static_cast<volatile unsigned char*>(alloca(bytes));
+  for (std::size_t i = 0; i < bytes; i += 4096) {
+    stack[i] = 0;
+  }
+}
+
+std::atomic<int> g_signal{0};
+
+extern "C" void on_stop_signal(int signal_number) {
+  g_signal.store(signal_number, std::memory_order_relaxed);
+}
+
+}  // namespace
+
+bool RtReport::all_granted() const noexcept {
+  for (const auto& step : steps) {
+    if (!step.granted) {
+      return false;
+    }
+  }
+  return true;
+}
+
+RtReport apply_realtime_setup(const config::RealtimeConfig& config) {
+  RtReport report;
+  if (config.lock_memory) {
+#if defined(__SANITIZE_ADDRESS__)
+    report.steps.push_back({"mlockall", false, "skipped: AddressSanitizer build (shadow memory)"});
+#else
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      report.steps.push_back({"mlockall", true, "MCL_CURRENT | MCL_FUTURE"});
+    } else {
+      report.steps.push_back({"mlockall", false, errno_text(errno)});
+    }
+#endif
+  } else {
+    report.steps.push_back({"mlockall", false, "not requested (realtime.lock_memory: false)"});
+  }
+
+  if (config.fifo_priority > 0) {
+    sched_param param{};
+    param.sched_priority = config.fifo_priority;
+    const int error = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
+    const std::string asked = "priority " + std::to_string(config.fifo_priority);
+    if (error == 0) {
+      report.steps.push_back({"SCHED_FIFO", true, asked});
+    } else {
+      report.steps.push_back({"SCHED_FIFO", false, asked + ": " + errno_text(error)});
+    }
+  } else {
+    report.steps.push_back({"SCHED_FIFO", false, "not requested (realtime.fifo_priority: 0)"});
+  }
+
+  if (config.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(config.cpu, &set);
+    const int error = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    const std::string asked = "CPU " + std::to_string(config.cpu);
+    if (error == 0) {
+      report.steps.push_back({"affinity", true, asked});
+    } else {
+      report.steps.push_back({"affinity", false, asked + ": " + errno_text(error)});
+    }
+  } else {
+    report.steps.push_back({"affinity", false, "not requested (realtime.cpu: -1)"});
+  }
+
+  if (config.prefault_stack_bytes > 0) {
+    prefault_stack(static_cast<std::size_t>(config.prefault_stack_bytes));
+    report.steps.push_back(
+        {"prefault stack", true, std::to_string(config.prefault_stack_bytes) + " bytes"});
+  } else {
+    report.steps.push_back({"prefault stack", false, "not requested"});
+  }
+  return report;
+}
+
+void log_report(const RtReport& report) {
+  for (const auto& step : report.steps) {
+    if (step.granted) {
+      spdlog::info("rt setup: {}: granted ({})", step.name, step.detail);
+    } else {
+      spdlog::warn("rt setup: {}: refused ({})", step.name, step.detail);
+    }
+  }
+}
+
+void install_stop_signal_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = 0;  // no SA_RESTART: a blocking wait in main returns with EINTR
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+int stop_signal_received() noexcept {
+  return g_signal.load(std::memory_order_relaxed);
+}
+
+void reset_stop_signal() noexcept {
+  g_signal.store(0, std::memory_order_relaxed);
+}
+
+}  // namespace kr210::control
