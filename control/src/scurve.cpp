@@ -253,6 +253,41 @@ ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
   return ScurveStatus::ok;
 }
 
+namespace {
+
+/// Peak velocity of the fastest accelerate-cruise-decelerate move, with its candidate and cruise.
+double fastest_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
+                    double& cruise) noexcept {
+  const double vmax = limits.velocity;
+  c = candidate(limits, start, distance, vmax);
+  if (c.residual >= 0.0) {
+    cruise = c.residual / vmax;
+    return vmax;
+  }
+  const Candidate c_max = c;
+  c = candidate(limits, start, distance, -vmax);
+  if (c.residual <= 0.0) {
+    cruise = c.residual / -vmax;
+    return -vmax;
+  }
+  // f(vp) = displacement without cruise - distance is non-decreasing in vp, and
+  // f(-vmax) < 0 < f(vmax): the peak velocity of the move without cruise lies between.
+  auto f = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
+  double neg = -vmax;
+  double f_neg = -c.residual;
+  double pos = vmax;
+  double f_pos = -c_max.residual;
+  narrow(f, neg, f_neg, pos, f_pos);
+  // Pick the side whose residual has the sign of vp, so the cruise time is >= 0: residual > 0
+  // (f < 0) for vp > 0, residual < 0 (f > 0) for vp < 0.
+  const double x = 0.5 * (pos + neg) > 0.0 ? neg : pos;
+  c = candidate(limits, start, distance, x);
+  cruise = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, c.residual / x) : 0.0;
+  return x;
+}
+
+}  // namespace
+
 ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
                                AxisProfile& out) noexcept {
   if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target)) {
@@ -263,33 +298,10 @@ ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start,
     out.set_rest(target);
     return ScurveStatus::ok;
   }
-  const double vmax = limits.velocity;
-  // f(vp) = displacement without cruise - distance, non-decreasing in vp.
-  auto f = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
-  const Candidate c_max = candidate(limits, start, distance, vmax);
-  if (c_max.residual >= 0.0) {
-    build(start, target, c_max, c_max.residual / vmax, vmax, out);
-    return ScurveStatus::ok;
-  }
-  const Candidate c_min = candidate(limits, start, distance, -vmax);
-  if (c_min.residual <= 0.0) {
-    build(start, target, c_min, c_min.residual / -vmax, -vmax, out);
-    return ScurveStatus::ok;
-  }
-  double neg = -vmax;
-  double f_neg = -c_min.residual;  // > 0
-  double pos = vmax;
-  double f_pos = -c_max.residual;  // < 0
-  // narrow() wants f(neg) < 0 < f(pos): here the roles are swapped, so pass them that way.
-  narrow(f, pos, f_pos, neg, f_neg);
-  // Pick the side whose residual has the sign of vp, so the cruise time is >= 0.
-  const double x = std::fabs(pos - neg) < 1e-300 ? pos : (0.5 * (pos + neg) > 0.0 ? pos : neg);
-  const Candidate c = candidate(limits, start, distance, x);
+  Candidate c;
   double cruise = 0.0;
-  if (std::fabs(x) > 1e-12 * vmax) {
-    cruise = std::max(0.0, c.residual / x);
-  }
-  build(start, target, c, cruise, x, out);
+  const double vp = fastest_peak(limits, start, distance, c, cruise);
+  build(start, target, c, cruise, vp, out);
   return ScurveStatus::ok;
 }
 
@@ -313,7 +325,7 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   const double distance = target - start.p;
   Candidate c;
   const double t_edge = candidate_time(l, start, distance, edge, c);
-  if (t_edge < 0.0 || t_edge > T) {
+  if (t_edge < 0.0 || t_edge > T * (1.0 + 1e-12)) {
     return false;
   }
   const double near_zero = edge * 1e-13;
@@ -355,15 +367,13 @@ ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, d
     out.set_rest(target);
     return ScurveStatus::ok;
   }
-  // Try the branch of the fastest move first (lower peak velocity), then the other direction
-  // (overshoot and return).
-  const double vmax = limits.velocity;
-  const double f_zero = -candidate(limits, start, distance, 0.0).residual;
-  const double first = f_zero <= 0.0 ? vmax : -vmax;
-  if (timed_on_branch(limits, start, target, duration_s, first, out)) {
-    return ScurveStatus::ok;
-  }
-  if (timed_on_branch(limits, start, target, duration_s, -first, out)) {
+  // Lower the peak velocity from that of the fastest move towards zero: the time grows without
+  // bound unless the axis brakes exactly onto the target (then no slower move of this family
+  // exists, infeasible).
+  Candidate c;
+  double cruise = 0.0;
+  const double vp = fastest_peak(limits, start, distance, c, cruise);
+  if (vp != 0.0 && timed_on_branch(limits, start, target, duration_s, vp, out)) {
     return ScurveStatus::ok;
   }
   return ScurveStatus::infeasible;
