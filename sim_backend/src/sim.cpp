@@ -1,0 +1,639 @@
+#include "kr210/sim_backend/sim.hpp"
+
+#include <ode/ode.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace kr210::sim {
+namespace {
+
+constexpr int kArm = hal::kNumJoints;
+constexpr int kMaxContactsPerPair = 4;
+constexpr double kGravity = 9.81;  // [m/s^2]
+
+void init_ode_once() {
+  static std::once_flag flag;
+  std::call_once(flag, [] { dInitODE2(0); });
+}
+
+double wrap_pi(double angle) noexcept {
+  return std::remainder(angle, 2.0 * std::numbers::pi);
+}
+
+void set_body_pose(dBodyID body, const Eigen::Vector3d& p, const Eigen::Matrix3d& r) {
+  dBodySetPosition(body, p.x(), p.y(), p.z());
+  dMatrix3 m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      m[4 * i + j] = r(i, j);
+    }
+    m[4 * i + 3] = 0.0;
+  }
+  dBodySetRotation(body, m);
+  dBodySetLinearVel(body, 0, 0, 0);
+  dBodySetAngularVel(body, 0, 0, 0);
+}
+
+Eigen::Vector3d to_eigen(const dReal* v) {
+  return {v[0], v[1], v[2]};
+}
+
+// Which surface a geom is; stored as the geom's data pointer.
+enum class Surface : std::uintptr_t {
+  shelf = 1,
+  bin,
+  ground,
+  object,
+  finger_right,
+  finger_left,
+  gripper
+};
+
+}  // namespace
+
+struct SimBackend::World {
+  dWorldID world = nullptr;
+  dSpaceID static_space = nullptr;
+  dJointGroupID contact_group = nullptr;
+  std::array<dBodyID, kArm> links{};
+  std::array<dJointID, kArm> hinges{};
+  std::array<dJointFeedback, kArm> hinge_feedback{};
+  // Centre of mass of each link body in its link frame (the body origin is the COM).
+  std::array<Eigen::Vector3d, kArm> com_in_link{};
+  std::array<dBodyID, 2> fingers{};
+  std::array<dJointID, 2> sliders{};
+  std::array<dJointFeedback, 2> slider_feedback{};
+  std::array<dGeomID, 2> finger_geoms{};
+  std::vector<dGeomID> gripper_geoms;  // everything on the arm that may touch the object
+  dBodyID object = nullptr;
+  dGeomID object_geom = nullptr;
+  bool object_present = false;
+
+  // Drive state.
+  std::array<double, kArm> q_rad{};    // unwrapped measured position
+  std::array<double, kArm> raw_rad{};  // last raw hinge angle in (-pi, pi]
+  std::array<double, kArm> torque_limit_nm{};
+  double finger_target_m = 0.0;
+  hal::GripperAction action = hal::GripperAction::open;
+  hal::GripperAction last_command = hal::GripperAction::hold;
+  double stopped_time_s = 0.0;
+  double grip_force_n = 0.0;
+  std::array<int, 2> finger_contacts{};
+  std::array<int, 2> finger_contacts_step{};
+
+  // Contact generation scratch (no allocation on the cycle).
+  std::array<dContactGeom, kMaxContactsPerPair> contact_geoms{};
+  double contact_erp = 0.4;
+  double contact_cfm = 1e-6;
+  double object_mu = 1.0;
+  double shelf_mu = 0.6;
+  double bin_mu = 0.6;
+  double finger_mu = 1.0;
+
+  // Clock.
+  std::int64_t steps = 0;
+  double step_s = 0.001;
+  std::chrono::steady_clock::time_point last_write{};
+  double carry_s = 0.0;
+
+  World() = default;
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+  ~World() {
+    if (contact_group != nullptr) {
+      dJointGroupDestroy(contact_group);
+    }
+    if (static_space != nullptr) {
+      dSpaceDestroy(static_space);  // destroys the static geoms with it
+    }
+    for (dGeomID geom : gripper_geoms) {
+      dGeomDestroy(geom);
+    }
+    if (object_geom != nullptr) {
+      dGeomDestroy(object_geom);
+    }
+    if (world != nullptr) {
+      dWorldDestroy(world);  // bodies and joints
+    }
+  }
+
+  double mu_of(Surface surface) const noexcept {
+    switch (surface) {
+      case Surface::shelf:
+        return shelf_mu;
+      case Surface::bin:
+      case Surface::ground:
+        return bin_mu;
+      case Surface::finger_right:
+      case Surface::finger_left:
+      case Surface::gripper:
+        return finger_mu;
+      case Surface::object:
+        return object_mu;
+    }
+    return 0.5;
+  }
+
+  void add_contacts(dGeomID a, dGeomID b) noexcept {
+    const int n = dCollide(a, b, kMaxContactsPerPair, contact_geoms.data(), sizeof(dContactGeom));
+    if (n <= 0) {
+      return;
+    }
+    const auto sa = static_cast<Surface>(reinterpret_cast<std::uintptr_t>(dGeomGetData(a)));
+    const auto sb = static_cast<Surface>(reinterpret_cast<std::uintptr_t>(dGeomGetData(b)));
+    for (int i = 0; i < n; ++i) {
+      dContact contact{};
+      contact.geom = contact_geoms[static_cast<std::size_t>(i)];
+      contact.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
+      contact.surface.mu = std::min(mu_of(sa), mu_of(sb));
+      contact.surface.soft_erp = contact_erp;
+      contact.surface.soft_cfm = contact_cfm;
+      const dJointID joint = dJointCreateContact(world, contact_group, &contact);
+      dJointAttach(joint, dGeomGetBody(a), dGeomGetBody(b));
+    }
+    for (const Surface s : {sa, sb}) {
+      if (s == Surface::finger_right) {
+        finger_contacts_step[0] += n;
+      } else if (s == Surface::finger_left) {
+        finger_contacts_step[1] += n;
+      }
+    }
+  }
+
+  static void near_static(void* data, dGeomID a, dGeomID b) noexcept {
+    static_cast<World*>(data)->add_contacts(a, b);
+  }
+
+  void collide() noexcept {
+    finger_contacts_step = {0, 0};
+    if (!object_present) {
+      return;
+    }
+    // Only the cylinder moves among things it can touch: itself vs the static scene, and vs the
+    // gripper. The arm never touches the scene in a checked task, so it is not tested.
+    dSpaceCollide2(object_geom, reinterpret_cast<dGeomID>(static_space), this, &near_static);
+    for (dGeomID geom : gripper_geoms) {
+      add_contacts(object_geom, geom);
+    }
+  }
+};
+
+SimBackend::SimBackend(const config::RobotConfig& robot, const config::SceneConfig& scene,
+                       SimOptions options)
+    : robot_(robot), scene_(scene), options_(std::move(options)) {
+  stats_.max_abs_torque_nm.setZero();
+  stats_.torque_limit_nm.setZero();
+}
+
+SimBackend::~SimBackend() = default;
+
+hal::Status SimBackend::configure() {
+  init_ode_once();
+  world_ = std::make_unique<World>();
+  World& w = *world_;
+  const auto& physics = scene_.physics;
+  w.step_s = physics.step_s;
+  w.contact_erp = physics.contact_erp;
+  w.contact_cfm = physics.contact_cfm;
+  w.object_mu = scene_.target.friction;
+  w.shelf_mu = scene_.shelf.friction;
+  w.bin_mu = scene_.bin.friction;
+  w.finger_mu = robot_.gripper.friction_mu;
+
+  // QuickStep shuffles constraints with ODE's global generator: seed it for repeatable runs.
+  dRandSetSeed(1);
+  w.world = dWorldCreate();
+  dWorldSetGravity(w.world, 0, 0, -kGravity);
+  dWorldSetQuickStepNumIterations(w.world, physics.solver_iterations);
+  dWorldSetContactMaxCorrectingVel(w.world, physics.max_correcting_velocity_m_s);
+  dWorldSetContactSurfaceLayer(w.world, 0.0005);
+  dWorldSetERP(w.world, 0.2);
+  dWorldSetCFM(w.world, 1e-9);
+  w.static_space = dSimpleSpaceCreate(nullptr);
+  w.contact_group = dJointGroupCreate(0);
+
+  // Static scene: ground, shelf boxes, bin floor and wall segments.
+  auto tag = [](dGeomID geom, Surface surface) {
+    dGeomSetData(geom, reinterpret_cast<void*>(static_cast<std::uintptr_t>(surface)));
+  };
+  tag(dCreatePlane(w.static_space, 0, 0, 1, 0), Surface::ground);
+  for (const auto& box : scene_.shelf.boxes()) {
+    dGeomID geom = dCreateBox(w.static_space, box.size_m.x(), box.size_m.y(), box.size_m.z());
+    dGeomSetPosition(geom, box.center_m.x(), box.center_m.y(), box.center_m.z());
+    tag(geom, Surface::shelf);
+  }
+  const auto& bin = scene_.bin;
+  {
+    const double side = 2.0 * bin.outer_radius_m;
+    dGeomID floor = dCreateBox(w.static_space, side, side, bin.floor_thickness_m);
+    dGeomSetPosition(floor, bin.center_xy_m.x(), bin.center_xy_m.y(),
+                     bin.bottom_z_m + 0.5 * bin.floor_thickness_m);
+    tag(floor, Surface::bin);
+    const double thickness = bin.outer_radius_m - bin.inner_radius_m;
+    const double mid_radius = 0.5 * (bin.inner_radius_m + bin.outer_radius_m);
+    const double half_angle = std::numbers::pi / bin.wall_segments;
+    // Segments long enough to close the polygon at the outer radius.
+    const double length = 2.0 * bin.outer_radius_m * std::tan(half_angle);
+    for (int i = 0; i < bin.wall_segments; ++i) {
+      const double angle = 2.0 * half_angle * i;
+      dGeomID wall = dCreateBox(w.static_space, thickness, length, bin.height_m);
+      dGeomSetPosition(wall, bin.center_xy_m.x() + mid_radius * std::cos(angle),
+                       bin.center_xy_m.y() + mid_radius * std::sin(angle),
+                       bin.bottom_z_m + 0.5 * bin.height_m);
+      dMatrix3 r;
+      dRFromAxisAndAngle(r, 0, 0, 1, angle);
+      dGeomSetRotation(wall, r);
+      tag(wall, Surface::bin);
+    }
+  }
+
+  // Arm bodies at q = 0: every URDF origin has rpy = 0, so each link frame is a translation.
+  const auto& joints = robot_.urdf_joints;
+  const auto& links = robot_.links;
+  std::array<Eigen::Vector3d, kArm> frame_origin{};
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (int i = 0; i < kArm; ++i) {
+    p += joints[static_cast<std::size_t>(i)].origin_m;
+    frame_origin[static_cast<std::size_t>(i)] = p;
+  }
+  const Eigen::Vector3d gripper_in_l6 = joints[6].origin_m;
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    const auto& link = links[idx + 1];
+    if (!(link.mass_kg > 0.0)) {
+      return hal::Status::failure("sim: link '" + link.name + "' has no mass in the robot config");
+    }
+    // Inertias are about each part's own centre of mass: set them there, then move the part.
+    dMass mass;
+    dMassSetParameters(&mass, link.mass_kg, 0, 0, 0, link.inertia_diag_kg_m2.x(),
+                       link.inertia_diag_kg_m2.y(), link.inertia_diag_kg_m2.z(), 0, 0, 0);
+    dMassTranslate(&mass, link.com_m.x(), link.com_m.y(), link.com_m.z());
+    if (i == kArm - 1) {  // link_6 carries gripper_link (fixed joint)
+      const auto& g = links[7];
+      dMass gm;
+      dMassSetParameters(&gm, std::max(g.mass_kg, 1e-3), 0, 0, 0,
+                         std::max(g.inertia_diag_kg_m2.x(), 1e-6),
+                         std::max(g.inertia_diag_kg_m2.y(), 1e-6),
+                         std::max(g.inertia_diag_kg_m2.z(), 1e-6), 0, 0, 0);
+      const Eigen::Vector3d at = gripper_in_l6 + g.com_m;
+      dMassTranslate(&gm, at.x(), at.y(), at.z());
+      dMassAdd(&mass, &gm);
+    }
+    const Eigen::Vector3d com(mass.c[0], mass.c[1], mass.c[2]);
+    dMassTranslate(&mass, -com.x(), -com.y(), -com.z());
+    w.com_in_link[idx] = com;
+    dBodyID body = dBodyCreate(w.world);
+    dBodySetMass(body, &mass);
+    set_body_pose(body, frame_origin[idx] + com, Eigen::Matrix3d::Identity());
+    dBodySetAutoDisableFlag(body, 0);
+    w.links[idx] = body;
+  }
+  const auto& limits = robot_.model.limits;
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    dJointID hinge = dJointCreateHinge(w.world, nullptr);
+    dJointAttach(hinge, w.links[idx], i == 0 ? nullptr : w.links[idx - 1]);
+    const Eigen::Vector3d& anchor = frame_origin[idx];
+    dJointSetHingeAnchor(hinge, anchor.x(), anchor.y(), anchor.z());
+    const Eigen::Vector3d axis = joints[idx].axis.normalized();
+    dJointSetHingeAxis(hinge, axis.x(), axis.y(), axis.z());
+    // ODE stops only work inside (-pi, pi); wider ranges are enforced by the drive's set-point
+    // clamp (a drive's software limit).
+    const double lo = limits.lower_rad[i];
+    const double hi = limits.upper_rad[i];
+    if (lo > -std::numbers::pi && hi < std::numbers::pi) {
+      dJointSetHingeParam(hinge, dParamLoStop, lo);
+      dJointSetHingeParam(hinge, dParamHiStop, hi);
+    }
+    w.torque_limit_nm[idx] = joints[idx].effort_limit * physics.effort_scale;
+    stats_.torque_limit_nm[i] = w.torque_limit_nm[idx];
+    dJointSetHingeParam(hinge, dParamFMax, w.torque_limit_nm[idx]);
+    dJointSetHingeParam(hinge, dParamVel, 0.0);
+    dJointSetFeedback(hinge, &w.hinge_feedback[idx]);
+    w.hinges[idx] = hinge;
+  }
+
+  // Gripper geometry on link_6: the gripper_link box, then the two fingers on sliders.
+  const auto& gripper = robot_.gripper;
+  const Eigen::Vector3d gripper_origin = frame_origin[kArm - 1] + gripper_in_l6;
+  const Eigen::Vector3d l6_com = w.com_in_link[kArm - 1];
+  {
+    dGeomID base =
+        dCreateBox(nullptr, gripper.base_box_m.x(), gripper.base_box_m.y(), gripper.base_box_m.z());
+    dGeomSetBody(base, w.links[kArm - 1]);
+    const Eigen::Vector3d offset = gripper_in_l6 - l6_com;
+    dGeomSetOffsetPosition(base, offset.x(), offset.y(), offset.z());
+    tag(base, Surface::gripper);
+    w.gripper_geoms.push_back(base);
+  }
+  for (int f = 0; f < 2; ++f) {
+    const Eigen::Vector3d origin =
+        gripper_origin + (f == 0 ? gripper.right_finger_origin_m : gripper.left_finger_origin_m);
+    // Positive finger q closes: the right finger (negative y) moves +y, the left one -y.
+    const Eigen::Vector3d close_axis = (f == 0 ? 1.0 : -1.0) * Eigen::Vector3d::UnitY();
+    dBodyID body = dBodyCreate(w.world);
+    dMass mass;
+    dMassSetBoxTotal(&mass, gripper.finger_mass_kg, gripper.finger_box_m.x(),
+                     gripper.finger_box_m.y(), gripper.finger_box_m.z());
+    dBodySetMass(body, &mass);
+    set_body_pose(body, origin, Eigen::Matrix3d::Identity());
+    dBodySetAutoDisableFlag(body, 0);
+    dGeomID geom = dCreateBox(nullptr, gripper.finger_box_m.x(), gripper.finger_box_m.y(),
+                              gripper.finger_box_m.z());
+    dGeomSetBody(geom, body);
+    tag(geom, f == 0 ? Surface::finger_right : Surface::finger_left);
+    w.gripper_geoms.push_back(geom);
+    w.finger_geoms[static_cast<std::size_t>(f)] = geom;
+    dJointID slider = dJointCreateSlider(w.world, nullptr);
+    dJointAttach(slider, body, w.links[kArm - 1]);
+    dJointSetSliderAxis(slider, close_axis.x(), close_axis.y(), close_axis.z());
+    dJointSetSliderParam(slider, dParamLoStop, gripper.finger_lower_m);
+    dJointSetSliderParam(slider, dParamHiStop, gripper.finger_upper_m);
+    dJointSetSliderParam(slider, dParamFMax, 0.0);
+    dJointSetFeedback(slider, &w.slider_feedback[static_cast<std::size_t>(f)]);
+    w.fingers[static_cast<std::size_t>(f)] = body;
+    w.sliders[static_cast<std::size_t>(f)] = slider;
+  }
+
+  // Now pose everything at the home joints with the gripper open: the joints measure angles and
+  // slider positions relative to the q = 0 poses they were created in.
+  const auto& home = scene_.task.home_joints_rad;
+  const double finger_q = gripper.open_command_m;
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  p.setZero();
+  Eigen::Matrix3d r6 = r;
+  Eigen::Vector3d p6 = p;
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    p += r * joints[idx].origin_m;
+    r = r * Eigen::AngleAxisd(home[i], joints[idx].axis.normalized()).toRotationMatrix();
+    set_body_pose(w.links[idx], p + r * w.com_in_link[idx], r);
+    w.q_rad[idx] = home[i];
+    w.raw_rad[idx] = wrap_pi(home[i]);
+    r6 = r;
+    p6 = p;
+  }
+  for (int f = 0; f < 2; ++f) {
+    const Eigen::Vector3d origin =
+        gripper_in_l6 + (f == 0 ? gripper.right_finger_origin_m : gripper.left_finger_origin_m);
+    const Eigen::Vector3d close_axis = (f == 0 ? 1.0 : -1.0) * Eigen::Vector3d::UnitY();
+    set_body_pose(w.fingers[static_cast<std::size_t>(f)],
+                  p6 + r6 * (origin + finger_q * close_axis), r6);
+  }
+  w.finger_target_m = finger_q;
+  w.action = hal::GripperAction::open;
+
+  // The cylinder, standing (axis along z).
+  if (options_.object_position_m) {
+    const auto& t = scene_.target;
+    w.object = dBodyCreate(w.world);
+    dMass mass;
+    dMassSetCylinderTotal(&mass, t.mass_kg, 3, t.radius_m, t.length_m);
+    dBodySetMass(w.object, &mass);
+    set_body_pose(w.object, *options_.object_position_m, Eigen::Matrix3d::Identity());
+    dBodySetAutoDisableFlag(w.object, 0);
+    w.object_geom = dCreateCylinder(nullptr, t.radius_m, t.length_m);
+    dGeomSetBody(w.object_geom, w.object);
+    tag(w.object_geom, Surface::object);
+    w.object_present = true;
+  }
+
+  update_state();
+  command_.position_rad = state_.position_rad;
+  command_.velocity_ff_rad_s.setZero();
+  gripper_command_.action = hal::GripperAction::hold;
+  return hal::Status::success();
+}
+
+hal::Status SimBackend::activate() {
+  if (!world_) {
+    return hal::Status::failure("sim: activate before configure");
+  }
+  update_state();
+  command_.position_rad = state_.position_rad;
+  command_.velocity_ff_rad_s.setZero();
+  world_->last_write = std::chrono::steady_clock::now();
+  world_->carry_s = 0.0;
+  return hal::Status::success();
+}
+
+hal::Status SimBackend::deactivate() {
+  return hal::Status::success();
+}
+
+hal::Status SimBackend::shutdown() {
+  world_.reset();
+  return hal::Status::success();
+}
+
+void SimBackend::update_state() noexcept {
+  World& w = *world_;
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    state_.position_rad[i] = w.q_rad[idx];
+    state_.velocity_rad_s[i] = dJointGetHingeAngleRate(w.hinges[idx]);
+    const dJointFeedback& fb = w.hinge_feedback[idx];
+    dVector3 axis;
+    dJointGetHingeAxis(w.hinges[idx], axis);
+    state_.effort_nm[i] = fb.t1[0] * axis[0] + fb.t1[1] * axis[1] + fb.t1[2] * axis[2];
+    state_.drive[idx] = hal::DriveStatus::enabled;
+  }
+  state_.effort_valid = true;
+  const auto& gripper = robot_.gripper;
+  const double q =
+      0.5 * (dJointGetSliderPosition(w.sliders[0]) + dJointGetSliderPosition(w.sliders[1]));
+  gripper_state_.opening_m = gripper.gap_at_zero_m - 2.0 * q;
+  gripper_state_.force_n = w.grip_force_n;
+  const bool done = w.stopped_time_s >= scene_.physics.gripper_stop_time_s;
+  gripper_state_.done = done;
+  const double limit = std::min(
+      {gripper_command_.max_force_n, gripper.finger_effort_n, options_.gripper_force_limit_n});
+  gripper_state_.holding = done && w.action == hal::GripperAction::close && limit > 0.0 &&
+                           q < w.finger_target_m - 0.002 && w.grip_force_n >= 0.5 * limit;
+  w.finger_contacts = w.finger_contacts_step;
+}
+
+void SimBackend::step_once() noexcept {
+  World& w = *world_;
+  const auto& limits = robot_.model.limits;
+  const double gain = scene_.physics.position_gain_1_s;
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    const double target =
+        std::clamp(command_.position_rad[i], limits.lower_rad[i], limits.upper_rad[i]);
+    double velocity = command_.velocity_ff_rad_s[i] + gain * (target - w.q_rad[idx]);
+    // A drive never runs faster than its rated speed (with a little headroom to catch up).
+    const double vmax = 1.2 * limits.velocity_rad_s[i];
+    if (vmax > 0.0) {
+      velocity = std::clamp(velocity, -vmax, vmax);
+    }
+    dJointSetHingeParam(w.hinges[idx], dParamVel, velocity);
+  }
+
+  // Gripper: the action selects the finger target; "hold" keeps the previous one.
+  const auto& gripper = robot_.gripper;
+  // A new open/close (a change of the commanded action) restarts the motion and clears done;
+  // the same action sent again every cycle does not.
+  const auto action = gripper_command_.action;
+  if (action != hal::GripperAction::hold && action != w.last_command) {
+    w.action = action;
+    w.finger_target_m =
+        action == hal::GripperAction::close ? gripper.close_command_m : gripper.open_command_m;
+    w.stopped_time_s = 0.0;
+  }
+  w.last_command = action;
+  const double force_limit =
+      std::max(0.0, std::min({gripper_command_.max_force_n, gripper.finger_effort_n,
+                              options_.gripper_force_limit_n}));
+  bool stopped = true;
+  double force = 0.0;
+  for (int f = 0; f < 2; ++f) {
+    const auto idx = static_cast<std::size_t>(f);
+    const double q = dJointGetSliderPosition(w.sliders[idx]);
+    // Proportional slow-down in the last few millimetres, full finger speed before.
+    const double v = std::clamp(20.0 * (w.finger_target_m - q), -gripper.finger_velocity_m_s,
+                                gripper.finger_velocity_m_s);
+    dJointSetSliderParam(w.sliders[idx], dParamVel, v);
+    dJointSetSliderParam(w.sliders[idx], dParamFMax, force_limit);
+    if (std::abs(dJointGetSliderPositionRate(w.sliders[idx])) >
+        scene_.physics.gripper_stop_velocity_m_s) {
+      stopped = false;
+    }
+    const dJointFeedback& fb = w.slider_feedback[idx];
+    dVector3 axis;
+    dJointGetSliderAxis(w.sliders[idx], axis);
+    force += std::abs(fb.f1[0] * axis[0] + fb.f1[1] * axis[1] + fb.f1[2] * axis[2]);
+  }
+  w.grip_force_n = 0.5 * force;
+  w.stopped_time_s = stopped ? w.stopped_time_s + w.step_s : 0.0;
+
+  w.collide();
+  dWorldQuickStep(w.world, w.step_s);
+  dJointGroupEmpty(w.contact_group);
+  ++w.steps;
+  ++stats_.steps;
+
+  bool saturated = false;
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    const double raw = dJointGetHingeAngle(w.hinges[idx]);
+    w.q_rad[idx] += wrap_pi(raw - w.raw_rad[idx]);
+    w.raw_rad[idx] = raw;
+    const dJointFeedback& fb = w.hinge_feedback[idx];
+    dVector3 axis;
+    dJointGetHingeAxis(w.hinges[idx], axis);
+    const double torque = std::abs(fb.t1[0] * axis[0] + fb.t1[1] * axis[1] + fb.t1[2] * axis[2]);
+    stats_.max_abs_torque_nm[i] = std::max(stats_.max_abs_torque_nm[i], torque);
+    if (torque >= 0.999 * w.torque_limit_nm[idx]) {
+      saturated = true;
+    }
+  }
+  if (saturated) {
+    ++stats_.saturated_steps;
+  }
+}
+
+void SimBackend::step(int steps) noexcept {
+  if (!world_) {
+    return;
+  }
+  for (int i = 0; i < steps; ++i) {
+    step_once();
+  }
+  update_state();
+}
+
+hal::ReturnType SimBackend::read(hal::Duration time, hal::Duration /*period*/) noexcept {
+  if (!world_) {
+    set_error("sim: read before configure");
+    return hal::ReturnType::error;
+  }
+  update_state();
+  state_.stamp = time;
+  return hal::ReturnType::ok;
+}
+
+hal::ReturnType SimBackend::write(hal::Duration /*time*/, hal::Duration period) noexcept {
+  if (!world_) {
+    set_error("sim: write before configure");
+    return hal::ReturnType::error;
+  }
+  for (int i = 0; i < kArm; ++i) {
+    if (!std::isfinite(command_.position_rad[i]) || !std::isfinite(command_.velocity_ff_rad_s[i])) {
+      set_error("sim: joint_%d command is not finite", i + 1);
+      return hal::ReturnType::error;
+    }
+  }
+  World& w = *world_;
+  int steps = 0;
+  if (options_.clock == ClockMode::stepped) {
+    const double period_s = std::chrono::duration<double>(period).count();
+    steps = std::max(1, static_cast<int>(std::lround(period_s / w.step_s)));
+  } else {
+    const auto now = std::chrono::steady_clock::now();
+    const double elapsed = std::chrono::duration<double>(now - w.last_write).count() + w.carry_s;
+    w.last_write = now;
+    steps = static_cast<int>(elapsed / w.step_s);
+    w.carry_s = elapsed - steps * w.step_s;
+    if (steps > scene_.physics.realtime_max_steps) {
+      // Fell behind (a long stall): the world slows down rather than running a burst.
+      steps = scene_.physics.realtime_max_steps;
+      w.carry_s = 0.0;
+    }
+  }
+  for (int i = 0; i < steps; ++i) {
+    step_once();
+  }
+  return hal::ReturnType::ok;
+}
+
+bool SimBackend::object_pose(Eigen::Isometry3d& pose) const noexcept {
+  if (!world_ || !world_->object_present) {
+    return false;
+  }
+  const dReal* p = dBodyGetPosition(world_->object);
+  const dReal* q = dBodyGetQuaternion(world_->object);  // w, x, y, z
+  pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  pose.translation() = to_eigen(p);
+  return true;
+}
+
+Eigen::Vector3d SimBackend::object_velocity() const noexcept {
+  if (!world_ || !world_->object_present) {
+    return Eigen::Vector3d::Zero();
+  }
+  return to_eigen(dBodyGetLinearVel(world_->object));
+}
+
+std::array<int, 2> SimBackend::finger_contacts() const noexcept {
+  return world_ ? world_->finger_contacts_step : std::array<int, 2>{0, 0};
+}
+
+void SimBackend::remove_object() noexcept {
+  if (!world_ || !world_->object_present) {
+    return;
+  }
+  dGeomDisable(world_->object_geom);
+  dBodyDisable(world_->object);
+  world_->object_present = false;
+}
+
+void SimBackend::set_gripper_force_limit(double force_n) noexcept {
+  options_.gripper_force_limit_n = std::max(0.0, force_n);
+}
+
+double SimBackend::sim_time_s() const noexcept {
+  return world_ ? static_cast<double>(world_->steps) * world_->step_s : 0.0;
+}
+
+}  // namespace kr210::sim
