@@ -31,15 +31,18 @@ struct IkSolution {
   bool singular = false;
 };
 
-/// Up to 8 geometric branches times the +-2pi copies of q4 and q6 that fall within limits.
-inline constexpr int kMaxIkSolutions = 32;
+/// Up to 8 geometric branches times the +-2pi copies of q4 and q6 that fall within limits, times
+/// the +-2pi copy of q1: the KR210's joint 1 spans +-185 deg, so within 5 deg of +-180 deg both
+/// q1 and q1 -+ 2pi are in limits (8 x 2 x 2 x 2 = 64; seen: 48). Without that copy a robot at
+/// q1 = 182 deg would be sent the long way round to -178 deg.
+inline constexpr int kMaxIkSolutions = 64;
 
 struct IkResult {
   IkStatus status = IkStatus::invalid_input;
   int count = 0;  ///< valid entries in solutions
   std::array<IkSolution, kMaxIkSolutions> solutions{};
-  /// More in-limit +-2pi copies existed than fit in `solutions` (not seen for the KR210 limits;
-  /// the copies dropped are the last ones of the enumeration).
+  /// More candidates existed than fit in `solutions` (impossible while every joint range spans
+  /// less than 4 pi; the candidates dropped are the last ones of the enumeration).
   bool truncated = false;
 };
 
