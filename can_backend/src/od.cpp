@@ -1,0 +1,233 @@
+// A tiny object dictionary with CiA 301 SDO access checks.
+#include "kr210/can_backend/od.hpp"
+
+#include "kr210/can_backend/cia402.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace kr210::can_backend::od {
+namespace {
+
+[[nodiscard]] bool key_less(const Entry& e, std::uint16_t index, std::uint8_t sub) noexcept {
+  return e.index < index || (e.index == index && e.sub < sub);
+}
+
+[[nodiscard]] std::int64_t interpret(const Entry& e, std::uint32_t raw) noexcept {
+  if (e.is_signed) {
+    return canopen::sign_extend(raw, 8u * e.size);
+  }
+  return static_cast<std::int64_t>(raw);
+}
+
+[[nodiscard]] std::uint32_t size_mask(std::uint8_t size) noexcept {
+  return size >= 4 ? 0xFFFFFFFFu : (1u << (8 * size)) - 1u;
+}
+
+std::string hex(std::uint16_t index, std::uint8_t sub) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%04X:%02X", index, sub);
+  return buf;
+}
+
+}  // namespace
+
+void ObjectDictionary::add(const Entry& entry) {
+  if (entry.size != 1 && entry.size != 2 && entry.size != 4) {
+    throw std::invalid_argument("object " + hex(entry.index, entry.sub) +
+                                ": size must be 1, 2 or 4");
+  }
+  if (entry.min > entry.max || interpret(entry, entry.value) < entry.min ||
+      interpret(entry, entry.value) > entry.max) {
+    throw std::invalid_argument("object " + hex(entry.index, entry.sub) +
+                                ": default outside its range");
+  }
+  if (count_ >= kCapacity) {
+    throw std::invalid_argument("object dictionary full");
+  }
+  auto* begin = entries_.data();
+  auto* end = begin + count_;
+  auto* pos = std::lower_bound(begin, end, entry, [](const Entry& a, const Entry& b) {
+    return key_less(a, b.index, b.sub);
+  });
+  if (pos != end && pos->index == entry.index && pos->sub == entry.sub) {
+    throw std::invalid_argument("object " + hex(entry.index, entry.sub) + " added twice");
+  }
+  std::move_backward(pos, end, end + 1);
+  *pos = entry;
+  ++count_;
+}
+
+const Entry* ObjectDictionary::find(std::uint16_t index, std::uint8_t sub) const noexcept {
+  const auto* begin = entries_.data();
+  const auto* end = begin + count_;
+  const auto* pos = std::lower_bound(
+      begin, end, 0, [index, sub](const Entry& e, int) { return key_less(e, index, sub); });
+  if (pos != end && pos->index == index && pos->sub == sub) {
+    return pos;
+  }
+  return nullptr;
+}
+
+Entry* ObjectDictionary::find_mut(std::uint16_t index, std::uint8_t sub) noexcept {
+  return const_cast<Entry*>(static_cast<const ObjectDictionary*>(this)->find(index, sub));
+}
+
+bool ObjectDictionary::has_index(std::uint16_t index) const noexcept {
+  const auto* begin = entries_.data();
+  const auto* end = begin + count_;
+  const auto* pos =
+      std::lower_bound(begin, end, 0, [index](const Entry& e, int) { return e.index < index; });
+  return pos != end && pos->index == index;
+}
+
+SdoAbort ObjectDictionary::sdo_read(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                                    std::uint8_t& size) const noexcept {
+  const Entry* e = find(index, sub);
+  if (e == nullptr) {
+    return has_index(index) ? SdoAbort::no_subindex : SdoAbort::no_object;
+  }
+  if (e->access == Access::wo) {
+    return SdoAbort::write_only;
+  }
+  value = e->value;
+  size = e->size;
+  return SdoAbort::none;
+}
+
+SdoAbort ObjectDictionary::sdo_write(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                                     std::uint8_t size) noexcept {
+  Entry* e = find_mut(index, sub);
+  if (e == nullptr) {
+    return has_index(index) ? SdoAbort::no_subindex : SdoAbort::no_object;
+  }
+  if (e->access == Access::ro || e->access == Access::const_) {
+    return SdoAbort::read_only;
+  }
+  if (size != e->size) {
+    return SdoAbort::length_mismatch;
+  }
+  const std::uint32_t raw = value & size_mask(size);
+  const std::int64_t v = interpret(*e, raw);
+  if (v < e->min || v > e->max) {
+    return SdoAbort::value_range;
+  }
+  e->value = raw;
+  return SdoAbort::none;
+}
+
+bool ObjectDictionary::set(std::uint16_t index, std::uint8_t sub, std::uint32_t value) noexcept {
+  Entry* e = find_mut(index, sub);
+  if (e == nullptr) {
+    return false;
+  }
+  const std::uint32_t raw = value & size_mask(e->size);
+  const std::int64_t v = interpret(*e, raw);
+  if (v < e->min || v > e->max) {
+    return false;
+  }
+  e->value = raw;
+  return true;
+}
+
+std::uint32_t ObjectDictionary::get(std::uint16_t index, std::uint8_t sub,
+                                    std::uint32_t fallback) const noexcept {
+  const Entry* e = find(index, sub);
+  return e != nullptr ? e->value : fallback;
+}
+
+ObjectDictionary make_drive_dictionary(const DriveObjects& o) {
+  constexpr std::int64_t kU8 = 0xFF;
+  constexpr std::int64_t kU16 = 0xFFFF;
+  constexpr std::int64_t kU32 = 0xFFFFFFFF;
+  constexpr std::int64_t kI32Min = std::numeric_limits<std::int32_t>::min();
+  constexpr std::int64_t kI32Max = std::numeric_limits<std::int32_t>::max();
+  ObjectDictionary od;
+  auto u = [&od](std::uint16_t index, std::uint8_t sub, std::uint8_t size, Access access,
+                 std::int64_t max, std::uint32_t value, bool mappable = false) {
+    od.add(Entry{index, sub, size, access, false, mappable, 0, max, value});
+  };
+  auto s = [&od](std::uint16_t index, std::uint8_t sub, std::uint8_t size, Access access,
+                 std::int64_t min, std::int64_t max, std::uint32_t value, bool mappable) {
+    od.add(Entry{index, sub, size, access, true, mappable, min, max, value});
+  };
+  u(0x1000, 0, 4, Access::const_, kU32, o.device_type);
+  u(0x1001, 0, 1, Access::ro, kU8, 0, true);
+  u(0x1017, 0, 2, Access::rw, kU16, o.heartbeat_ms);
+  for (std::uint16_t n = 0; n < 4; ++n) {
+    const auto pdo = static_cast<int>(n + 1);
+    // Communication: sub 1 COB-ID (bit 31 = not valid), sub 2 transmission type.
+    u(static_cast<std::uint16_t>(0x1400 + n), 0, 1, Access::const_, kU8, 2);
+    u(static_cast<std::uint16_t>(0x1400 + n), 1, 4, Access::rw, kU32,
+      0x80000000u | canopen::cob_rpdo(pdo, o.node));
+    u(static_cast<std::uint16_t>(0x1400 + n), 2, 1, Access::rw, kU8, 1);
+    u(static_cast<std::uint16_t>(0x1800 + n), 0, 1, Access::const_, kU8, 2);
+    u(static_cast<std::uint16_t>(0x1800 + n), 1, 4, Access::rw, kU32,
+      0x80000000u | canopen::cob_tpdo(pdo, o.node));
+    u(static_cast<std::uint16_t>(0x1800 + n), 2, 1, Access::rw, kU8, 1);
+    // Mapping: sub 0 count 0..8, subs 1..8 index << 16 | sub << 8 | bits.
+    for (const std::uint16_t base : {std::uint16_t{0x1600}, std::uint16_t{0x1A00}}) {
+      const auto index = static_cast<std::uint16_t>(base + n);
+      u(index, 0, 1, Access::rw, 8, 0);
+      for (std::uint8_t sub = 1; sub <= 8; ++sub) {
+        u(index, sub, 4, Access::rw, kU32, 0);
+      }
+    }
+  }
+  u(cia402::kObjErrorCode, 0, 2, Access::ro, kU16, 0, true);
+  u(cia402::kObjControlword, 0, 2, Access::rw, kU16, 0, true);
+  u(cia402::kObjStatusword, 0, 2, Access::ro, kU16, 0, true);
+  s(cia402::kObjModesOfOperation, 0, 1, Access::rw, -128, 127, static_cast<std::uint8_t>(o.mode),
+    true);
+  s(cia402::kObjModesDisplay, 0, 1, Access::ro, -128, 127, static_cast<std::uint8_t>(o.mode), true);
+  s(cia402::kObjPositionActual, 0, 4, Access::ro, kI32Min, kI32Max, 0, true);
+  s(cia402::kObjVelocityActual, 0, 4, Access::ro, kI32Min, kI32Max, 0, true);
+  s(cia402::kObjTargetPosition, 0, 4, Access::rw, kI32Min, kI32Max, 0, true);
+  u(cia402::kObjInterpolationPeriod, 0, 1, Access::const_, kU8, 2);
+  u(cia402::kObjInterpolationPeriod, 1, 1, Access::rw, kU8, o.interpolation_period_ms);
+  s(cia402::kObjInterpolationPeriod, 2, 1, Access::rw, -128, 63, static_cast<std::uint8_t>(-3),
+    false);
+  u(cia402::kObjSupportedModes, 0, 4, Access::const_, kU32, o.supported_modes);
+  return od;
+}
+
+SdoAbort check_mapping(const ObjectDictionary& od, std::uint16_t map_index, std::uint8_t count,
+                       bool transmit, std::size_t max_bits) noexcept {
+  if (count > 8) {
+    return SdoAbort::value_range;
+  }
+  std::size_t bits = 0;
+  for (std::uint8_t sub = 1; sub <= count; ++sub) {
+    const std::uint32_t m = od.get(map_index, sub);
+    const auto index = static_cast<std::uint16_t>(m >> 16);
+    const auto object_sub = static_cast<std::uint8_t>(m >> 8);
+    const auto length = static_cast<std::uint8_t>(m);
+    const Entry* e = od.find(index, object_sub);
+    if (e == nullptr || !e->pdo_mappable || length != 8u * e->size) {
+      return SdoAbort::cannot_map;
+    }
+    const bool readable = e->access != Access::wo;
+    const bool writable = e->access == Access::rw || e->access == Access::wo;
+    if (transmit ? !readable : !writable) {
+      return SdoAbort::cannot_map;
+    }
+    bits += length;
+  }
+  return bits <= max_bits ? SdoAbort::none : SdoAbort::pdo_too_long;
+}
+
+canopen::PdoMapping read_mapping(const ObjectDictionary& od, std::uint16_t map_index) noexcept {
+  canopen::PdoMapping mapping;
+  const auto count = static_cast<std::uint8_t>(od.get(map_index, 0));
+  for (std::uint8_t sub = 1; sub <= count && sub <= 8; ++sub) {
+    const std::uint32_t m = od.get(map_index, sub);
+    (void)mapping.add(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>(m >> 8),
+                      static_cast<std::uint8_t>(m));
+  }
+  return mapping;
+}
+
+}  // namespace kr210::can_backend::od
