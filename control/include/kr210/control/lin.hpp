@@ -18,8 +18,9 @@ struct LinLimits {
   double angular_velocity_rad_s = 2.0;  ///< orientation rate along the slerp
   double angular_acceleration_rad_s2 = 5.0;
   double angular_jerk_rad_s3 = 25.0;
-  /// Samples with manipulability below this are refused as singular.
-  double min_manipulability = 1e-3;
+  /// Samples with manipulability below this are refused as singular (KR210: 0.02 is |q5| of
+  /// about 0.3 degrees at the wrist singularity; 2.9 at q5 = 0.8 rad).
+  double min_manipulability = 0.02;
   /// A joint step between samples above this [rad] is an IK branch change: refused.
   double max_joint_step_rad = 0.1;
   /// Lowest speed fraction the automatic speed reduction may go to before refusing.

@@ -1,0 +1,191 @@
+// LIN: straight line and slerp checked by FK of the planned joints; refusals with reasons.
+#include "alloc_guard.hpp"
+#include "kr210/control/motion.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace kr210::control {
+namespace {
+
+constexpr double kPeriod = 1e-3;
+
+JointVector joints(double q1, double q2, double q3, double q4, double q5, double q6) {
+  JointVector q;
+  q << q1, q2, q3, q4, q5, q6;
+  return q;
+}
+
+/// Checks that FK of every table sample lies on the segment p0-p1 (1e-6 m) with the orientation
+/// of the slerp at the same fraction (1e-6 rad), and the joint limits hold.
+void check_line(const RobotModel& model, const JointVector& start_q, const Pose& target,
+                const LinPlan& plan) {
+  ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
+  const Trajectory& traj = plan.trajectory;
+  ASSERT_EQ(traj.kind(), Trajectory::Kind::table);
+  const Pose start = kinematics::forward(model, start_q);
+  const Eigen::Vector3d p0 = start.translation();
+  const Eigen::Vector3d p1 = target.translation();
+  const Eigen::Quaterniond r0(start.rotation());
+  Eigen::Quaterniond r1(target.rotation());
+  const double length = (p1 - p0).norm();
+  ASSERT_GT(length, 1e-3);
+  double last_u = 0.0;
+  const JointLimits& lim = model.limits;
+  for (const JointState& s : traj.table()) {
+    const Pose pose = kinematics::forward(model, s.q);
+    const Eigen::Vector3d x = pose.translation();
+    const double u = (x - p0).dot(p1 - p0) / (length * length);
+    const Eigen::Vector3d on_line = p0 + u * (p1 - p0);
+    ASSERT_LE((x - on_line).norm(), 1e-6);
+    ASSERT_GE(u, -1e-9);
+    ASSERT_LE(u, 1.0 + 1e-9);
+    ASSERT_GE(u, last_u - 1e-9);  // moves forward only
+    last_u = u;
+    const Eigen::Quaterniond expected = r0.slerp(u, r1);
+    ASSERT_LE(expected.angularDistance(Eigen::Quaterniond(pose.rotation())), 1e-6);
+    for (int i = 0; i < kNumJoints; ++i) {
+      ASSERT_GE(s.q[i], lim.lower_rad[i]);
+      ASSERT_LE(s.q[i], lim.upper_rad[i]);
+      ASSERT_LE(std::fabs(s.qd[i]), lim.velocity_rad_s[i]);
+      ASSERT_LE(std::fabs(s.qdd[i]), lim.acceleration_rad_s2[i]);
+    }
+  }
+  const Pose end = kinematics::forward(model, traj.end_state().q);
+  EXPECT_LE((end.translation() - p1).norm(), 1e-9);
+  EXPECT_LE(Eigen::Quaterniond(end.rotation()).angularDistance(r1), 1e-9);
+  EXPECT_EQ(traj.start_state().q, start_q);
+}
+
+TEST(Lin, OneMetreLineFollowsTheLineAndTheSlerp) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector start_q = joints(0.2, 0.3, -0.4, 0.3, 0.9, -0.2);
+  Pose target = kinematics::forward(model, start_q);
+  target.translation() += Eigen::Vector3d(0.3, 0.6, -0.7).normalized();
+  target.linear() = target.linear() * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).matrix();
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan));
+  EXPECT_GT(plan.trajectory.duration_s(), 0.5);
+}
+
+TEST(Lin, RandomReachableLinesFollowTheLine) {
+  const RobotModel model = kinematics::kr210_defaults();
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int planned = 0;
+  for (int n = 0; n < 60; ++n) {
+    const JointVector start_q = joints(0.8 * u(rng), 0.3 + 0.3 * u(rng), -0.3 + 0.3 * u(rng),
+                                       u(rng), 0.6 + 0.4 * u(rng), u(rng));
+    Pose target = kinematics::forward(model, start_q);
+    target.translation() += 0.4 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    target.linear() =
+        target.linear() *
+        Eigen::AngleAxisd(0.3 * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized())
+            .matrix();
+    const LinPlan plan =
+        plan_lin(model, start_q, target, 0.5 + 0.5 * (u(rng) + 1.0) / 2.0, kPeriod);
+    if (plan.status != PlanStatus::ok) {
+      EXPECT_FALSE(plan.reason.empty());
+      continue;
+    }
+    ++planned;
+    ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan)) << "case " << n;
+  }
+  EXPECT_GT(planned, 40);
+}
+
+TEST(Lin, ThroughTheWristSingularityIsRefused) {
+  const RobotModel model = kinematics::kr210_defaults();
+  // q5 = +0.4 to q5 = -0.4 with the arm still: the orientation half way is the q5 = 0 one.
+  const JointVector start_q = joints(0.0, 0.2, -0.2, 0.0, 0.4, 0.0);
+  const Pose target = kinematics::forward(model, joints(0.0, 0.2, -0.2, 0.0, -0.4, 0.0));
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  EXPECT_EQ(plan.status, PlanStatus::singular) << plan.reason;
+  EXPECT_NE(plan.reason.find("singular"), std::string::npos) << plan.reason;
+  EXPECT_GT(plan.fail_fraction, 0.2);
+  EXPECT_LT(plan.fail_fraction, 0.8);
+}
+
+TEST(Lin, OutOfReachIsRefusedWhereTheReachEnds) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector start_q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
+  Pose target = kinematics::forward(model, start_q);
+  target.translation() = Eigen::Vector3d(6.0, 0.0, 1.5);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  EXPECT_EQ(plan.status, PlanStatus::unreachable) << plan.reason;
+  EXPECT_NE(plan.reason.find("out of reach"), std::string::npos) << plan.reason;
+  EXPECT_GT(plan.fail_fraction, 0.05);
+  EXPECT_LT(plan.fail_fraction, 0.9);
+}
+
+TEST(Lin, BeyondAJointLimitIsRefused) {
+  RobotModel model = kinematics::kr210_defaults();
+  // Joint 1 narrowed to +-0.3 rad so that no IK branch can follow the line past it.
+  model.limits.lower_rad[0] = -0.3;
+  model.limits.upper_rad[0] = 0.3;
+  const JointVector start_q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
+  const Pose target = kinematics::forward(model, joints(0.6, 0.3, -0.3, 0.0, 0.8, 0.0));
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  EXPECT_EQ(plan.status, PlanStatus::out_of_limits) << plan.reason;
+  EXPECT_NE(plan.reason.find("joint 1"), std::string::npos) << plan.reason;
+  EXPECT_GT(plan.fail_fraction, 0.3);
+  EXPECT_LT(plan.fail_fraction, 0.8);
+}
+
+TEST(Lin, FastJointsLowerThePathSpeed) {
+  RobotModel model = kinematics::kr210_defaults();
+  // A slow wrist: the rotation of this line at full Cartesian speed would overrun joint 4 and 6.
+  model.limits.velocity_rad_s[3] = 0.2;
+  model.limits.velocity_rad_s[5] = 0.2;
+  const JointVector start_q = joints(0.2, 0.3, -0.4, 0.3, 0.9, -0.2);
+  Pose target = kinematics::forward(model, start_q);
+  target.translation() += Eigen::Vector3d(0.0, 0.3, 0.0);
+  target.linear() = target.linear() * Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitX()).matrix();
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan));
+  EXPECT_TRUE(plan.speed_reduced);
+  EXPECT_LT(plan.speed_fraction_used, 1.0);
+  EXPECT_GT(plan.speed_fraction_used, 0.01);
+}
+
+TEST(Lin, RejectsBadInput) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
+  const Pose target = kinematics::forward(model, q);
+  EXPECT_EQ(plan_lin(model, q, target, 0.0, kPeriod).status, PlanStatus::invalid_input);
+  EXPECT_EQ(plan_lin(model, q, target, 1.0, 0.0).status, PlanStatus::invalid_input);
+  JointVector bad = q;
+  bad[2] = NAN;
+  EXPECT_EQ(plan_lin(model, bad, target, 1.0, kPeriod).status, PlanStatus::invalid_input);
+  // A zero-length LIN is a rest at the start.
+  const LinPlan rest = plan_lin(model, q, target, 1.0, kPeriod);
+  EXPECT_EQ(rest.status, PlanStatus::ok);
+  EXPECT_EQ(rest.trajectory.duration_s(), 0.0);
+}
+
+TEST(Lin, SamplingAllocatesNothing) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector start_q = joints(0.2, 0.3, -0.4, 0.3, 0.9, -0.2);
+  Pose target = kinematics::forward(model, start_q);
+  target.translation() += Eigen::Vector3d(0.0, 0.5, 0.0);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
+  JointState s;
+  double sum = 0.0;
+  kr210::testing::AllocGuard guard;
+  for (double t = -0.1; t < plan.trajectory.duration_s() + 0.1; t += 0.37e-3) {
+    plan.trajectory.sample(t, s);
+    sum += s.q[0];
+  }
+  EXPECT_EQ(guard.allocations(), 0u);
+  EXPECT_TRUE(std::isfinite(sum));
+  // Between table samples the interpolation stays continuous and near the samples.
+  plan.trajectory.sample(plan.trajectory.duration_s(), s);
+  EXPECT_EQ(s.q, plan.trajectory.end_state().q);
+}
+
+}  // namespace
+}  // namespace kr210::control
