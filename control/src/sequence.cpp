@@ -1,0 +1,316 @@
+// Motion sequences: plan every step up front (set-up thread), run them per cycle (real time).
+#include "kr210/control/sequence.hpp"
+
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace kr210::control {
+
+namespace {
+
+std::string format(const char* fmt, double a = 0.0, double b = 0.0, double c = 0.0, double d = 0.0,
+                   double e = 0.0) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof buffer, fmt, a, b, c, d, e);
+  return buffer;
+}
+
+/// Why plan_ptp refused, in words a user can act on.
+std::string ptp_reason(const JointLimits& l, const JointVector& target, PlanStatus status) {
+  for (int i = 0; i < kNumJoints; ++i) {
+    if (!std::isfinite(target[i])) {
+      return format("PTP target joint %.0f is not a number", i + 1.0);
+    }
+    if (target[i] < l.lower_rad[i] || target[i] > l.upper_rad[i]) {
+      return format("PTP target joint %.0f = %.4f rad is outside its limits [%.4f, %.4f]", i + 1.0,
+                    target[i], l.lower_rad[i], l.upper_rad[i]);
+    }
+  }
+  return std::string("PTP refused: ") + to_string(status);
+}
+
+}  // namespace
+
+void MotionSequence::add_ptp(const JointVector& target, Phase phase) {
+  Step s;
+  s.kind = StepKind::ptp;
+  s.phase = phase;
+  s.joint_target = target;
+  steps_.push_back(std::move(s));
+  planned_ = false;
+}
+
+void MotionSequence::add_ptp_to_pose(const Pose& target, Phase phase) {
+  Step s;
+  s.kind = StepKind::ptp_to_pose;
+  s.phase = phase;
+  s.pose_target = target;
+  steps_.push_back(std::move(s));
+  planned_ = false;
+}
+
+void MotionSequence::add_lin(const Pose& target, Phase phase) {
+  Step s;
+  s.kind = StepKind::lin;
+  s.phase = phase;
+  s.pose_target = target;
+  steps_.push_back(std::move(s));
+  planned_ = false;
+}
+
+void MotionSequence::add_wait(double duration_s, Phase phase) {
+  Step s;
+  s.kind = StepKind::wait;
+  s.phase = phase;
+  s.wait_s = duration_s;
+  steps_.push_back(std::move(s));
+  planned_ = false;
+}
+
+void MotionSequence::add_gripper(hal::GripperAction action, Phase phase) {
+  Step s;
+  s.kind = StepKind::gripper;
+  s.phase = phase;
+  s.gripper = action;
+  steps_.push_back(std::move(s));
+  planned_ = false;
+}
+
+void MotionSequence::clear() {
+  steps_.clear();
+  planned_ = false;
+}
+
+double MotionSequence::motion_duration_s() const noexcept {
+  double total = 0.0;
+  for (const Step& s : steps_) {
+    total += s.kind == StepKind::wait ? s.wait_s : s.trajectory.duration_s();
+  }
+  return total;
+}
+
+SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& start_q,
+                                  double speed_fraction, double period_s) {
+  planned_ = false;
+  start_q_ = start_q;
+  JointVector q = start_q;
+  auto fail = [&](int index, PlanStatus status, std::string reason) {
+    SequencePlan p;
+    p.status = status;
+    p.failed_step = index;
+    p.phase = steps_[static_cast<std::size_t>(index)].phase;
+    p.reason = format("step %.0f (", index + 0.0) + phase_name(p.phase) + "): " + reason;
+    return p;
+  };
+  for (int i = 0; i < size(); ++i) {
+    Step& st = steps_[static_cast<std::size_t>(i)];
+    switch (st.kind) {
+      case StepKind::ptp_to_pose: {
+        kinematics::IkResult ik;
+        const Eigen::Vector3d x = st.pose_target.translation();
+        if (!st.pose_target.matrix().allFinite() ||
+            kinematics::inverse(model, st.pose_target, q, ik) != kinematics::IkStatus::ok ||
+            ik.count == 0) {
+          return fail(i, PlanStatus::unreachable,
+                      format("pose (%.3f, %.3f, %.3f) m is out of reach", x.x(), x.y(), x.z()));
+        }
+        const std::optional<int> best = kinematics::select_nearest(model, ik, q);
+        if (!best) {
+          return fail(i, PlanStatus::out_of_limits,
+                      format("pose (%.3f, %.3f, %.3f) m has no IK solution within the joint limits",
+                             x.x(), x.y(), x.z()));
+        }
+        st.joint_target = ik.solutions[static_cast<std::size_t>(*best)].q;
+        [[fallthrough]];
+      }
+      case StepKind::ptp: {
+        JointState from;
+        from.q = q;
+        const PlanStatus status =
+            plan_ptp(model.limits, from, st.joint_target, speed_fraction, st.trajectory);
+        if (status != PlanStatus::ok) {
+          return fail(i, status, ptp_reason(model.limits, st.joint_target, status));
+        }
+        break;
+      }
+      case StepKind::lin: {
+        LinPlan lin = plan_lin(model, q, st.pose_target, speed_fraction, period_s);
+        if (lin.status != PlanStatus::ok) {
+          return fail(i, lin.status, "LIN refused: " + lin.reason);
+        }
+        st.trajectory = std::move(lin.trajectory);
+        break;
+      }
+      case StepKind::wait:
+        if (!(st.wait_s >= 0.0 && std::isfinite(st.wait_s))) {
+          return fail(i, PlanStatus::invalid_input,
+                      format("wait of %.3f s is not a finite non-negative time", st.wait_s));
+        }
+        st.trajectory.set_rest(q);
+        break;
+      case StepKind::gripper:
+        if (st.gripper != hal::GripperAction::open && st.gripper != hal::GripperAction::close) {
+          return fail(i, PlanStatus::invalid_input, "a gripper step must open or close");
+        }
+        st.trajectory.set_rest(q);
+        break;
+    }
+    q = st.trajectory.end_state().q;
+  }
+  end_q_ = q;
+  planned_ = true;
+  return {};
+}
+
+const char* to_string(RunnerStatus status) noexcept {
+  switch (status) {
+    case RunnerStatus::idle:
+      return "idle";
+    case RunnerStatus::running:
+      return "running";
+    case RunnerStatus::step_finished:
+      return "step_finished";
+    case RunnerStatus::done:
+      return "done";
+    case RunnerStatus::failed:
+      return "failed";
+  }
+  return "unknown";
+}
+
+const char* to_string(RunnerFailure failure) noexcept {
+  switch (failure) {
+    case RunnerFailure::none:
+      return "none";
+    case RunnerFailure::not_planned:
+      return "not_planned";
+    case RunnerFailure::gripper_timeout:
+      return "gripper_timeout";
+    case RunnerFailure::grasp_missed:
+      return "grasp_missed";
+    case RunnerFailure::object_lost:
+      return "object_lost";
+  }
+  return "unknown";
+}
+
+void SequenceRunner::start(const MotionSequence& planned, double t_s) noexcept {
+  sequence_ = &planned;
+  step_ = 0;
+  carrying_ = false;
+  last_action_ = hal::GripperAction::hold;
+  failure_ = RunnerFailure::none;
+  hold_.q = planned.start_q();
+  hold_.qd.setZero();
+  hold_.qdd.setZero();
+  if (!planned.planned()) {
+    status_ = RunnerStatus::failed;
+    failure_ = RunnerFailure::not_planned;
+    return;
+  }
+  status_ = planned.size() == 0 ? RunnerStatus::done : RunnerStatus::running;
+  begin_step(t_s);
+}
+
+void SequenceRunner::begin_step(double t_s) noexcept {
+  step_start_s_ = t_s;
+  elapsed_s_ = 0.0;
+  gripper_seen_busy_ = false;
+}
+
+Phase SequenceRunner::current_phase() const noexcept {
+  switch (status_) {
+    case RunnerStatus::idle:
+      return Phase::idle;
+    case RunnerStatus::done:
+      return Phase::done;
+    case RunnerStatus::failed:
+      return Phase::failed;
+    case RunnerStatus::running:
+    case RunnerStatus::step_finished:
+      break;
+  }
+  return sequence_->step(step_).phase;
+}
+
+RunnerStatus SequenceRunner::update(double t_s, const hal::GripperState& gripper,
+                                    JointState& setpoint,
+                                    hal::GripperCommand& gripper_command) noexcept {
+  gripper_command.action = last_action_;
+  if (status_ != RunnerStatus::running && status_ != RunnerStatus::step_finished) {
+    setpoint = hold_;
+    return status_;
+  }
+  using StepKind = MotionSequence::StepKind;
+  const MotionSequence::Step& st = sequence_->step(step_);
+  elapsed_s_ = t_s - step_start_s_;
+  auto fail = [&](RunnerFailure why) {
+    failure_ = why;
+    status_ = RunnerStatus::failed;
+    hold_.qd.setZero();
+    hold_.qdd.setZero();
+    setpoint = hold_;
+    return status_;
+  };
+  const bool opening = st.kind == StepKind::gripper && st.gripper == hal::GripperAction::open;
+  if (carrying_ && !gripper.holding && !opening) {
+    return fail(RunnerFailure::object_lost);
+  }
+  bool finished = false;
+  double finished_at = t_s;
+  switch (st.kind) {
+    case StepKind::ptp:
+    case StepKind::ptp_to_pose:
+    case StepKind::lin:
+      st.trajectory.sample(elapsed_s_, setpoint);
+      hold_ = setpoint;
+      finished = elapsed_s_ >= st.trajectory.duration_s();
+      finished_at = step_start_s_ + st.trajectory.duration_s();
+      break;
+    case StepKind::wait:
+      setpoint = hold_;
+      finished = elapsed_s_ >= st.wait_s;
+      finished_at = step_start_s_ + st.wait_s;
+      break;
+    case StepKind::gripper:
+      setpoint = hold_;
+      last_action_ = st.gripper;
+      gripper_command.action = st.gripper;
+      // The state read this cycle may still describe the previous action: only a done that
+      // follows a not-done belongs to this command.
+      if (!gripper.done) {
+        gripper_seen_busy_ = true;
+      } else if (gripper_seen_busy_) {
+        finished = true;
+        if (st.gripper == hal::GripperAction::close) {
+          if (!gripper.holding) {
+            return fail(RunnerFailure::grasp_missed);
+          }
+          carrying_ = true;
+        } else {
+          carrying_ = false;
+        }
+      }
+      if (!finished && elapsed_s_ > gripper_timeout_s) {
+        return fail(RunnerFailure::gripper_timeout);
+      }
+      break;
+  }
+  if (!finished) {
+    status_ = RunnerStatus::running;
+    return status_;
+  }
+  ++step_;
+  if (step_ >= sequence_->size()) {
+    step_ = sequence_->size() - 1;
+    status_ = RunnerStatus::done;
+    return status_;
+  }
+  begin_step(finished_at);
+  status_ = RunnerStatus::step_finished;
+  return status_;
+}
+
+}  // namespace kr210::control

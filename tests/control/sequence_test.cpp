@@ -1,0 +1,255 @@
+// Motion sequences: planning up front with the failing step named, and the per-cycle runner.
+#include "alloc_guard.hpp"
+#include "kr210/control/motion.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace kr210::control {
+namespace {
+
+constexpr double kPeriod = 1e-3;
+using hal::GripperAction;
+
+JointVector joints(double q1, double q2, double q3, double q4, double q5, double q6) {
+  JointVector q;
+  q << q1, q2, q3, q4, q5, q6;
+  return q;
+}
+
+/// A gripper that takes `busy_cycles` to finish each new action and closes on an object or not.
+struct FakeGripper {
+  int busy_cycles = 200;
+  bool object_present = true;
+  GripperAction current = GripperAction::hold;
+  int remaining = 0;
+  hal::GripperState state{0.1, 0.0, true, false};
+  bool respond = true;
+
+  void step(const hal::GripperCommand& cmd) {
+    if (cmd.action != GripperAction::hold && cmd.action != current) {
+      current = cmd.action;
+      remaining = busy_cycles;
+      state.done = false;
+      state.holding = false;
+    }
+    if (remaining > 0 && respond) {
+      if (--remaining == 0) {
+        state.done = true;
+        state.holding = current == GripperAction::close && object_present;
+      }
+    }
+  }
+};
+
+struct Fixture {
+  RobotModel model = kinematics::kr210_defaults();
+  JointVector home = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
+  MotionSequence seq;
+
+  Pose above() const {
+    Pose p = kinematics::forward(model, joints(0.3, 0.4, -0.2, 0.0, 0.9, 0.0));
+    return p;
+  }
+  Pose grasp() const {
+    Pose p = above();
+    p.translation().z() -= 0.2;
+    return p;
+  }
+  void build() {
+    seq.add_ptp_to_pose(above(), Phase::to_pregrasp);
+    seq.add_lin(grasp(), Phase::approach);
+    seq.add_gripper(GripperAction::close, Phase::grasp);
+    seq.add_lin(above(), Phase::lift);
+    seq.add_ptp(joints(-0.5, 0.3, -0.3, 0.0, 0.8, 0.0), Phase::to_bin);
+    seq.add_gripper(GripperAction::open, Phase::release);
+    seq.add_wait(0.1, Phase::release);
+    seq.add_ptp(home, Phase::home);
+  }
+};
+
+TEST(Sequence, PlansEveryStepChainingEndStates) {
+  Fixture f;
+  f.build();
+  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
+  ASSERT_TRUE(plan.ok()) << plan.reason;
+  ASSERT_TRUE(f.seq.planned());
+  JointVector q = f.home;
+  for (int i = 0; i < f.seq.size(); ++i) {
+    const Trajectory& t = f.seq.step(i).trajectory;
+    EXPECT_LE((t.start_state().q - q).cwiseAbs().maxCoeff(), 1e-12) << "step " << i;
+    q = t.end_state().q;
+  }
+  EXPECT_EQ(q, f.home);
+  const Pose at_grasp = kinematics::forward(f.model, f.seq.step(1).trajectory.end_state().q);
+  EXPECT_LE((at_grasp.translation() - f.grasp().translation()).norm(), 1e-9);
+}
+
+TEST(Sequence, UnreachableStepIsRefusedBeforeAnyMotion) {
+  Fixture f;
+  f.build();
+  Pose far = f.grasp();
+  far.translation() = Eigen::Vector3d(5.0, 0.0, 1.0);
+  f.seq.add_lin(far, Phase::retreat);
+  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
+  EXPECT_EQ(plan.status, PlanStatus::unreachable);
+  EXPECT_EQ(plan.failed_step, 8);
+  EXPECT_EQ(plan.phase, Phase::retreat);
+  EXPECT_NE(plan.reason.find("out of reach"), std::string::npos) << plan.reason;
+  EXPECT_FALSE(f.seq.planned());
+  SequenceRunner runner;
+  runner.start(f.seq, 0.0);
+  JointState sp;
+  hal::GripperCommand cmd;
+  EXPECT_EQ(runner.update(0.001, {}, sp, cmd), RunnerStatus::failed);
+  EXPECT_EQ(runner.failure(), RunnerFailure::not_planned);
+  EXPECT_EQ(sp.q, f.home);
+}
+
+TEST(Sequence, PtpTargetOutsideLimitsNamesTheJoint) {
+  Fixture f;
+  f.seq.add_ptp(joints(0.0, 0.0, 0.0, 0.0, 3.0, 0.0), Phase::user_motion);
+  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
+  EXPECT_EQ(plan.status, PlanStatus::invalid_input);
+  EXPECT_EQ(plan.failed_step, 0);
+  EXPECT_NE(plan.reason.find("joint 5"), std::string::npos) << plan.reason;
+}
+
+TEST(Sequence, RunnerExecutesInOrderWithContinuousSetpoints) {
+  Fixture f;
+  f.build();
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  SequenceRunner runner;
+  FakeGripper gripper;
+  JointState sp;
+  JointState prev;
+  prev.q = f.home;
+  hal::GripperCommand cmd;
+  runner.start(f.seq, 0.0);
+  std::vector<Phase> phases;
+  RunnerStatus status = RunnerStatus::running;
+  int cycles = 0;
+  const JointVector vmax = f.model.limits.velocity_rad_s;
+  for (; cycles < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed;
+       ++cycles) {
+    const double t = (cycles + 1) * kPeriod;
+    if (phases.empty() || phases.back() != runner.current_phase()) {
+      phases.push_back(runner.current_phase());
+    }
+    status = runner.update(t, gripper.state, sp, cmd);
+    gripper.step(cmd);
+    for (int i = 0; i < kNumJoints; ++i) {
+      ASSERT_LE(std::fabs(sp.q[i] - prev.q[i]), vmax[i] * kPeriod * 1.001) << "cycle " << cycles;
+    }
+    prev = sp;
+  }
+  ASSERT_EQ(status, RunnerStatus::done) << to_string(runner.failure());
+  EXPECT_EQ(sp.q, f.home);
+  const std::vector<Phase> expected = {Phase::to_pregrasp, Phase::approach, Phase::grasp,
+                                       Phase::lift,        Phase::to_bin,   Phase::release,
+                                       Phase::home};
+  EXPECT_EQ(phases, expected);
+  // Motion and waits plus two gripper actions of 200 cycles each (and a cycle to see them start).
+  const double expected_s = f.seq.motion_duration_s() + 2 * 0.2;
+  EXPECT_NEAR(cycles * kPeriod, expected_s, 0.02);
+}
+
+TEST(Sequence, ClosingOnNothingFails) {
+  Fixture f;
+  f.build();
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  SequenceRunner runner;
+  FakeGripper gripper;
+  gripper.object_present = false;
+  JointState sp;
+  hal::GripperCommand cmd;
+  runner.start(f.seq, 0.0);
+  RunnerStatus status = RunnerStatus::running;
+  for (int k = 1; k < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed;
+       ++k) {
+    status = runner.update(k * kPeriod, gripper.state, sp, cmd);
+    gripper.step(cmd);
+  }
+  EXPECT_EQ(status, RunnerStatus::failed);
+  EXPECT_EQ(runner.failure(), RunnerFailure::grasp_missed);
+  EXPECT_EQ(runner.current_step(), 2);
+  // It keeps holding the last setpoint (the grasp pose).
+  JointState again;
+  EXPECT_EQ(runner.update(100.0, gripper.state, again, cmd), RunnerStatus::failed);
+  EXPECT_EQ(again.q, f.seq.step(1).trajectory.end_state().q);
+  EXPECT_EQ(again.qd, JointVector::Zero());
+}
+
+TEST(Sequence, SilentGripperTimesOutAfterItsTimeoutNotBefore) {
+  Fixture f;
+  f.seq.add_gripper(GripperAction::close, Phase::grasp);
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  SequenceRunner runner;
+  runner.gripper_timeout_s = 2.0;
+  FakeGripper gripper;
+  gripper.respond = false;
+  JointState sp;
+  hal::GripperCommand cmd;
+  runner.start(f.seq, 10.0);
+  int k = 1;
+  RunnerStatus status = RunnerStatus::running;
+  for (; k < 10000 && status == RunnerStatus::running; ++k) {
+    status = runner.update(10.0 + k * kPeriod, gripper.state, sp, cmd);
+    EXPECT_EQ(cmd.action, GripperAction::close);
+    gripper.step(cmd);
+  }
+  EXPECT_EQ(status, RunnerStatus::failed);
+  EXPECT_EQ(runner.failure(), RunnerFailure::gripper_timeout);
+  EXPECT_NEAR((k - 1) * kPeriod, 2.0, 2.5e-3);
+}
+
+TEST(Sequence, DroppingTheObjectWhileCarryingFails) {
+  Fixture f;
+  f.build();
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  SequenceRunner runner;
+  FakeGripper gripper;
+  JointState sp;
+  hal::GripperCommand cmd;
+  runner.start(f.seq, 0.0);
+  RunnerStatus status = RunnerStatus::running;
+  for (int k = 1; k < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed;
+       ++k) {
+    if (runner.current_phase() == Phase::lift && runner.step_elapsed_s() > 0.1) {
+      gripper.state.holding = false;  // slipped out
+    }
+    status = runner.update(k * kPeriod, gripper.state, sp, cmd);
+    gripper.step(cmd);
+  }
+  EXPECT_EQ(status, RunnerStatus::failed);
+  EXPECT_EQ(runner.failure(), RunnerFailure::object_lost);
+  EXPECT_EQ(runner.current_step(), 3);
+}
+
+TEST(Sequence, RunnerUpdateAllocatesNothing) {
+  Fixture f;
+  f.build();
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  SequenceRunner runner;
+  FakeGripper gripper;
+  JointState sp;
+  hal::GripperCommand cmd;
+  RunnerStatus status = RunnerStatus::running;
+  int k = 1;
+  {
+    kr210::testing::AllocGuard guard;
+    runner.start(f.seq, 0.0);
+    for (; k < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed; ++k) {
+      status = runner.update(k * kPeriod, gripper.state, sp, cmd);
+      gripper.step(cmd);
+    }
+    EXPECT_EQ(guard.allocations(), 0u);
+  }
+  EXPECT_EQ(status, RunnerStatus::done);
+}
+
+}  // namespace
+}  // namespace kr210::control
