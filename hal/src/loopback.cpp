@@ -33,6 +33,9 @@ Status LoopbackHardware::configure() {
   state_.drive.fill(DriveStatus::disabled);
   latched_.position_rad = initial_position_rad_;
   latched_.velocity_ff_rad_s.setZero();
+  gripper_state_ = {gripper_open_m_.load(), 0.0, true, false};
+  latched_gripper_ = GripperCommand{};
+  gripper_busy_cycles_ = 0;
   configured_ = true;
   spdlog::info("loopback: configured (ideal machine, state follows command)");
   return Status::success();
@@ -89,16 +92,17 @@ ReturnType LoopbackHardware::read(Duration time, Duration /*period*/) noexcept {
   if (!freeze_stamp_.load(std::memory_order_relaxed)) {
     state_.stamp = time;
   }
-  // The gripper finishes at once: an ideal machine holds nothing.
-  switch (gripper_command_.action) {
-    case GripperAction::open:
-      gripper_state_ = {gripper_open_m_.load(std::memory_order_relaxed), 0.0, true, false};
-      break;
-    case GripperAction::close:
-      gripper_state_ = {gripper_closed_m_.load(std::memory_order_relaxed), 0.0, true, false};
-      break;
-    case GripperAction::hold:
-      break;
+  // The gripper accepts a new open/close with one cycle of "not done", then has finished: the
+  // runner sees busy -> done as from a real gripper. Closing holds an object unless told not to.
+  if (gripper_busy_cycles_ > 0) {
+    --gripper_busy_cycles_;
+    gripper_state_.done = false;
+  } else if (latched_gripper_.action == GripperAction::open) {
+    gripper_state_ = {gripper_open_m_.load(std::memory_order_relaxed), 0.0, true, false};
+  } else if (latched_gripper_.action == GripperAction::close) {
+    const bool holds = holds_on_close_.load(std::memory_order_relaxed);
+    gripper_state_ = {gripper_closed_m_.load(std::memory_order_relaxed),
+                      holds ? latched_gripper_.max_force_n : 0.0, true, holds};
   }
   clear_error();
   return ReturnType::ok;
@@ -111,6 +115,13 @@ ReturnType LoopbackHardware::write(Duration /*time*/, Duration /*period*/) noexc
     return ReturnType::error;
   }
   latched_ = command_;
+  const GripperAction action = gripper_command_.action;
+  if (action != GripperAction::hold && action != latched_gripper_.action) {
+    gripper_busy_cycles_ = 1;
+  }
+  if (action != GripperAction::hold) {
+    latched_gripper_ = gripper_command_;
+  }
   return ReturnType::ok;
 }
 

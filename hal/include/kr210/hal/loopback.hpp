@@ -27,8 +27,9 @@ class LoopbackHardware final : public HardwareInterface {
   [[nodiscard]] Status shutdown() override;
 
   /// state = last written command (+ injected offset); velocity = commanded feed-forward;
-  /// stamp = `time` unless frozen. Gripper: open/close complete at once (opening from the config
-  /// values given to set_gripper_range), never holding.
+  /// stamp = `time` unless frozen. Gripper: a new open/close reports done = false for one read,
+  /// then done with the opening given to set_gripper_range (close: holding, see
+  /// set_holds_on_close).
   [[nodiscard]] ReturnType read(Duration time, Duration period) noexcept override;
   /// Latches the command; it becomes the measured state at the next read.
   [[nodiscard]] ReturnType write(Duration time, Duration period) noexcept override;
@@ -49,6 +50,9 @@ class LoopbackHardware final : public HardwareInterface {
   void inject_read_delay(std::chrono::nanoseconds delay) noexcept {
     delay_ns_.store(delay.count());
   }
+  /// Whether a close ends holding an object (default true: an ideal grasp); false = closes on
+  /// nothing (the sequence runner then reports grasp_missed).
+  void set_holds_on_close(bool holds) noexcept { holds_on_close_.store(holds); }
   /// Gripper opening reported for open and close [m].
   void set_gripper_range(double open_m, double closed_m) noexcept;
 
@@ -68,6 +72,9 @@ class LoopbackHardware final : public HardwareInterface {
   std::atomic<std::int64_t> delay_ns_{0};
   std::atomic<double> gripper_open_m_{0.14};
   std::atomic<double> gripper_closed_m_{0.08};
+  std::atomic<bool> holds_on_close_{true};
+  GripperCommand latched_gripper_{};  // last open/close written, control thread only
+  int gripper_busy_cycles_ = 0;
   std::atomic<std::uint64_t> reads_{0};
   std::atomic<std::uint64_t> writes_{0};
   std::atomic<bool> active_{false};
