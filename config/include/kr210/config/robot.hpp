@@ -63,4 +63,10 @@ RobotConfig load_robot_from_string(const std::string& text, const std::string& n
 /// Path of the default robot file shipped in config/.
 std::string default_robot_path();
 
+/// gripper_link in base_link by the URDF chain (urdf_joints: translate to the origin, rotate
+/// about the axis), independent of the DH table. load_robot checks that both chains agree.
+/// noexcept, no allocation.
+[[nodiscard]] kinematics::Pose urdf_forward(const RobotConfig& robot,
+                                            const kinematics::JointVector& q) noexcept;
+
 }  // namespace kr210::config
