@@ -1,0 +1,187 @@
+#pragma once
+/// kr210::can_backend::DriveEmulator: one emulated CiA 402 drive (a CANopen slave), sans-I/O.
+///
+/// Feed it every frame seen on the bus with on_frame(frame, now) and collect what it sends with
+/// poll(now, out). It implements: NMT slave (boot-up, pre-operational / operational / stopped,
+/// reset node / communication), the heartbeat producer (0x1017), an expedited SDO server over its
+/// object dictionary (od.hpp), SYNC-driven RPDOs and TPDOs per the mapping in the dictionary
+/// (Operational only; an RPDO is applied at the next SYNC, as CiA 301 synchronous PDOs are), the
+/// drive side of the CiA 402 power state machine, and an axis model in cyclic synchronous position
+/// mode: the position follows the target with a first-order lag under a velocity limit.
+///
+/// Fault injection (all seeded, deterministic): drop a fraction of the frames it sends, corrupt a
+/// fraction (one payload bit flipped, or the length cut by one byte), release SDO responses and
+/// TPDOs N SYNC cycles late, enter fault at time T (EMCY 0x80 + id, 0x603F, 0x1001, statusword
+/// fault bit), stop the heartbeat at time T, refuse to leave switch on disabled.
+///
+/// Construction is set-up code (throws std::invalid_argument); on_frame and poll are noexcept and
+/// allocation free. One thread uses an emulator at a time.
+
+#include "kr210/can_backend/canopen.hpp"
+#include "kr210/can_backend/cia402.hpp"
+#include "kr210/can_backend/frame.hpp"
+#include "kr210/can_backend/od.hpp"
+#include "kr210/config/can.hpp"
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <span>
+
+namespace kr210::can_backend {
+
+using Duration = std::chrono::nanoseconds;
+
+struct FaultPlan {
+  double drop_probability = 0.0;            ///< each frame sent is lost with this probability
+  double corrupt_probability = 0.0;         ///< each frame sent is corrupted with this probability
+  std::uint32_t delay_cycles = 0;           ///< SDO responses and TPDOs go out this many SYNCs late
+  std::optional<Duration> fault_at;         ///< enter fault at this time (once)
+  std::optional<Duration> silence_at;       ///< no heartbeat from this time on
+  bool refuse_enable = false;               ///< ignore shutdown: stay in switch on disabled
+  std::uint16_t fault_error_code = 0x2310;  ///< EMCY / 0x603F code of the injected fault
+  std::uint64_t seed = 1;                   ///< for drop and corrupt
+};
+
+/// One PDO of the drive at boot (as a stored DCF would set it).
+struct EmulatedPdo {
+  std::uint8_t number = 1;             ///< 1..4
+  std::uint8_t transmission_type = 1;  ///< 1..240: every n-th SYNC
+  canopen::PdoMapping mapping;
+};
+
+struct AxisModel {
+  double max_velocity_counts_s = 5.0e6;  ///< velocity limit
+  double time_constant_s = 0.01;         ///< first-order lag of position to target (0 = none)
+  std::int32_t initial_position_counts = 0;
+  std::int32_t target_window_counts = 100;  ///< statusword bit 10 within this distance
+};
+
+struct DriveEmulatorConfig {
+  canopen::NodeId node = 1;
+  std::uint16_t heartbeat_ms = 100;  ///< 0x1017 at boot (0 = no heartbeat)
+  std::array<EmulatedPdo, 4> rpdo{};
+  std::uint8_t rpdo_count = 0;
+  std::array<EmulatedPdo, 4> tpdo{};
+  std::uint8_t tpdo_count = 0;
+  bool fd = false;  ///< send TPDOs as CAN FD frames
+  AxisModel axis;
+  FaultPlan faults;
+};
+
+/// The emulator configuration of joint 1..6 of a can.yaml (mappings, heartbeat, node id).
+/// Set-up code: throws std::invalid_argument on a mapping it cannot serve.
+[[nodiscard]] DriveEmulatorConfig emulator_config(const config::CanConfig& config, int joint);
+
+/// Counters of what the emulator did, for tests and the executable's summary.
+struct EmulatorCounters {
+  std::uint64_t received = 0;         ///< frames handed to on_frame
+  std::uint64_t sent = 0;             ///< frames handed out by poll
+  std::uint64_t dropped = 0;          ///< lost by fault injection
+  std::uint64_t corrupted = 0;        ///< corrupted by fault injection
+  std::uint64_t outbox_overflow = 0;  ///< lost because poll was not called often enough
+  std::uint64_t sdo_requests = 0;
+  std::uint64_t sdo_aborts = 0;
+  std::uint64_t rpdo_errors = 0;  ///< RPDOs of the wrong length (EMCY 0x8210 sent)
+  std::uint64_t syncs = 0;
+};
+
+class DriveEmulator {
+ public:
+  static constexpr std::size_t kOutboxCapacity = 64;
+
+  explicit DriveEmulator(const DriveEmulatorConfig& config);
+  DriveEmulator(const DriveEmulator&) = delete;
+  DriveEmulator& operator=(const DriveEmulator&) = delete;
+  DriveEmulator(DriveEmulator&&) = default;
+  DriveEmulator& operator=(DriveEmulator&&) = default;
+
+  /// A frame seen on the bus at `now` (including frames of other nodes: ignored).
+  void on_frame(const Frame& frame, Duration now) noexcept;
+
+  /// Frames the drive sends by `now`, at most out.size(); the rest stay queued. Also runs the
+  /// time-driven parts (boot, heartbeat, injected faults). Returns the number written.
+  [[nodiscard]] std::size_t poll(Duration now, std::span<Frame> out) noexcept;
+
+  [[nodiscard]] canopen::NodeId node() const noexcept { return config_.node; }
+  [[nodiscard]] canopen::NmtState nmt_state() const noexcept { return nmt_; }
+  [[nodiscard]] cia402::State state() const noexcept { return state_; }
+  [[nodiscard]] std::uint16_t statusword() const noexcept;
+  [[nodiscard]] std::int32_t position_counts() const noexcept;
+  [[nodiscard]] std::int32_t target_counts() const noexcept;
+  [[nodiscard]] const od::ObjectDictionary& dictionary() const noexcept { return od_; }
+  [[nodiscard]] const EmulatorCounters& counters() const noexcept { return counters_; }
+
+  /// Enters fault now (as FaultPlan::fault_at does at its time).
+  void inject_fault(Duration now) noexcept;
+
+ private:
+  struct Pending {
+    Frame frame;
+    std::uint64_t release_sync = 0;  // sent once syncs >= this
+  };
+  class Outbox {
+   public:
+    [[nodiscard]] bool push(const Frame& f, std::uint64_t release) noexcept;
+    [[nodiscard]] bool front_ready(std::uint64_t syncs) const noexcept;
+    [[nodiscard]] const Frame& front() const noexcept { return items_[head_].frame; }
+    void pop() noexcept;
+    [[nodiscard]] bool empty() const noexcept { return size_ == 0; }
+    void clear() noexcept { head_ = size_ = 0; }
+
+   private:
+    std::array<Pending, kOutboxCapacity> items_{};
+    std::size_t head_ = 0;
+    std::size_t size_ = 0;
+  };
+
+  void boot(Duration now) noexcept;
+  void reset_communication() noexcept;
+  void configure_pdos_from(const DriveEmulatorConfig& config);
+  void reload_pdos() noexcept;
+  void handle_nmt(const Frame& frame, Duration now) noexcept;
+  void handle_sync(Duration now) noexcept;
+  void handle_rpdo(const Frame& frame, int pdo) noexcept;
+  void handle_sdo(const Frame& frame) noexcept;
+  [[nodiscard]] canopen::SdoAbort sdo_download(const canopen::SdoMessage& m) noexcept;
+  void apply_controlword(std::uint16_t controlword) noexcept;
+  void enter_state(cia402::State s) noexcept;
+  void step_axis(double dt_s) noexcept;
+  void update_objects() noexcept;
+  void send_now(const Frame& f) noexcept;
+  void send_delayed(const Frame& f) noexcept;
+  void send_emcy(std::uint16_t code, std::uint8_t error_register) noexcept;
+
+  DriveEmulatorConfig config_;
+  od::ObjectDictionary od_;
+  od::ObjectDictionary initial_od_;  // power-on values, for NMT resets
+  std::mt19937_64 rng_;
+  canopen::NmtState nmt_ = canopen::NmtState::boot_up;
+  bool booted_ = false;
+  cia402::State state_ = cia402::State::not_ready_to_switch_on;
+  std::uint16_t last_controlword_ = 0;
+  double position_ = 0.0;  // [counts]
+  double velocity_ = 0.0;  // [counts/s]
+  double target_ = 0.0;    // [counts]
+  bool fault_fired_ = false;
+  Duration next_heartbeat_{0};
+  std::optional<Duration> last_sync_;
+  // PDOs as configured in the dictionary (rebuilt when it changes).
+  struct ActivePdo {
+    bool valid = false;
+    std::uint32_t cob_id = 0;
+    std::uint8_t transmission_type = 1;
+    canopen::PdoMapping mapping;
+  };
+  std::array<ActivePdo, 4> rpdos_{};
+  std::array<ActivePdo, 4> tpdos_{};
+  std::array<canopen::PdoValues, 4> rpdo_pending_{};
+  std::array<bool, 4> rpdo_has_pending_{};
+  Outbox now_box_;
+  Outbox delayed_box_;
+  EmulatorCounters counters_;
+};
+
+}  // namespace kr210::can_backend

@@ -1,0 +1,667 @@
+// One emulated CiA 402 drive: NMT slave, heartbeat, SDO server, SYNC-driven PDOs, axis model and
+// fault injection. Sans-I/O: frames in, frames out, time passed in.
+#include "kr210/can_backend/drive_emulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace kr210::can_backend {
+namespace {
+
+using canopen::NmtState;
+using canopen::SdoAbort;
+using cia402::State;
+
+constexpr std::uint32_t kCobInvalid = 0x80000000u;
+constexpr std::uint16_t kEmcyRpdoLength = 0x8210;  // PDO not processed due to length error
+constexpr std::uint16_t kEmcyErrorReset = 0x0000;
+constexpr std::uint8_t kErrRegGeneric = 0x01;
+constexpr std::uint8_t kErrRegCommunication = 0x10;
+
+[[nodiscard]] bool is_pdo_object(std::uint16_t index) noexcept {
+  return (index >= 0x1400 && index <= 0x1403) || (index >= 0x1600 && index <= 0x1603) ||
+         (index >= 0x1800 && index <= 0x1803) || (index >= 0x1A00 && index <= 0x1A03);
+}
+
+[[nodiscard]] bool is_mapping_object(std::uint16_t index) noexcept {
+  return (index >= 0x1600 && index <= 0x1603) || (index >= 0x1A00 && index <= 0x1A03);
+}
+
+// Error register bit of an error code's class (CiA 301: current, voltage, temperature).
+[[nodiscard]] std::uint8_t error_register_for(std::uint16_t code) noexcept {
+  switch (code >> 12) {
+    case 0x2:
+      return kErrRegGeneric | 0x02;
+    case 0x3:
+      return kErrRegGeneric | 0x04;
+    case 0x4:
+      return kErrRegGeneric | 0x08;
+    case 0x8:
+      return kErrRegGeneric | kErrRegCommunication;
+    default:
+      return kErrRegGeneric;
+  }
+}
+
+[[nodiscard]] std::int32_t saturate_i32(double v) noexcept {
+  if (!(v > static_cast<double>(std::numeric_limits<std::int32_t>::min()))) {
+    return std::numeric_limits<std::int32_t>::min();
+  }
+  if (v >= static_cast<double>(std::numeric_limits<std::int32_t>::max())) {
+    return std::numeric_limits<std::int32_t>::max();
+  }
+  return static_cast<std::int32_t>(std::lround(v));
+}
+
+}  // namespace
+
+// ---- Outbox ------------------------------------------------------------------------------------
+
+bool DriveEmulator::Outbox::push(const Frame& f, std::uint64_t release) noexcept {
+  if (size_ == kOutboxCapacity) {
+    return false;
+  }
+  items_[(head_ + size_) % kOutboxCapacity] = Pending{f, release};
+  ++size_;
+  return true;
+}
+
+bool DriveEmulator::Outbox::front_ready(std::uint64_t syncs) const noexcept {
+  return size_ > 0 && items_[head_].release_sync <= syncs;
+}
+
+void DriveEmulator::Outbox::pop() noexcept {
+  head_ = (head_ + 1) % kOutboxCapacity;
+  --size_;
+}
+
+// ---- Set-up ------------------------------------------------------------------------------------
+
+DriveEmulatorConfig emulator_config(const config::CanConfig& config, int joint) {
+  if (joint < 1 || joint > config::kCanJoints) {
+    throw std::invalid_argument("emulator_config: joint " + std::to_string(joint) + " is not 1..6");
+  }
+  const config::CanNodeConfig& node = config.nodes[static_cast<std::size_t>(joint - 1)];
+  DriveEmulatorConfig out;
+  out.node = static_cast<canopen::NodeId>(node.node_id);
+  out.heartbeat_ms = static_cast<std::uint16_t>(config.heartbeat_producer_ms);
+  out.fd = config.fd;
+  auto convert = [](const std::vector<config::CanPdoConfig>& in, std::array<EmulatedPdo, 4>& pdos,
+                    std::uint8_t& count) {
+    count = 0;
+    for (const config::CanPdoConfig& p : in) {
+      if (p.entries.size() > 8) {
+        throw std::invalid_argument("PDO " + std::to_string(p.number) + " maps " +
+                                    std::to_string(p.entries.size()) +
+                                    " objects; the emulated drive supports 8 per PDO");
+      }
+      EmulatedPdo e;
+      e.number = static_cast<std::uint8_t>(p.number);
+      e.transmission_type = static_cast<std::uint8_t>(p.transmission_type);
+      for (const config::CanPdoEntry& entry : p.entries) {
+        (void)e.mapping.add(entry.index, entry.sub, entry.bits);
+      }
+      pdos[count++] = e;
+    }
+  };
+  convert(config.rpdo, out.rpdo, out.rpdo_count);
+  convert(config.tpdo, out.tpdo, out.tpdo_count);
+  return out;
+}
+
+DriveEmulator::DriveEmulator(const DriveEmulatorConfig& config)
+    : config_(config), rng_(config.faults.seed) {
+  if (config.node < 1 || config.node > canopen::kMaxNodeId) {
+    throw std::invalid_argument("drive emulator: node id " + std::to_string(config.node) +
+                                " is not 1..127");
+  }
+  if (!(config.faults.drop_probability >= 0.0 && config.faults.drop_probability <= 1.0) ||
+      !(config.faults.corrupt_probability >= 0.0 && config.faults.corrupt_probability <= 1.0)) {
+    throw std::invalid_argument("drive emulator: drop and corrupt probabilities must be in [0, 1]");
+  }
+  od::DriveObjects objects;
+  objects.node = config.node;
+  objects.heartbeat_ms = config.heartbeat_ms;
+  od_ = od::make_drive_dictionary(objects);
+  configure_pdos_from(config);
+  initial_od_ = od_;
+  position_ = config.axis.initial_position_counts;
+  target_ = position_;
+  reload_pdos();
+  update_objects();
+}
+
+void DriveEmulator::configure_pdos_from(const DriveEmulatorConfig& config) {
+  const std::size_t max_bits = config.fd ? 8 * kFdMaxLen : 8 * kClassicMaxLen;
+  auto apply = [&](const EmulatedPdo& p, bool transmit) {
+    if (p.number < 1 || p.number > 4) {
+      throw std::invalid_argument("drive emulator: PDO number " + std::to_string(p.number) +
+                                  " is not 1..4");
+    }
+    if (p.transmission_type < 1 || p.transmission_type > 240) {
+      throw std::invalid_argument("drive emulator: PDO " + std::to_string(p.number) +
+                                  ": only synchronous transmission types 1..240 are emulated");
+    }
+    const auto n = static_cast<std::uint16_t>(p.number - 1);
+    const auto comm = static_cast<std::uint16_t>((transmit ? 0x1800 : 0x1400) + n);
+    const auto map = static_cast<std::uint16_t>((transmit ? 0x1A00 : 0x1600) + n);
+    (void)od_.set(map, 0, 0);
+    std::uint8_t sub = 1;
+    for (const canopen::PdoEntry& e : p.mapping.view()) {
+      (void)od_.set(map, sub++, od::mapping_value(e.index, e.sub, e.bits));
+    }
+    const SdoAbort check = od::check_mapping(od_, map, p.mapping.count, transmit, max_bits);
+    if (check != SdoAbort::none) {
+      throw std::invalid_argument(
+          "drive emulator: the mapping of " + std::string(transmit ? "TPDO" : "RPDO") +
+          std::to_string(p.number) + " is not valid for a CiA 402 drive (abort code " +
+          std::to_string(static_cast<std::uint32_t>(check)) + ")");
+    }
+    (void)od_.set(map, 0, p.mapping.count);
+    (void)od_.set(comm, 2, p.transmission_type);
+    const std::uint32_t cob = transmit ? canopen::cob_tpdo(p.number, config.node)
+                                       : canopen::cob_rpdo(p.number, config.node);
+    (void)od_.set(comm, 1, cob);
+  };
+  for (std::uint8_t i = 0; i < config.rpdo_count; ++i) {
+    apply(config.rpdo[i], false);
+  }
+  for (std::uint8_t i = 0; i < config.tpdo_count; ++i) {
+    apply(config.tpdo[i], true);
+  }
+}
+
+// ---- State -------------------------------------------------------------------------------------
+
+std::uint16_t DriveEmulator::statusword() const noexcept {
+  std::uint16_t sw = cia402::encode_state(state_);
+  sw |= cia402::sw::kRemote;
+  if (state_ == State::operation_enabled) {
+    sw |= cia402::sw::kModeSpecific12;  // CSP: the drive follows the target
+    if (std::abs(target_ - position_) <= config_.axis.target_window_counts) {
+      sw |= cia402::sw::kTargetReached;
+    }
+  }
+  return sw;
+}
+
+std::int32_t DriveEmulator::position_counts() const noexcept {
+  return saturate_i32(position_);
+}
+
+std::int32_t DriveEmulator::target_counts() const noexcept {
+  return saturate_i32(target_);
+}
+
+void DriveEmulator::update_objects() noexcept {
+  (void)od_.set(cia402::kObjStatusword, 0, statusword());
+  (void)od_.set(cia402::kObjPositionActual, 0, static_cast<std::uint32_t>(position_counts()));
+  (void)od_.set(cia402::kObjVelocityActual, 0, static_cast<std::uint32_t>(saturate_i32(velocity_)));
+  (void)od_.set(cia402::kObjModesDisplay, 0, od_.get(cia402::kObjModesOfOperation, 0));
+}
+
+void DriveEmulator::enter_state(State s) noexcept {
+  if (s == State::operation_enabled && state_ != State::operation_enabled) {
+    target_ = position_;  // hold where we are: no jump on enable
+  }
+  if (s != State::operation_enabled) {
+    velocity_ = 0.0;
+  }
+  state_ = s;
+  update_objects();
+}
+
+void DriveEmulator::apply_controlword(std::uint16_t controlword) noexcept {
+  State next = cia402::drive_transition(state_, controlword, last_controlword_);
+  if (config_.faults.refuse_enable && state_ == State::switch_on_disabled &&
+      next == State::ready_to_switch_on) {
+    next = State::switch_on_disabled;
+  }
+  last_controlword_ = controlword;
+  (void)od_.set(cia402::kObjControlword, 0, controlword);
+  if (state_ == State::fault && next == State::switch_on_disabled) {
+    (void)od_.set(cia402::kObjErrorCode, 0, 0);
+    (void)od_.set(0x1001, 0, 0);
+    send_emcy(kEmcyErrorReset, 0);
+  }
+  if (next != state_) {
+    enter_state(next);
+  }
+}
+
+void DriveEmulator::inject_fault(Duration /*now*/) noexcept {
+  fault_fired_ = true;
+  if (state_ == State::fault || state_ == State::fault_reaction_active) {
+    return;
+  }
+  const std::uint16_t code = config_.faults.fault_error_code;
+  const std::uint8_t reg = error_register_for(code);
+  (void)od_.set(cia402::kObjErrorCode, 0, code);
+  (void)od_.set(0x1001, 0, reg);
+  enter_state(State::fault_reaction_active);
+  send_emcy(code, reg);
+}
+
+void DriveEmulator::step_axis(double dt_s) noexcept {
+  if (state_ != State::operation_enabled || dt_s <= 0.0) {
+    velocity_ = 0.0;
+    if (state_ != State::operation_enabled) {
+      target_ = position_;
+    }
+    return;
+  }
+  const double error = target_ - position_;
+  const double tau = config_.axis.time_constant_s;
+  double v = tau > 0.0 ? error / tau : error / dt_s;
+  const double vmax = config_.axis.max_velocity_counts_s;
+  v = std::clamp(v, -vmax, vmax);
+  if (std::abs(v * dt_s) > std::abs(error)) {
+    v = error / dt_s;  // never overshoot within one step
+  }
+  position_ += v * dt_s;
+  velocity_ = v;
+}
+
+// ---- NMT, boot, heartbeat ----------------------------------------------------------------------
+
+void DriveEmulator::boot(Duration now) noexcept {
+  booted_ = true;
+  nmt_ = NmtState::pre_operational;
+  if (state_ == State::not_ready_to_switch_on) {
+    enter_state(State::switch_on_disabled);  // T1: self test done
+  }
+  Frame f;
+  if (canopen::encode_heartbeat(config_.node, NmtState::boot_up, f) == canopen::Status::ok) {
+    send_now(f);
+  }
+  next_heartbeat_ = now + std::chrono::milliseconds(od_.get(0x1017, 0));
+}
+
+void DriveEmulator::reset_communication() noexcept {
+  // Restore 0x1000..0x1FFF (the communication profile area) to its power-on values.
+  (void)od_.set(0x1017, 0, initial_od_.get(0x1017, 0));
+  for (std::uint16_t n = 0; n < 4; ++n) {
+    for (const std::uint16_t base : {std::uint16_t{0x1400}, std::uint16_t{0x1800}}) {
+      for (std::uint8_t sub = 1; sub <= 2; ++sub) {
+        (void)od_.set(static_cast<std::uint16_t>(base + n), sub,
+                      initial_od_.get(static_cast<std::uint16_t>(base + n), sub));
+      }
+    }
+    for (const std::uint16_t base : {std::uint16_t{0x1600}, std::uint16_t{0x1A00}}) {
+      for (std::uint8_t sub = 0; sub <= 8; ++sub) {
+        (void)od_.set(static_cast<std::uint16_t>(base + n), sub,
+                      initial_od_.get(static_cast<std::uint16_t>(base + n), sub));
+      }
+    }
+  }
+  now_box_.clear();
+  delayed_box_.clear();
+  reload_pdos();
+}
+
+void DriveEmulator::reload_pdos() noexcept {
+  for (std::uint16_t n = 0; n < 4; ++n) {
+    auto load = [&](ActivePdo& pdo, std::uint16_t comm, std::uint16_t map) {
+      const std::uint32_t cob = od_.get(comm, 1, kCobInvalid);
+      pdo.mapping = od::read_mapping(od_, map);
+      pdo.valid = (cob & kCobInvalid) == 0 && pdo.mapping.count > 0;
+      pdo.cob_id = cob & kStdIdMask;
+      pdo.transmission_type = static_cast<std::uint8_t>(od_.get(comm, 2, 1));
+    };
+    load(rpdos_[n], static_cast<std::uint16_t>(0x1400 + n), static_cast<std::uint16_t>(0x1600 + n));
+    load(tpdos_[n], static_cast<std::uint16_t>(0x1800 + n), static_cast<std::uint16_t>(0x1A00 + n));
+    rpdo_has_pending_[n] = false;
+  }
+}
+
+void DriveEmulator::handle_nmt(const Frame& frame, Duration now) noexcept {
+  canopen::NmtMessage m;
+  if (canopen::decode_nmt(frame, m) != canopen::Status::ok) {
+    return;
+  }
+  if (m.node != 0 && m.node != config_.node) {
+    return;
+  }
+  switch (m.command) {
+    case canopen::NmtCommand::start:
+      nmt_ = NmtState::operational;
+      break;
+    case canopen::NmtCommand::stop:
+      nmt_ = NmtState::stopped;
+      break;
+    case canopen::NmtCommand::enter_pre_operational:
+      nmt_ = NmtState::pre_operational;
+      break;
+    case canopen::NmtCommand::reset_node:
+      // Application reset: every object back to power-on values, power stage off.
+      od_ = initial_od_;
+      now_box_.clear();
+      delayed_box_.clear();
+      reload_pdos();
+      last_controlword_ = 0;
+      state_ = State::not_ready_to_switch_on;
+      velocity_ = 0.0;
+      target_ = position_;
+      boot(now);
+      update_objects();
+      break;
+    case canopen::NmtCommand::reset_communication:
+      reset_communication();
+      boot(now);
+      break;
+  }
+}
+
+// ---- SYNC and PDOs -----------------------------------------------------------------------------
+
+void DriveEmulator::handle_sync(Duration now) noexcept {
+  ++counters_.syncs;
+  const double dt_s =
+      last_sync_ ? std::min(std::chrono::duration<double>(now - *last_sync_).count(), 0.1) : 0.0;
+  last_sync_ = now;
+  const bool operational = nmt_ == NmtState::operational;
+
+  if (operational) {
+    // Synchronous RPDOs take effect at the SYNC after they were received.
+    for (std::size_t n = 0; n < rpdos_.size(); ++n) {
+      if (!rpdo_has_pending_[n]) {
+        continue;
+      }
+      rpdo_has_pending_[n] = false;
+      const bool was_enabled = state_ == State::operation_enabled;
+      const canopen::PdoMapping& map = rpdos_[n].mapping;
+      for (std::uint8_t i = 0; i < map.count; ++i) {
+        const canopen::PdoEntry& e = map.entries[i];
+        const std::uint64_t raw = rpdo_pending_[n][i];
+        if (e.index == cia402::kObjControlword && e.sub == 0) {
+          apply_controlword(static_cast<std::uint16_t>(raw));
+        } else if (e.index == cia402::kObjTargetPosition && e.sub == 0) {
+          (void)od_.set(e.index, e.sub, static_cast<std::uint32_t>(raw));
+          // A target sent with the enabling controlword is ignored: the drive holds on enable.
+          if (was_enabled && state_ == State::operation_enabled) {
+            target_ = static_cast<double>(canopen::sign_extend(raw, 32));
+          }
+        } else {
+          (void)od_.set(e.index, e.sub, static_cast<std::uint32_t>(raw));
+        }
+      }
+    }
+  }
+
+  step_axis(dt_s);
+  update_objects();
+
+  if (!operational) {
+    return;
+  }
+  for (const ActivePdo& pdo : tpdos_) {
+    if (!pdo.valid || pdo.transmission_type < 1 || pdo.transmission_type > 240 ||
+        counters_.syncs % pdo.transmission_type != 0) {
+      continue;
+    }
+    canopen::PdoValues values{};
+    for (std::uint8_t i = 0; i < pdo.mapping.count; ++i) {
+      values[i] = od_.get(pdo.mapping.entries[i].index, pdo.mapping.entries[i].sub);
+    }
+    Frame f;
+    if (canopen::encode_pdo(pdo.cob_id, pdo.mapping, values, config_.fd, f) ==
+        canopen::Status::ok) {
+      send_delayed(f);
+    }
+  }
+}
+
+void DriveEmulator::handle_rpdo(const Frame& frame, int pdo) noexcept {
+  const auto n = static_cast<std::size_t>(pdo);
+  canopen::PdoValues values{};
+  const canopen::Status st =
+      canopen::decode_pdo(frame, rpdos_[n].cob_id, rpdos_[n].mapping, values);
+  if (st == canopen::Status::wrong_length) {
+    ++counters_.rpdo_errors;
+    send_emcy(kEmcyRpdoLength,
+              static_cast<std::uint8_t>(od_.get(0x1001, 0) | error_register_for(kEmcyRpdoLength)));
+    return;
+  }
+  if (st == canopen::Status::ok) {
+    rpdo_pending_[n] = values;
+    rpdo_has_pending_[n] = true;
+  }
+}
+
+// ---- SDO server --------------------------------------------------------------------------------
+
+SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
+  if (is_pdo_object(m.index)) {
+    if (nmt_ == NmtState::operational) {
+      return SdoAbort::device_state;  // reconfigure PDOs in pre-operational
+    }
+    if (is_mapping_object(m.index)) {
+      if (m.sub >= 1 && m.sub <= 8 && od_.get(m.index, 0) != 0) {
+        return SdoAbort::unsupported_access;  // disable the mapping (sub 0 = 0) first
+      }
+      if (m.sub == 0) {
+        if (m.size != 1) {
+          return SdoAbort::length_mismatch;
+        }
+        if (m.value > 8) {
+          return SdoAbort::value_range;
+        }
+        const bool transmit = m.index >= 0x1A00;
+        const std::size_t max_bits = config_.fd ? 8 * kFdMaxLen : 8 * kClassicMaxLen;
+        const SdoAbort check =
+            od::check_mapping(od_, m.index, static_cast<std::uint8_t>(m.value), transmit, max_bits);
+        if (check != SdoAbort::none) {
+          return check;
+        }
+      }
+    } else if (m.sub == 2 && m.size == 1 && (m.value < 1 || m.value > 240)) {
+      return SdoAbort::value_range;  // only synchronous transmission is emulated
+    }
+    const SdoAbort a = od_.sdo_write(m.index, m.sub, m.value, m.size);
+    if (a == SdoAbort::none) {
+      reload_pdos();
+    }
+    return a;
+  }
+  if (m.index == cia402::kObjModesOfOperation && m.sub == 0 && m.size == 1) {
+    const auto mode = static_cast<std::int8_t>(m.value);
+    const std::uint32_t supported = od_.get(cia402::kObjSupportedModes, 0);
+    if (mode < 1 || mode > 32 || (supported & (1u << (mode - 1))) == 0) {
+      return SdoAbort::value_range;
+    }
+  }
+  const SdoAbort a = od_.sdo_write(m.index, m.sub, m.value, m.size);
+  if (a != SdoAbort::none) {
+    return a;
+  }
+  if (m.index == cia402::kObjControlword && m.sub == 0) {
+    apply_controlword(static_cast<std::uint16_t>(m.value));
+  } else if (m.index == cia402::kObjTargetPosition && m.sub == 0 &&
+             state_ == State::operation_enabled) {
+    target_ = static_cast<double>(static_cast<std::int32_t>(m.value));
+  }
+  update_objects();
+  return SdoAbort::none;
+}
+
+void DriveEmulator::handle_sdo(const Frame& frame) noexcept {
+  if (nmt_ != NmtState::pre_operational && nmt_ != NmtState::operational) {
+    return;
+  }
+  canopen::SdoMessage req;
+  const canopen::Status st = canopen::decode_sdo_request(frame, req);
+  canopen::SdoMessage resp;
+  resp.node = config_.node;
+  if (st == canopen::Status::unsupported || st == canopen::Status::bad_command) {
+    // The multiplexer is still readable: the frame is 8 bytes here.
+    resp = canopen::sdo_abort(config_.node, load_le<std::uint16_t>(frame.data.data() + 1),
+                              frame.data[3], SdoAbort::bad_command);
+  } else if (st != canopen::Status::ok) {
+    return;  // not an SDO frame we can answer
+  } else {
+    ++counters_.sdo_requests;
+    resp.index = req.index;
+    resp.sub = req.sub;
+    switch (req.kind) {
+      case canopen::SdoKind::upload_request: {
+        std::uint32_t value = 0;
+        std::uint8_t size = 0;
+        const SdoAbort a = od_.sdo_read(req.index, req.sub, value, size);
+        resp = a == SdoAbort::none ? canopen::SdoMessage{canopen::SdoKind::upload_response,
+                                                         config_.node,
+                                                         req.index,
+                                                         req.sub,
+                                                         size,
+                                                         value}
+                                   : canopen::sdo_abort(config_.node, req.index, req.sub, a);
+        break;
+      }
+      case canopen::SdoKind::download_request: {
+        const SdoAbort a = sdo_download(req);
+        resp = a == SdoAbort::none ? canopen::SdoMessage{canopen::SdoKind::download_response,
+                                                         config_.node,
+                                                         req.index,
+                                                         req.sub,
+                                                         0,
+                                                         0}
+                                   : canopen::sdo_abort(config_.node, req.index, req.sub, a);
+        break;
+      }
+      case canopen::SdoKind::abort:
+      case canopen::SdoKind::upload_response:
+      case canopen::SdoKind::download_response:
+        return;  // the client gave up: nothing to answer
+    }
+  }
+  if (resp.kind == canopen::SdoKind::abort) {
+    ++counters_.sdo_aborts;
+  }
+  Frame f;
+  if (canopen::encode_sdo_response(resp, f) == canopen::Status::ok) {
+    send_delayed(f);
+  }
+}
+
+// ---- Frames in, frames out ---------------------------------------------------------------------
+
+void DriveEmulator::send_now(const Frame& f) noexcept {
+  if (!now_box_.push(f, 0)) {
+    ++counters_.outbox_overflow;
+  }
+}
+
+void DriveEmulator::send_delayed(const Frame& f) noexcept {
+  if (!delayed_box_.push(f, counters_.syncs + config_.faults.delay_cycles)) {
+    ++counters_.outbox_overflow;
+  }
+}
+
+void DriveEmulator::send_emcy(std::uint16_t code, std::uint8_t error_register) noexcept {
+  canopen::Emcy e;
+  e.node = config_.node;
+  e.error_code = code;
+  e.error_register = error_register;
+  Frame f;
+  if (canopen::encode_emcy(e, f) == canopen::Status::ok) {
+    send_now(f);
+  }
+}
+
+void DriveEmulator::on_frame(const Frame& frame, Duration now) noexcept {
+  ++counters_.received;
+  if (!booted_) {
+    boot(now);
+  }
+  if (!is_valid(frame) || is_rtr(frame) || is_extended(frame)) {
+    return;
+  }
+  if (frame.id == canopen::kCobNmt) {
+    handle_nmt(frame, now);
+    return;
+  }
+  if (nmt_ == NmtState::stopped) {
+    return;  // only NMT is served in stopped
+  }
+  if (frame.id == canopen::kCobSync) {
+    std::uint8_t counter = 0;
+    if (canopen::decode_sync(frame, counter) == canopen::Status::ok) {
+      handle_sync(now);
+    }
+    return;
+  }
+  if (frame.id == canopen::cob_sdo_rx(config_.node)) {
+    handle_sdo(frame);
+    return;
+  }
+  if (nmt_ == NmtState::operational) {
+    for (std::size_t n = 0; n < rpdos_.size(); ++n) {
+      if (rpdos_[n].valid && rpdos_[n].cob_id == frame.id) {
+        handle_rpdo(frame, static_cast<int>(n));
+        return;
+      }
+    }
+  }
+}
+
+std::size_t DriveEmulator::poll(Duration now, std::span<Frame> out) noexcept {
+  if (!booted_) {
+    boot(now);
+  }
+  if (state_ == State::fault_reaction_active) {
+    enter_state(State::fault);  // T14: the fault reaction (stop) is done
+  }
+  if (config_.faults.fault_at && !fault_fired_ && now >= *config_.faults.fault_at) {
+    inject_fault(now);
+  }
+  const auto period = std::chrono::milliseconds(od_.get(0x1017, 0));
+  const bool silenced = config_.faults.silence_at && now >= *config_.faults.silence_at;
+  if (period.count() > 0 && !silenced && now >= next_heartbeat_) {
+    Frame f;
+    if (canopen::encode_heartbeat(config_.node, nmt_, f) == canopen::Status::ok) {
+      send_now(f);
+    }
+    next_heartbeat_ += period;
+    if (next_heartbeat_ <= now) {
+      next_heartbeat_ = now + period;  // fell behind (poll not called): no burst
+    }
+  }
+
+  std::size_t n = 0;
+  auto emit = [&](Outbox& box) {
+    while (n < out.size() && box.front_ready(counters_.syncs)) {
+      Frame f = box.front();
+      box.pop();
+      const FaultPlan& faults = config_.faults;
+      if (faults.drop_probability > 0.0 &&
+          std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < faults.drop_probability) {
+        ++counters_.dropped;
+        continue;
+      }
+      if (faults.corrupt_probability > 0.0 &&
+          std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < faults.corrupt_probability) {
+        ++counters_.corrupted;
+        if ((rng_() & 1u) == 0 && f.len > 0) {
+          const std::size_t byte = rng_() % f.len;
+          f.data[byte] = static_cast<std::uint8_t>(f.data[byte] ^ (1u << (rng_() % 8)));
+        } else if (f.len > 0) {
+          f.len = is_fd(f) && f.len > 8
+                      ? dlc_to_len(static_cast<std::uint8_t>(len_to_dlc(f.len) - 1))
+                      : static_cast<std::uint8_t>(f.len - 1);
+        } else {
+          f.len = 1;
+          f.data[0] = 0xFF;
+        }
+      }
+      out[n++] = f;
+      ++counters_.sent;
+    }
+  };
+  emit(now_box_);
+  emit(delayed_box_);
+  return n;
+}
+
+}  // namespace kr210::can_backend
