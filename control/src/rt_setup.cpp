@@ -39,7 +39,7 @@ extern "C" void on_stop_signal(int signal_number) {
 
 bool RtReport::all_granted() const noexcept {
   for (const auto& step : steps) {
-    if (!step.granted) {
+    if (step.requested && !step.granted) {
       return false;
     }
   }
@@ -50,16 +50,18 @@ RtReport apply_realtime_setup(const config::RealtimeConfig& config) {
   RtReport report;
   if (config.lock_memory) {
 #if defined(__SANITIZE_ADDRESS__)
-    report.steps.push_back({"mlockall", false, "skipped: AddressSanitizer build (shadow memory)"});
+    report.steps.push_back(
+        {"mlockall", true, false, "skipped: AddressSanitizer build (shadow memory)"});
 #else
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-      report.steps.push_back({"mlockall", true, "MCL_CURRENT | MCL_FUTURE"});
+      report.steps.push_back({"mlockall", true, true, "MCL_CURRENT | MCL_FUTURE"});
     } else {
-      report.steps.push_back({"mlockall", false, errno_text(errno)});
+      report.steps.push_back({"mlockall", true, false, errno_text(errno)});
     }
 #endif
   } else {
-    report.steps.push_back({"mlockall", false, "not requested (realtime.lock_memory: false)"});
+    report.steps.push_back(
+        {"mlockall", false, false, "not requested (realtime.lock_memory: false)"});
   }
 
   if (config.fifo_priority > 0) {
@@ -68,12 +70,13 @@ RtReport apply_realtime_setup(const config::RealtimeConfig& config) {
     const int error = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
     const std::string asked = "priority " + std::to_string(config.fifo_priority);
     if (error == 0) {
-      report.steps.push_back({"SCHED_FIFO", true, asked});
+      report.steps.push_back({"SCHED_FIFO", true, true, asked});
     } else {
-      report.steps.push_back({"SCHED_FIFO", false, asked + ": " + errno_text(error)});
+      report.steps.push_back({"SCHED_FIFO", true, false, asked + ": " + errno_text(error)});
     }
   } else {
-    report.steps.push_back({"SCHED_FIFO", false, "not requested (realtime.fifo_priority: 0)"});
+    report.steps.push_back(
+        {"SCHED_FIFO", false, false, "not requested (realtime.fifo_priority: 0)"});
   }
 
   if (config.cpu >= 0) {
@@ -83,27 +86,29 @@ RtReport apply_realtime_setup(const config::RealtimeConfig& config) {
     const int error = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
     const std::string asked = "CPU " + std::to_string(config.cpu);
     if (error == 0) {
-      report.steps.push_back({"affinity", true, asked});
+      report.steps.push_back({"affinity", true, true, asked});
     } else {
-      report.steps.push_back({"affinity", false, asked + ": " + errno_text(error)});
+      report.steps.push_back({"affinity", true, false, asked + ": " + errno_text(error)});
     }
   } else {
-    report.steps.push_back({"affinity", false, "not requested (realtime.cpu: -1)"});
+    report.steps.push_back({"affinity", false, false, "not requested (realtime.cpu: -1)"});
   }
 
   if (config.prefault_stack_bytes > 0) {
     prefault_stack(static_cast<std::size_t>(config.prefault_stack_bytes));
     report.steps.push_back(
-        {"prefault stack", true, std::to_string(config.prefault_stack_bytes) + " bytes"});
+        {"prefault stack", true, true, std::to_string(config.prefault_stack_bytes) + " bytes"});
   } else {
-    report.steps.push_back({"prefault stack", false, "not requested"});
+    report.steps.push_back({"prefault stack", false, false, "not requested"});
   }
   return report;
 }
 
 void log_report(const RtReport& report) {
   for (const auto& step : report.steps) {
-    if (step.granted) {
+    if (!step.requested) {
+      spdlog::info("rt setup: {}: {}", step.name, step.detail);
+    } else if (step.granted) {
       spdlog::info("rt setup: {}: granted ({})", step.name, step.detail);
     } else {
       spdlog::warn("rt setup: {}: refused ({})", step.name, step.detail);

@@ -1,7 +1,18 @@
 // Deadlines of the fixed-rate loop: keep the phase, skip missed periods, never burst.
 #include "kr210/control/loop.hpp"
+#include "kr210/control/controller.hpp"
+#include "kr210/control/motion.hpp"
+#include "kr210/hal/loopback.hpp"
 
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
 
 namespace kr210::control {
 namespace {
@@ -46,6 +57,151 @@ TEST(MonotonicClock, SleepUntilAnAbsoluteDeadlineDoesNotWakeEarly) {
   EXPECT_GE(monotonic_now_ns(), deadline);
   sleep_until_ns(deadline - 1'000'000);  // in the past: returns at once
   EXPECT_GE(monotonic_now_ns(), deadline);
+}
+
+// ---- Realtime mode. These check structure (period kept on average, overruns counted and
+// skipped), never a tight time bound: the machine is shared and not PREEMPT_RT.
+
+using namespace std::chrono_literals;
+
+config::ControllerConfig realtime_config(double rate_hz, const std::string& telemetry,
+                                         int max_consecutive) {
+  config::ControllerConfig c;
+  c.backend = "loopback";
+  c.rate_hz = rate_hz;
+  c.realtime.lock_memory = false;
+  c.realtime.fifo_priority = 10;  // best effort; refused is fine
+  c.overrun.max_consecutive = max_consecutive;
+  c.telemetry.path = ::testing::TempDir() + telemetry;
+  return c;
+}
+
+struct TimingRig {
+  TimingRig(double rate_hz, const std::string& telemetry, int max_consecutive = 1'000'000)
+      : config(realtime_config(rate_hz, telemetry, max_consecutive)) {}
+  static config::RobotConfig make_robot() {
+    config::RobotConfig r;
+    r.model = kinematics::kr210_defaults();
+    return r;
+  }
+  void start() {
+    controller.configure();
+    controller.activate();
+    controller.start_realtime();
+  }
+  // Keeps a PTP running back and forth (a real workload for the cycle).
+  void keep_moving(std::chrono::milliseconds duration) {
+    const auto until = std::chrono::steady_clock::now() + duration;
+    JointVector a = JointVector::Zero();
+    JointVector b;
+    b << 0.5, 0.3, -0.3, 0.5, 0.4, 0.5;
+    while (std::chrono::steady_clock::now() < until) {
+      const ControllerStatus s = controller.status();
+      if (s.at_rest() && s.last_finished_id == s.motion_id) {
+        JointState start;
+        start.q = s.q_cmd;
+        Trajectory t;
+        const JointVector& goal = (s.q_cmd - a).norm() < 1e-6 ? b : a;
+        if (plan_ptp(robot.model.limits, start, goal, 1.0, t) == PlanStatus::ok) {
+          (void)controller.submit(t);
+        }
+      }
+      std::this_thread::sleep_for(5ms);
+    }
+  }
+  std::vector<std::vector<double>> rows() const {
+    std::ifstream in(config.telemetry.path);
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::vector<double>> out;
+    while (std::getline(in, line)) {
+      std::vector<double> row;
+      std::size_t start = 0;
+      while (start <= line.size()) {
+        const std::size_t comma = std::min(line.find(',', start), line.size());
+        row.push_back(std::stod(line.substr(start, comma - start)));
+        start = comma + 1;
+      }
+      out.push_back(std::move(row));
+    }
+    return out;
+  }
+  config::RobotConfig robot = make_robot();  // before the controller, which copies the limits
+  config::ControllerConfig config;
+  hal::LoopbackHardware hw;
+  Controller controller{robot, config, hw};
+};
+
+constexpr std::size_t kColT = 0, kColOverrun = 51;
+
+TEST(ControllerTiming, RealtimeKeepsThePeriodOnAverageAndRecordsEveryCycle) {
+  TimingRig rig(1000.0, "kr210_timing_period.csv");
+  rig.start();
+  rig.keep_moving(2000ms);
+  rig.controller.shutdown();
+  const StatsReport stats = rig.controller.statistics();
+  EXPECT_GT(stats.cycles, 1000u);
+  EXPECT_NEAR(stats.mean_period_us, 1000.0, 10.0) << stats.to_text();
+  EXPECT_EQ(stats.telemetry_dropped, 0u);
+  EXPECT_FALSE(rig.controller.status().fault.latched())
+      << rig.controller.status().fault.message.data();
+  const auto rows = rig.rows();
+  ASSERT_EQ(rows.size(), stats.cycles);
+  // The loop clock is the deadline grid: every step is a whole number of periods, and the periods
+  // run plus those skipped account for the whole span.
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const double periods = (rows[i][kColT] - rows[i - 1][kColT]) / 1e-3;
+    ASSERT_NEAR(periods, std::round(periods), 1e-3) << i;
+    ASSERT_GE(std::round(periods), 1.0) << i;
+  }
+  const double span = (rows.back()[kColT] - rows.front()[kColT]) / 1e-3;
+  EXPECT_NEAR(span + 1.0, static_cast<double>(stats.cycles + stats.skipped_periods), 1e-3);
+  std::remove(rig.config.telemetry.path.c_str());
+}
+
+TEST(ControllerTiming, InjectedOverrunsAreCountedAndSkippedNotCaughtUp) {
+  TimingRig rig(500.0, "kr210_timing_overrun.csv");  // 2 ms period
+  rig.start();
+  std::this_thread::sleep_for(200ms);
+  rig.hw.inject_read_delay(5ms);  // every cycle now takes > 2 periods
+  std::this_thread::sleep_for(100ms);
+  rig.hw.inject_read_delay(0ms);
+  std::this_thread::sleep_for(200ms);
+  rig.controller.shutdown();
+  const StatsReport stats = rig.controller.statistics();
+  EXPECT_GE(stats.overruns, 5u) << stats.to_text();
+  EXPECT_GE(stats.max_consecutive_overruns, 5u);
+  EXPECT_GE(stats.skipped_periods, 2 * 5u);  // 5 ms of work skips at least 2 periods each
+  EXPECT_GE(stats.compute.max_us, 5000.0);
+  const auto rows = rig.rows();
+  ASSERT_EQ(rows.size(), stats.cycles);
+  std::uint64_t overrun_rows = 0;
+  for (std::size_t i = 0; i + 1 < rows.size(); ++i) {
+    if (rows[i][kColOverrun] == 1.0) {
+      ++overrun_rows;
+      // Not a burst: the cycle after an overrun starts on a later period boundary.
+      EXPECT_GE(rows[i + 1][kColT] - rows[i][kColT], 2 * 2e-3 - 1e-9) << i;
+    }
+  }
+  EXPECT_GE(overrun_rows + 1, stats.overruns);
+  std::remove(rig.config.telemetry.path.c_str());
+}
+
+TEST(ControllerTiming, ConsecutiveOverrunsLatchAFault) {
+  TimingRig rig(500.0, "kr210_timing_overrun_fault.csv", 3);
+  rig.start();
+  std::this_thread::sleep_for(100ms);
+  rig.hw.inject_read_delay(5ms);
+  const auto until = std::chrono::steady_clock::now() + 5s;
+  while (!rig.controller.status().fault.latched() && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(2ms);
+  }
+  rig.hw.inject_read_delay(0ms);
+  const FaultInfo fault = rig.controller.status().fault;
+  EXPECT_EQ(fault.reason, FaultReason::overrun) << fault.message.data();
+  EXPECT_DOUBLE_EQ(fault.value, 3.0);
+  rig.controller.shutdown();
+  std::remove(rig.config.telemetry.path.c_str());
 }
 
 }  // namespace

@@ -14,13 +14,15 @@
 namespace kr210::control {
 
 struct RtStep {
-  std::string name;  ///< "mlockall", "SCHED_FIFO", "affinity", "prefault stack"
+  std::string name;       ///< "mlockall", "SCHED_FIFO", "affinity", "prefault stack"
+  bool requested = true;  ///< false: the configuration did not ask for it
   bool granted = false;
   std::string detail;  ///< what was asked, and why it was refused
 };
 
 struct RtReport {
   std::vector<RtStep> steps;
+  /// Every requested step was granted.
   [[nodiscard]] bool all_granted() const noexcept;
 };
 
