@@ -1,0 +1,149 @@
+// kr210ctl plan: plan a PTP or LIN motion and print it as CSV sampled at the control period.
+//
+//   kr210ctl plan ptp Q1..Q6 [--from Q1..Q6] [--speed PCT] [--period S] [--config FILE]
+//   kr210ctl plan lin X Y Z ROLL PITCH YAW [--from Q1..Q6] [--speed PCT] [--period S]
+//
+// Output: a header row, then one row per period from t = 0 to the end (the last row is the end
+// state at rest): t,q1..q6,qd1..qd6,qdd1..qdd6 in seconds, rad, rad/s, rad/s^2 (a contract).
+// LIN targets are metres and radians (URDF roll-pitch-yaw of gripper_link in base_link).
+// --from defaults to all joints zero, at rest. Exit status: 0 planned, 1 refused (the reason is
+// printed to stderr), 2 bad arguments or configuration.
+#include "command.hpp"
+#include "kr210/config/robot.hpp"
+#include "kr210/control/motion.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace kr210::cli {
+namespace {
+
+using control::JointVector;
+using control::Pose;
+
+struct PlanOptions {
+  std::vector<double> values;  // 6 joints (ptp) or x y z roll pitch yaw (lin)
+  std::vector<double> from;
+  double speed_pct = 100.0;
+  double period_s = 1e-3;
+  std::string config = config::default_robot_path();
+};
+
+JointVector to_joints(const std::vector<double>& v) {
+  JointVector q = JointVector::Zero();
+  for (std::size_t i = 0; i < v.size() && i < 6; ++i) {
+    q[static_cast<int>(i)] = v[i];
+  }
+  return q;
+}
+
+void print_csv(const control::Trajectory& traj, double period_s) {
+  std::printf("t");
+  for (const char* name : {"q", "qd", "qdd"}) {
+    for (int i = 1; i <= 6; ++i) {
+      std::printf(",%s%d", name, i);
+    }
+  }
+  std::printf("\n");
+  const auto n = static_cast<long>(std::ceil(traj.duration_s() / period_s - 1e-9));
+  control::JointState s;
+  for (long k = 0; k <= n; ++k) {
+    const double t = static_cast<double>(k) * period_s;
+    traj.sample(t, s);
+    std::printf("%.6f", t);
+    for (const JointVector* v : {&s.q, &s.qd, &s.qdd}) {
+      for (int i = 0; i < 6; ++i) {
+        std::printf(",%.9g", (*v)[i]);
+      }
+    }
+    std::printf("\n");
+  }
+}
+
+int run_plan(const PlanOptions& opt, bool lin) {
+  if (!(opt.speed_pct > 0.0 && opt.speed_pct <= 100.0)) {
+    throw UsageError("--speed " + std::to_string(opt.speed_pct) + " is outside (0, 100] %");
+  }
+  if (!(opt.period_s >= 1e-5 && opt.period_s <= 1.0)) {
+    throw UsageError("--period " + std::to_string(opt.period_s) + " is outside [1e-5, 1] s");
+  }
+  const config::RobotConfig robot = config::load_robot(opt.config);
+  const kinematics::RobotModel& model = robot.model;
+  const JointVector from = to_joints(opt.from);
+  const double speed = opt.speed_pct / 100.0;
+  control::Trajectory traj;
+  if (lin) {
+    Pose target = Pose::Identity();
+    target.translation() = Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]);
+    target.linear() = kinematics::rotation_from_rpy(opt.values[3], opt.values[4], opt.values[5]);
+    const control::LinPlan plan = control::plan_lin(model, from, target, speed, opt.period_s);
+    if (plan.status != control::PlanStatus::ok) {
+      std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", control::to_string(plan.status),
+                   plan.reason.c_str());
+      return kExitFailure;
+    }
+    if (plan.speed_reduced) {
+      std::fprintf(stderr, "kr210ctl plan lin: speed reduced to %.1f %% to keep joint limits\n",
+                   100.0 * plan.speed_fraction_used);
+    }
+    traj = plan.trajectory;
+  } else {
+    control::JointState start;
+    start.q = from;
+    const JointVector target = to_joints(opt.values);
+    const control::PlanStatus status = control::plan_ptp(model.limits, start, target, speed, traj);
+    if (status != control::PlanStatus::ok) {
+      std::string why = control::to_string(status);
+      for (int i = 0; i < 6; ++i) {
+        const auto& l = model.limits;
+        for (const auto& [name, q] :
+             {std::pair{"target", target[i]}, std::pair{"--from", from[i]}}) {
+          if (q < l.lower_rad[i] || q > l.upper_rad[i]) {
+            char buffer[160];
+            std::snprintf(buffer, sizeof buffer, ": %s joint %d = %.4f rad outside [%.4f, %.4f]",
+                          name, i + 1, q, l.lower_rad[i], l.upper_rad[i]);
+            why += buffer;
+          }
+        }
+      }
+      std::fprintf(stderr, "kr210ctl plan ptp: refused (%s)\n", why.c_str());
+      return kExitFailure;
+    }
+  }
+  print_csv(traj, opt.period_s);
+  return kExitOk;
+}
+
+void add_common(CLI::App& app, PlanOptions& opt) {
+  app.add_option("--from", opt.from, "start joints Q1..Q6 [rad] at rest (default all zero)")
+      ->expected(6);
+  app.add_option("--speed", opt.speed_pct, "speed override [%] in (0, 100]")->capture_default_str();
+  app.add_option("--period", opt.period_s, "sample period [s]")->capture_default_str();
+  app.add_option("--config", opt.config, "robot configuration file")->capture_default_str();
+}
+
+const Registrar registrar{
+    "plan", "plan a PTP or LIN motion and print it as CSV (t,q1..q6,qd1..qd6,qdd1..qdd6)",
+    [](CLI::App& app) -> Runner {
+      app.require_subcommand(1);
+      auto ptp = std::make_shared<PlanOptions>();
+      auto lin = std::make_shared<PlanOptions>();
+      CLI::App* ptp_app = app.add_subcommand("ptp", "jerk-limited synchronised joint move");
+      ptp_app->add_option("joints", ptp->values, "target Q1..Q6 [rad]")->expected(6)->required();
+      add_common(*ptp_app, *ptp);
+      CLI::App* lin_app = app.add_subcommand("lin", "straight-line Cartesian move");
+      lin_app->add_option("pose", lin->values, "target X Y Z [m] ROLL PITCH YAW [rad]")
+          ->expected(6)
+          ->required();
+      add_common(*lin_app, *lin);
+      return [ptp, lin, ptp_app] {
+        return ptp_app->parsed() ? run_plan(*ptp, false) : run_plan(*lin, true);
+      };
+    }};
+
+}  // namespace
+}  // namespace kr210::cli
