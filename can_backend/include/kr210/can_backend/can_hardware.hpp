@@ -1,0 +1,207 @@
+#pragma once
+/// kr210::can_backend::CanHardware: the `can` HAL backend, six CiA 402 drives in cyclic synchronous
+/// position mode (CSP) on one SocketCAN bus, configured from config/can.yaml.
+///
+///   configure  bus-load check (refused above 100 %), socket open, NMT pre-operational, then per
+///              drive SDO writes, each read back and checked: mode of operation 8 (CSP), the
+///              interpolation period (0x60C2), RPDO/TPDO COB-IDs, transmission types and
+///              mappings (unused PDOs disabled), heartbeat producer time (0x1017). A drive that
+///              does not answer, aborts, or reads back another value is named in the error.
+///   activate   NMT start, then every drive through the CiA 402 state machine to Operation
+///              enabled (one timeout per transition; the error names the drive and the state it
+///              stayed in). Targets sent meanwhile equal the measured positions, and afterwards
+///              command() = state() = the measured position: nothing jumps.
+///   read       takes the TPDOs received since the last cycle (statusword, position actual,
+///              velocity actual, as mapped) and checks each drive: heartbeat within its consumer
+///              time, no EMCY, no statusword fault bit, still Operation enabled, NMT
+///              operational, no TPDO missing for tpdo_timeout_cycles SYNCs, no bus-off. The first
+///              violation is latched: read returns error and error_message() names the node, the
+///              joint and the reason. Malformed and unknown frames are counted and ignored.
+///   write      sends each drive's RPDOs (controlword "enable operation", target position in
+///              counts, target velocity if mapped), then SYNC. On a latched fault it keeps
+///              sending the last command (the drives hold) and returns error.
+///   deactivate every drive to Switch on disabled, NMT pre-operational.   shutdown: also closes.
+///
+/// The drive bus has no gripper: a gripper command is reported done at once, holding false.
+/// Loop time: read/write take the loop's clock; the drives run in real time, so the controller
+/// must use its realtime clock with this backend (a stepped clock runs cycles faster than the
+/// bus answers and trips the TPDO check).
+///
+/// Threads: lifecycle calls on one set-up thread (they block for up to the configured timeouts,
+/// allocate, and return a message); read/write on the control thread only (noexcept, no
+/// allocation, no blocking); never both at once. stats()/node_stats()/fault() on the control
+/// thread, or on any thread while the loop is stopped.
+
+#include "kr210/can_backend/canopen.hpp"
+#include "kr210/can_backend/cia402.hpp"
+#include "kr210/can_backend/socketcan.hpp"
+#include "kr210/can_backend/units.hpp"
+#include "kr210/config/can.hpp"
+#include "kr210/hal/hardware.hpp"
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace kr210::can_backend {
+
+/// Why the backend latched a fault.
+enum class CanFault : std::uint8_t {
+  none,
+  heartbeat_lost,     ///< no heartbeat within heartbeat_consumer_ms
+  nmt_state,          ///< a drive reported boot-up, stopped or pre-operational while active
+  emcy,               ///< a drive sent an emergency message (error code != 0)
+  drive_fault,        ///< statusword fault bit
+  drive_disabled,     ///< a drive left Operation enabled without a fault
+  tpdo_missing,       ///< a TPDO missed tpdo_timeout_cycles SYNCs in a row
+  bus_off,            ///< the CAN controller reported bus-off
+  send_failed,        ///< the kernel refused a frame (interface down, ...)
+  receive_failed,     ///< the socket failed
+  position_overflow,  ///< a command does not fit the drive's int32 counts
+  not_active,         ///< read/write before activate
+};
+[[nodiscard]] const char* to_string(CanFault f) noexcept;
+
+/// What the backend saw of one drive (control thread).
+struct CanNodeStats {
+  int node_id = 0;
+  std::uint64_t tpdos = 0;       ///< TPDOs decoded
+  std::uint64_t late_tpdos = 0;  ///< cycles in which a configured TPDO had not arrived by read
+  std::uint64_t heartbeats = 0;
+  std::uint64_t emcys = 0;
+  std::uint16_t last_emcy_code = 0;
+  std::uint16_t statusword = 0;
+  cia402::State state = cia402::State::unknown;
+  canopen::NmtState nmt = canopen::NmtState::boot_up;
+  bool nmt_seen = false;
+  std::int32_t position_counts = 0;
+  std::int32_t velocity_counts_s = 0;
+  std::int32_t target_counts = 0;  ///< last target sent
+};
+
+struct CanBusStats {
+  SocketCanCounters socket{};
+  std::uint64_t cycles = 0;        ///< write() calls that sent a SYNC
+  std::uint64_t malformed = 0;     ///< frames of ours that did not decode (length, content)
+  std::uint64_t unknown = 0;       ///< frames on identifiers we do not consume
+  std::uint64_t bus_errors = 0;    ///< controller error frames (all kinds)
+  std::uint64_t bus_warnings = 0;  ///< error-passive / warning reports (not latched)
+  std::uint64_t tx_would_block = 0;
+  /// Cycles in which at least one drive's TPDO was not there by the next read (a missed SYNC
+  /// response); the sustained-rate figure.
+  std::uint64_t late_cycles = 0;
+};
+
+/// Tuning beyond can.yaml.
+struct CanHardwareOptions {
+  int sdo_attempts = 3;  ///< tries per SDO request before a drive counts as not answering
+  /// Longest wait for a drive's first TPDO after NMT start.
+  std::chrono::milliseconds first_tpdo_timeout{2000};
+  /// Socket receive buffer [byte] (0 = kernel default).
+  int receive_buffer_bytes = 1 << 20;
+};
+
+class CanHardware final : public hal::HardwareInterface {
+ public:
+  /// Validates nothing and opens nothing yet (configure does). Throws std::invalid_argument on a
+  /// node whose unit scale is zero.
+  explicit CanHardware(config::CanConfig config, CanHardwareOptions options = {});
+  ~CanHardware() override;
+
+  [[nodiscard]] const char* name() const noexcept override { return "can"; }
+
+  [[nodiscard]] hal::Status configure() override;
+  [[nodiscard]] hal::Status activate() override;
+  [[nodiscard]] hal::Status deactivate() override;
+  [[nodiscard]] hal::Status shutdown() override;
+
+  [[nodiscard]] hal::ReturnType read(hal::Duration time, hal::Duration period) noexcept override;
+  [[nodiscard]] hal::ReturnType write(hal::Duration time, hal::Duration period) noexcept override;
+
+  [[nodiscard]] CanFault fault() const noexcept { return fault_; }
+  /// Joint index 0..5 of the latched fault, -1 when it concerns the bus.
+  [[nodiscard]] int fault_joint() const noexcept { return fault_joint_; }
+  [[nodiscard]] CanBusStats stats() const noexcept;
+  [[nodiscard]] const CanNodeStats& node_stats(int joint) const noexcept {
+    return nodes_[static_cast<std::size_t>(joint)].stats;
+  }
+  [[nodiscard]] const config::CanConfig& config() const noexcept { return config_; }
+
+ private:
+  /// What a mapped PDO entry carries.
+  enum class Field : std::uint8_t {
+    other,
+    statusword,
+    position_actual,
+    velocity_actual,
+    controlword,
+    target_position,
+    target_velocity
+  };
+  struct Pdo {
+    int number = 1;
+    std::uint32_t cob_id = 0;
+    canopen::PdoMapping mapping;
+    std::array<Field, canopen::kMaxPdoEntries> fields{};
+    bool fresh = false;  // received since the last read
+    int missed = 0;      // SYNCs in a row without it
+  };
+  struct Node {
+    int joint = 0;  // 0-based
+    canopen::NodeId id = 1;
+    JointScale scale;
+    std::array<Pdo, 4> tpdo{};
+    std::array<Pdo, 4> rpdo{};
+    int tpdo_count = 0;
+    int rpdo_count = 0;
+    bool have_status = false;
+    bool have_position = false;
+    hal::Duration last_heartbeat{0};
+    cia402::DriveStateMachine machine{std::chrono::seconds(5)};
+    CanNodeStats stats;
+  };
+
+  // Set-up helpers (throw std::runtime_error with the message for Status).
+  void open_socket();
+  void configure_node(Node& node);
+  void sdo_write(const Node& node, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
+                 std::uint32_t value, bool check_readback = true);
+  std::uint32_t sdo_read(const Node& node, std::uint16_t index, std::uint8_t sub);
+  canopen::SdoMessage sdo_transfer(const Node& node, const canopen::SdoMessage& request);
+  void send_or_throw(const Frame& frame, const char* what);
+  void send_nmt(canopen::NmtCommand command, canopen::NodeId node);
+  /// Runs set-up cycles (RPDOs from the state machines + SYNC) until `done` or `timeout`.
+  template <typename Done>
+  bool run_setup_cycles(Done&& done, std::chrono::nanoseconds timeout);
+  void setup_cycle(hal::Duration now, bool enabling);
+
+  // Cycle helpers (noexcept, allocation free).
+  void drain(hal::Duration now) noexcept;
+  void handle_frame(const Frame& frame, hal::Duration now) noexcept;
+  void handle_tpdo(Node& node, int pdo_number, const Frame& frame, hal::Duration now) noexcept;
+  void send_rpdos(Node& node, std::uint16_t controlword, std::int32_t target,
+                  std::int32_t velocity) noexcept;
+  bool send_sync() noexcept;
+  template <typename... Args>
+  void latch(CanFault fault, int joint, const char* format, Args... args) noexcept;
+  [[nodiscard]] std::string node_name(const Node& node) const;
+
+  config::CanConfig config_;
+  CanHardwareOptions options_;
+  std::optional<SocketCan> bus_;
+  std::array<Node, hal::kNumJoints> nodes_{};
+  std::array<std::int8_t, canopen::kMaxNodeId + 1> joint_of_node_{};  // -1: not ours
+  bool configured_ = false;
+  bool active_ = false;
+  bool monitoring_ = false;  // active checks on (after activate)
+  bool first_read_ = true;   // heartbeat timers start at the first read
+  std::uint64_t syncs_sent_ = 0;
+  std::uint64_t syncs_at_last_read_ = 0;
+  CanFault fault_ = CanFault::none;
+  int fault_joint_ = -1;
+  CanBusStats stats_{};
+};
+
+}  // namespace kr210::can_backend

@@ -1,0 +1,566 @@
+// The `can` HAL backend. Suites ending in Vcan run against six emulated CiA 402 drives that talk
+// over the guest kernel's vcan0 through their own SocketCan (tools/vcan-tests); the others need
+// no bus.
+#include "kr210/can_backend/can_hardware.hpp"
+#include "kr210/can_backend/drive_emulator.hpp"
+#include "kr210/can_backend/socketcan.hpp"
+#include "kr210/config/can.hpp"
+
+#include "alloc_guard.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace kr210::can_backend {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+std::string vcan_name() {
+  const char* env = std::getenv("KR210_VCAN");
+  return env != nullptr && *env != '\0' ? env : "vcan0";
+}
+
+/// config/can.yaml with timeouts a software-emulated guest can keep (see tools/vcan-vm).
+config::CanConfig test_config() {
+  config::CanConfig c = config::load_can_config(config::default_can_config_path());
+  c.interface = vcan_name();
+  c.sdo_timeout_ms = 100;
+  c.heartbeat_producer_ms = 50;
+  c.heartbeat_consumer_ms = 400;
+  c.tpdo_timeout_cycles = 10;
+  c.transition_timeout_ms = 1000;
+  return c;
+}
+
+std::int32_t initial_counts(int joint) {
+  return 100000 * (joint + 1) * (joint % 2 == 0 ? 1 : -1);
+}
+
+/// Six emulated drives on the bus, served by one thread through a SocketCan of their own.
+class EmulatedDrives {
+ public:
+  using Tweak = std::function<void(DriveEmulatorConfig&, int joint)>;
+
+  explicit EmulatedDrives(const config::CanConfig& config, Tweak tweak = {},
+                          std::uint32_t present_mask = 0x3F) {
+    SocketCanOptions o;
+    o.interface = config.interface;
+    o.fd = true;
+    auto opened = SocketCan::open(o);
+    if (!opened) {
+      throw std::runtime_error(opened.error);
+    }
+    bus_ = std::make_unique<SocketCan>(std::move(*opened.socket));
+    for (int j = 0; j < 6; ++j) {
+      if ((present_mask & (1u << j)) == 0) {
+        continue;
+      }
+      DriveEmulatorConfig dc = emulator_config(config, j + 1);
+      dc.axis.initial_position_counts = initial_counts(j);
+      dc.faults.seed = 100 + static_cast<std::uint64_t>(j);
+      if (tweak) {
+        tweak(dc, j);
+      }
+      drives_.push_back(std::make_unique<DriveEmulator>(dc));
+      joints_.push_back(j);
+    }
+    t0_ = Clock::now();
+    thread_ = std::thread([this] { run(); });
+  }
+  ~EmulatedDrives() {
+    stop_ = true;
+    thread_.join();
+  }
+  EmulatedDrives(const EmulatedDrives&) = delete;
+  EmulatedDrives& operator=(const EmulatedDrives&) = delete;
+
+  /// Drive-side faults, by joint bit; take effect within about 1 ms.
+  std::atomic<std::uint32_t> mute_tpdo{0};
+  std::atomic<std::uint32_t> mute_heartbeat{0};
+  std::atomic<std::uint32_t> fault_request{0};
+
+  template <typename F>
+  auto with_drive(int joint, F&& f) {
+    std::lock_guard lock(mutex_);
+    for (std::size_t i = 0; i < joints_.size(); ++i) {
+      if (joints_[i] == joint) {
+        return f(*drives_[i]);
+      }
+    }
+    throw std::logic_error("joint not emulated");
+  }
+
+ private:
+  void run() {
+    std::array<Frame, 32> out{};
+    while (!stop_) {
+      (void)bus_->wait_readable(1ms);
+      std::lock_guard lock(mutex_);
+      const auto now = std::chrono::duration_cast<Duration>(Clock::now() - t0_);
+      Frame f;
+      std::chrono::nanoseconds stamp{};
+      for (RxResult r = bus_->receive(f, stamp); r != RxResult::none; r = bus_->receive(f, stamp)) {
+        if (r == RxResult::frame) {
+          for (auto& d : drives_) {
+            d->on_frame(f, now);
+          }
+        }
+      }
+      const std::uint32_t faults = fault_request.exchange(0);
+      for (std::size_t i = 0; i < drives_.size(); ++i) {
+        const std::uint32_t bit = 1u << joints_[i];
+        if ((faults & bit) != 0) {
+          drives_[i]->inject_fault(now);
+        }
+        const std::size_t n = drives_[i]->poll(now, out);
+        for (std::size_t k = 0; k < n; ++k) {
+          const std::uint32_t base = out[k].id & 0x780;
+          const bool tpdo = base == 0x180 || base == 0x280 || base == 0x380 || base == 0x480;
+          if ((tpdo && (mute_tpdo & bit) != 0) || (base == 0x700 && (mute_heartbeat & bit) != 0)) {
+            continue;
+          }
+          (void)bus_->send(out[k]);
+        }
+      }
+    }
+  }
+
+  std::unique_ptr<SocketCan> bus_;
+  std::vector<std::unique_ptr<DriveEmulator>> drives_;
+  std::vector<int> joints_;
+  std::mutex mutex_;
+  Clock::time_point t0_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+/// A minimal real-time loop over the HAL: read, command, write at the bus rate.
+struct LoopResult {
+  int cycles = 0;        ///< cycles run
+  int error_cycle = -1;  ///< first cycle whose read or write returned error
+  hal::Duration error_time{0};
+  std::string error;
+};
+
+LoopResult run_loop(
+    CanHardware& hw, int cycles,
+    const std::function<void(int cycle, hal::Duration t, hal::HardwareInterface&)>& on_cycle = {},
+    bool stop_on_error = true) {
+  LoopResult result;
+  const auto period = std::chrono::duration_cast<hal::Duration>(
+      std::chrono::duration<double>(1.0 / hw.config().rate_hz));
+  const auto t0 = Clock::now();
+  auto next = t0;
+  for (int i = 0; i < cycles; ++i) {
+    std::this_thread::sleep_until(next);
+    const auto now = Clock::now();
+    // As the controller does: a period missed (the guest's vCPU was descheduled) is skipped, not
+    // caught up with a burst of cycles the drives could not answer.
+    next += period;
+    while (next <= now) {
+      next += period;
+    }
+    const auto t = std::chrono::duration_cast<hal::Duration>(now - t0);
+    const bool read_ok = hw.read(t, period) == hal::ReturnType::ok;
+    if (on_cycle) {
+      on_cycle(i, t, hw);
+    }
+    const bool write_ok = hw.write(t, period) == hal::ReturnType::ok;
+    result.cycles = i + 1;
+    if ((!read_ok || !write_ok) && result.error_cycle < 0) {
+      result.error_cycle = i;
+      result.error_time = t;
+      result.error = hw.error_message();
+      if (stop_on_error) {
+        break;
+      }
+    }
+  }
+  return result;
+}
+
+/// True once `pred` holds, polling for at most `timeout` (the emulator thread reacts within ~1 ms).
+template <typename Pred>
+bool eventually(Pred&& pred, std::chrono::milliseconds timeout = 500ms) {
+  const auto end = Clock::now() + timeout;
+  while (!pred()) {
+    if (Clock::now() > end) {
+      return false;
+    }
+    std::this_thread::sleep_for(1ms);
+  }
+  return true;
+}
+
+void configure_and_activate(CanHardware& hw) {
+  const hal::Status c = hw.configure();
+  ASSERT_TRUE(c.ok) << c.message;
+  const hal::Status a = hw.activate();
+  ASSERT_TRUE(a.ok) << a.message;
+}
+
+// ---- no bus needed ----------------------------------------------------------------------------
+
+TEST(CanHardware, RefusesABusLoadAbove100Percent) {
+  config::CanConfig c = test_config();
+  c.rate_hz = 2000;  // 6 drives x 3 PDOs + SYNC at 2 kHz does not fit 1 Mbit/s
+  CanHardware hw(c);
+  const hal::Status s = hw.configure();
+  ASSERT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("% of the bus"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("2000 Hz"), std::string::npos) << s.message;
+}
+
+TEST(CanHardware, NamesAMissingInterface) {
+  config::CanConfig c = test_config();
+  c.interface = "kr210nope1";
+  CanHardware hw(c);
+  const hal::Status s = hw.configure();
+  ASSERT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("kr210nope1"), std::string::npos) << s.message;
+}
+
+TEST(CanHardware, RejectsDuplicateNodeIds) {
+  config::CanConfig c = test_config();
+  c.nodes[4].node_id = c.nodes[1].node_id;
+  EXPECT_THROW(CanHardware hw(c), std::invalid_argument);
+}
+
+TEST(CanHardware, CycleBeforeActivateIsAnError) {
+  CanHardware hw(test_config());
+  EXPECT_EQ(hw.read(hal::Duration{0}, 4ms), hal::ReturnType::error);
+  EXPECT_EQ(hw.fault(), CanFault::not_active);
+  EXPECT_NE(std::string(hw.error_message()).find("before activate"), std::string::npos);
+  EXPECT_STREQ(hw.name(), "can");
+  EXPECT_TRUE(hw.gripper_state().done) << "no gripper on the drive bus: nothing to wait for";
+}
+
+// ---- on vcan0, against the emulated drives ----------------------------------------------------
+
+TEST(CanHardwareVcan, ConfiguresEveryDriveAndReadsItBack) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  const hal::Status s = hw.configure();
+  ASSERT_TRUE(s.ok) << s.message;
+  for (int j = 0; j < 6; ++j) {
+    drives.with_drive(j, [&](const DriveEmulator& d) {
+      const od::ObjectDictionary& od = d.dictionary();
+      EXPECT_EQ(od.get(0x6060, 0), 8u) << "joint " << j;  // CSP
+      EXPECT_EQ(od.get(0x60C2, 1), 4u);                   // 4 ms at 250 Hz
+      EXPECT_EQ(od.get(0x60C2, 2), 0xFDu);                // 10^-3
+      EXPECT_EQ(od.get(0x1017, 0), 50u);
+      const auto node = static_cast<std::uint32_t>(c.nodes[static_cast<std::size_t>(j)].node_id);
+      EXPECT_EQ(od.get(0x1400, 1), 0x200u + node);  // RPDO1 valid
+      EXPECT_EQ(od.get(0x1600, 0), 2u);
+      EXPECT_EQ(od.get(0x1600, 1), 0x60400010u);
+      EXPECT_EQ(od.get(0x1600, 2), 0x607A0020u);
+      EXPECT_EQ(od.get(0x1800, 1), 0x180u + node);  // TPDO1 valid
+      EXPECT_EQ(od.get(0x1A00, 0), 2u);
+      EXPECT_EQ(od.get(0x1A00, 1), 0x60410010u);
+      EXPECT_EQ(od.get(0x1A00, 2), 0x60640020u);
+      EXPECT_EQ(od.get(0x1801, 1), 0x280u + node);
+      EXPECT_EQ(od.get(0x1A01, 1), 0x606C0020u);
+      EXPECT_NE(od.get(0x1802, 1) & 0x80000000u, 0u) << "unused TPDO3 disabled";
+      EXPECT_NE(od.get(0x1401, 1) & 0x80000000u, 0u) << "unused RPDO2 disabled";
+      return 0;
+    });
+  }
+  EXPECT_EQ(hw.shutdown().ok, true);
+}
+
+TEST(CanHardwareVcan, ADriveThatDoesNotAnswerIsNamed) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c, {}, 0x3F & ~(1u << 4));  // joint A5 absent
+  CanHardware hw(c);
+  const hal::Status s = hw.configure();
+  ASSERT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("node 5 (joint A5) does not answer"), std::string::npos) << s.message;
+}
+
+TEST(CanHardwareVcan, EnablesAllDrivesWithoutAJump) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  for (int j = 0; j < 6; ++j) {
+    const JointScale scale = make_joint_scale(c.nodes[static_cast<std::size_t>(j)]);
+    const double expected = counts_to_position(scale, initial_counts(j));
+    EXPECT_NEAR(hw.state().position_rad[j], expected, 1e-9) << "joint " << j;
+    EXPECT_EQ(hw.command().position_rad[j], hw.state().position_rad[j]);
+    EXPECT_EQ(hw.state().drive[static_cast<std::size_t>(j)], hal::DriveStatus::enabled);
+    drives.with_drive(j, [&](const DriveEmulator& d) {
+      EXPECT_EQ(d.state(), cia402::State::operation_enabled);
+      EXPECT_EQ(d.nmt_state(), canopen::NmtState::operational);
+      EXPECT_EQ(d.target_counts(), initial_counts(j)) << "the first target is the measured one";
+      return 0;
+    });
+  }
+  // Holding still for a second: nothing moves, no fault.
+  const LoopResult r = run_loop(hw, 250);
+  EXPECT_EQ(r.error_cycle, -1) << r.error;
+  for (int j = 0; j < 6; ++j) {
+    drives.with_drive(j, [&](const DriveEmulator& d) {
+      EXPECT_EQ(d.position_counts(), initial_counts(j));
+      return 0;
+    });
+  }
+  const hal::Status d = hw.deactivate();
+  EXPECT_TRUE(d.ok) << d.message;
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_TRUE(eventually([&] {
+      return drives.with_drive(j, [](const DriveEmulator& e) {
+        return e.state() == cia402::State::switch_on_disabled &&
+               e.nmt_state() == canopen::NmtState::pre_operational;
+      });
+    })) << "joint "
+        << j << " not disabled and pre-operational after deactivate";
+  }
+}
+
+TEST(CanHardwareVcan, DrivesTrackACommandedMotion) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  hal::JointVector start = hw.state().position_rad;
+  double worst = 0.0;
+  // 3 s of a smooth 0.3 rad move on every joint (peak 0.31 rad/s), then 1 s of hold.
+  const LoopResult r = run_loop(hw, 1000, [&](int i, hal::Duration, hal::HardwareInterface& h) {
+    const double s = std::min(1.0, i / 750.0);
+    const double shape = 0.5 - 0.5 * std::cos(M_PI * s);
+    for (int j = 0; j < 6; ++j) {
+      h.command().position_rad[j] = start[j] + 0.3 * shape * (j % 2 == 0 ? 1 : -1);
+      if (i > 10) {
+        worst = std::max(worst, std::abs(h.state().position_rad[j] - h.command().position_rad[j]));
+      }
+    }
+  });
+  ASSERT_EQ(r.error_cycle, -1) << r.error;
+  // Feedback lags the command by the SYNC round trip (2 cycles) plus the drive's 10 ms lag:
+  // about 0.31 rad/s x 20 ms = 6 mrad.
+  EXPECT_LT(worst, 0.02);
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_NEAR(hw.state().position_rad[j], start[j] + 0.3 * (j % 2 == 0 ? 1 : -1), 1e-4);
+  }
+  const CanBusStats st = hw.stats();
+  EXPECT_GE(st.cycles, 1000u);  // the loop's SYNCs, plus those of the activation
+  EXPECT_EQ(st.malformed, 0u);
+  EXPECT_EQ(st.socket.dropped, 0u);
+}
+
+TEST(CanHardwareVcan, CycleDoesNotAllocate) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  std::size_t allocations = 0;
+  const LoopResult r = run_loop(hw, 100, [&](int i, hal::Duration, hal::HardwareInterface& h) {
+    (void)i;
+    (void)h;
+  });
+  ASSERT_EQ(r.error_cycle, -1) << r.error;
+  {
+    testing::AllocGuard guard;
+    const auto period = 4ms;
+    for (int i = 0; i < 100; ++i) {
+      const auto t = hal::Duration(400ms) + i * period;
+      (void)hw.read(t, period);
+      (void)hw.write(t, period);
+      std::this_thread::sleep_for(period);
+    }
+    allocations = guard.allocations();
+  }
+  EXPECT_EQ(allocations, 0u);
+}
+
+TEST(CanHardwareVcan, HeartbeatSilenceIsDetectedWithinTheConsumerTime) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  hal::Duration muted_at{0};
+  const LoopResult r = run_loop(hw, 500, [&](int i, hal::Duration t, hal::HardwareInterface&) {
+    if (i == 100) {
+      drives.mute_heartbeat = 1u << 2;  // joint A3
+      muted_at = t;
+    }
+  });
+  ASSERT_GE(r.error_cycle, 100) << "fault before the silence: " << r.error;
+  EXPECT_EQ(hw.fault(), CanFault::heartbeat_lost) << r.error;
+  EXPECT_EQ(hw.fault_joint(), 2);
+  EXPECT_NE(r.error.find("node 3 (joint A3): heartbeat not seen"), std::string::npos) << r.error;
+  const auto latency = r.error_time - muted_at;
+  // The last heartbeat came at most one producer period before the silence.
+  EXPECT_GE(latency,
+            std::chrono::milliseconds(c.heartbeat_consumer_ms - c.heartbeat_producer_ms - 10));
+  EXPECT_LE(latency, std::chrono::milliseconds(c.heartbeat_consumer_ms + 100));
+  // Latched: later cycles keep reporting it.
+  EXPECT_EQ(hw.read(r.error_time + 4ms, 4ms), hal::ReturnType::error);
+  EXPECT_NE(std::string(hw.error_message()).find("node 3"), std::string::npos);
+}
+
+TEST(CanHardwareVcan, EmcyAndFaultStateAreDetectedAtOnce) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  int injected_at = -1;
+  const LoopResult r = run_loop(hw, 300, [&](int i, hal::Duration, hal::HardwareInterface&) {
+    if (i == 50) {
+      drives.fault_request = 1u << 5;  // joint A6
+      injected_at = i;
+    }
+  });
+  ASSERT_GE(r.error_cycle, injected_at) << "fault before the injection: " << r.error;
+  EXPECT_TRUE(hw.fault() == CanFault::emcy || hw.fault() == CanFault::drive_fault)
+      << to_string(hw.fault());
+  EXPECT_EQ(hw.fault_joint(), 5);
+  EXPECT_NE(r.error.find("node 6 (joint A6)"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("0x2310"), std::string::npos) << r.error;  // the emulated fault's code
+  EXPECT_LE(r.error_cycle - injected_at, 5);
+  EXPECT_EQ(hw.state().drive[5], hal::DriveStatus::fault);
+}
+
+TEST(CanHardwareVcan, MissingTpdosAreDetectedAfterTheConfiguredCycles) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  int muted_at = -1;
+  const LoopResult r = run_loop(hw, 300, [&](int i, hal::Duration, hal::HardwareInterface&) {
+    if (i == 60) {
+      drives.mute_tpdo = 1u << 0;  // joint A1
+      muted_at = i;
+    }
+  });
+  ASSERT_GE(r.error_cycle, muted_at) << "fault before the drop: " << r.error;
+  EXPECT_EQ(hw.fault(), CanFault::tpdo_missing) << r.error;
+  EXPECT_EQ(hw.fault_joint(), 0);
+  EXPECT_NE(r.error.find("node 1 (joint A1): TPDO"), std::string::npos) << r.error;
+  // tpdo_timeout_cycles + 1 misses, plus one cycle for the mute to reach the emulator thread.
+  EXPECT_GE(r.error_cycle - muted_at, c.tpdo_timeout_cycles);
+  EXPECT_LE(r.error_cycle - muted_at, c.tpdo_timeout_cycles + 3);
+}
+
+TEST(CanHardwareVcan, BusOffIsDetected) {
+  // vcan has no controller and cannot go bus-off: inject the error frame a controller sends.
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  SocketCanOptions o;
+  o.interface = c.interface;
+  auto injector = SocketCan::open(o);
+  ASSERT_TRUE(injector) << injector.error;
+  int injected_at = -1;
+  const LoopResult r = run_loop(hw, 200, [&](int i, hal::Duration, hal::HardwareInterface&) {
+    if (i == 40) {
+      ASSERT_EQ(injector.socket->inject_error_frame(bus_error_class::kBusOff, {}), TxResult::ok);
+      injected_at = i;
+    }
+  });
+  ASSERT_GE(r.error_cycle, injected_at) << r.error;
+  EXPECT_EQ(hw.fault(), CanFault::bus_off);
+  EXPECT_EQ(hw.fault_joint(), -1);
+  EXPECT_NE(r.error.find("bus-off"), std::string::npos) << r.error;
+  EXPECT_LE(r.error_cycle - injected_at, 2);
+}
+
+TEST(CanHardwareVcan, MalformedAndUnknownFramesAreCountedAndIgnored) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  SocketCanOptions o;
+  o.interface = c.interface;
+  auto injector = SocketCan::open(o);
+  ASSERT_TRUE(injector) << injector.error;
+  const LoopResult r = run_loop(hw, 100, [&](int i, hal::Duration, hal::HardwareInterface&) {
+    if (i == 30) {
+      Frame short_tpdo;  // TPDO1 of node 2 with 3 of its 6 bytes
+      short_tpdo.id = 0x182;
+      short_tpdo.len = 3;
+      Frame short_hb;  // heartbeat of node 4 with no state byte
+      short_hb.id = 0x704;
+      short_hb.len = 0;
+      Frame late_sdo;  // an SDO answer nobody asked for
+      late_sdo.id = 0x583;
+      late_sdo.len = 8;
+      late_sdo.data[0] = 0x60;
+      ASSERT_EQ(injector.socket->send(short_tpdo), TxResult::ok);
+      ASSERT_EQ(injector.socket->send(short_hb), TxResult::ok);
+      ASSERT_EQ(injector.socket->send(late_sdo), TxResult::ok);
+    }
+  });
+  EXPECT_EQ(r.error_cycle, -1) << r.error;
+  const CanBusStats st = hw.stats();
+  EXPECT_EQ(st.malformed, 2u);
+  EXPECT_EQ(st.unknown, 1u);
+}
+
+TEST(CanHardwareVcan, ADriveThatRefusesToEnableIsNamedWithItsState) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int joint) {
+    dc.faults.refuse_enable = joint == 3;  // joint A4
+  });
+  CanHardware hw(c);
+  const hal::Status cs = hw.configure();
+  ASSERT_TRUE(cs.ok) << cs.message;
+  const auto t0 = Clock::now();
+  const hal::Status s = hw.activate();
+  const auto took = Clock::now() - t0;
+  ASSERT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("node 4 (joint A4) refuses to enable"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("'switch on disabled'"), std::string::npos) << s.message;
+  EXPECT_LT(took, std::chrono::milliseconds(c.transition_timeout_ms) + 3s);
+  EXPECT_TRUE(eventually([&] {
+    return drives.with_drive(0, [](const DriveEmulator& d) {
+      return d.nmt_state() == canopen::NmtState::pre_operational;
+    });
+  })) << "the drives are left pre-operational (no PDOs, powerless)";
+}
+
+TEST(CanHardwareVcan, SustainedRate) {
+  // How fast the guest runs the cycle with every SYNC answered before the next read. Reported,
+  // and asserted only at the configured 250 Hz (the rate the tests rely on).
+  std::printf("  rate [Hz]  cycles  late cycles  latched fault\n");
+  for (const double rate : {250.0, 500.0, 1000.0}) {
+    config::CanConfig c = test_config();
+    c.rate_hz = rate;
+    c.tpdo_timeout_cycles = 1000000;  // measure, do not stop
+    c.heartbeat_consumer_ms = 2000;
+    // vcan has no bit rate: a notional 8 Mbit/s keeps the bus-load check out of the way.
+    c.bitrate = rate > 250 ? 8'000'000 : c.bitrate;
+    EmulatedDrives drives(c);
+    CanHardware hw(c);
+    ASSERT_NO_FATAL_FAILURE(configure_and_activate(hw));
+    const int cycles = static_cast<int>(rate * 2);
+    const LoopResult r = run_loop(hw, cycles);
+    const CanBusStats st = hw.stats();
+    std::printf("  %9.0f  %6d  %11llu  %s\n", rate, r.cycles,
+                static_cast<unsigned long long>(st.late_cycles),
+                r.error.empty() ? "-" : r.error.c_str());
+    RecordProperty("late_cycles_at_" + std::to_string(static_cast<int>(rate)) + "_hz",
+                   std::to_string(st.late_cycles));
+    if (rate == 250.0) {
+      EXPECT_EQ(r.error_cycle, -1) << r.error;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace kr210::can_backend
