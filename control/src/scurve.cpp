@@ -288,6 +288,31 @@ double fastest_peak(const AxisLimits& limits, const AxisState& start, double dis
 
 }  // namespace
 
+namespace {
+
+/// Time to accelerate from rest to velocity w > 0 (with a = 0 at w), closed form.
+double rest_ramp_time(double w, const AxisLimits& l) noexcept {
+  return w >= l.acceleration * l.acceleration / l.jerk
+             ? w / l.acceleration + l.acceleration / l.jerk
+             : 2.0 * std::sqrt(w / l.jerk);
+}
+
+/// Peak velocity of the fastest rest-to-rest move over distance d > 0, closed form.
+double rest_fastest_peak(double d, const AxisLimits& l) noexcept {
+  const double v = l.velocity;
+  const double a = l.acceleration;
+  const double j = l.jerk;
+  if (d >= v * rest_ramp_time(v, l)) {
+    return v;  // cruises at v
+  }
+  if (d >= 2.0 * a * a * a / (j * j)) {
+    return 0.5 * a * (-a / j + std::sqrt(a * a / (j * j) + 4.0 * d / a));  // reaches a
+  }
+  return std::cbrt(d * d * j / 4.0);  // d = 2 w^(3/2) / sqrt(j)
+}
+
+}  // namespace
+
 ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
                                AxisProfile& out) noexcept {
   if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target)) {
@@ -300,7 +325,15 @@ ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start,
   }
   Candidate c;
   double cruise = 0.0;
-  const double vp = fastest_peak(limits, start, distance, c, cruise);
+  double vp = 0.0;
+  if (start.v == 0.0 && start.a == 0.0) {
+    // From rest the peak velocity has a closed form; no search needed.
+    vp = std::copysign(rest_fastest_peak(std::fabs(distance), limits), distance);
+    c = candidate(limits, start, distance, vp);
+    cruise = std::max(0.0, c.residual / vp);
+  } else {
+    vp = fastest_peak(limits, start, distance, c, cruise);
+  }
   build(start, target, c, cruise, vp, out);
   return ScurveStatus::ok;
 }
@@ -370,6 +403,26 @@ ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, d
   // Lower the peak velocity from that of the fastest move towards zero: the time grows without
   // bound unless the axis brakes exactly onto the target (then no slower move of this family
   // exists, infeasible).
+  if (start.v == 0.0 && start.a == 0.0) {
+    // From rest: time(w) = d / w + ramp(w), decreasing in w; search on that closed form.
+    const double d = std::fabs(distance);
+    const double w_fast = rest_fastest_peak(d, limits);
+    double pos = w_fast;
+    double f_pos = duration_s - (d / w_fast + rest_ramp_time(w_fast, limits));
+    if (f_pos < -1e-12 * duration_s) {
+      return ScurveStatus::infeasible;
+    }
+    if (f_pos > 0.0) {
+      double neg = d / duration_s;
+      double f_neg = -rest_ramp_time(neg, limits);
+      auto h = [&](double w) { return duration_s - (d / w + rest_ramp_time(w, limits)); };
+      narrow(h, neg, f_neg, pos, f_pos);
+    }
+    const double vp = std::copysign(pos, distance);
+    const Candidate c = candidate(limits, start, distance, vp);
+    build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
+    return ScurveStatus::ok;
+  }
   Candidate c;
   double cruise = 0.0;
   const double vp = fastest_peak(limits, start, distance, c, cruise);

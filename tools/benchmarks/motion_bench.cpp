@@ -1,0 +1,147 @@
+// Motion planning and sampling costs: 6-axis PTP plan (goal <= 5 us), one sample (goal <= 100 ns),
+// a stop plan, and a 1 m LIN with all its IK checks.
+#include "kr210/control/motion.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <random>
+#include <vector>
+
+namespace {
+
+using kr210::control::JointState;
+using kr210::control::JointVector;
+using kr210::control::Trajectory;
+
+struct PtpCase {
+  JointState start;
+  JointVector target;
+};
+
+std::vector<PtpCase> ptp_cases(bool moving) {
+  const auto limits = kr210::kinematics::kr210_defaults().limits;
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(0.1, 0.9);
+  std::uniform_real_distribution<double> s(-0.5, 0.5);
+  std::vector<PtpCase> cases(256);
+  for (auto& c : cases) {
+    for (int i = 0; i < 6; ++i) {
+      const double span = limits.upper_rad[i] - limits.lower_rad[i];
+      c.start.q[i] = limits.lower_rad[i] + span * u(rng);
+      c.target[i] = limits.lower_rad[i] + span * u(rng);
+      if (moving) {
+        c.start.qd[i] = limits.velocity_rad_s[i] * s(rng);
+        c.start.qdd[i] = limits.acceleration_rad_s2[i] * s(rng) * 0.5;
+      }
+    }
+  }
+  return cases;
+}
+
+void BM_PlanPtp6AxisFromRest(benchmark::State& state) {
+  const auto limits = kr210::kinematics::kr210_defaults().limits;
+  const auto cases = ptp_cases(false);
+  Trajectory traj;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const auto& c = cases[k++ % cases.size()];
+    benchmark::DoNotOptimize(kr210::control::plan_ptp(limits, c.start, c.target, 1.0, traj));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_PlanPtp6AxisFromRest);
+
+void BM_PlanPtp6AxisFromMotion(benchmark::State& state) {
+  const auto limits = kr210::kinematics::kr210_defaults().limits;
+  const auto cases = ptp_cases(true);
+  Trajectory traj;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const auto& c = cases[k++ % cases.size()];
+    benchmark::DoNotOptimize(kr210::control::plan_ptp(limits, c.start, c.target, 0.8, traj));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_PlanPtp6AxisFromMotion);
+
+void BM_PlanStop(benchmark::State& state) {
+  const auto limits = kr210::kinematics::kr210_defaults().limits;
+  const auto cases = ptp_cases(true);
+  Trajectory traj;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        kr210::control::plan_stop(limits, cases[k++ % cases.size()].start, traj));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_PlanStop);
+
+void BM_SamplePtpOneCycle(benchmark::State& state) {
+  const auto limits = kr210::kinematics::kr210_defaults().limits;
+  const auto cases = ptp_cases(false);
+  Trajectory traj;
+  if (kr210::control::plan_ptp(limits, cases[0].start, cases[0].target, 1.0, traj) !=
+      kr210::control::PlanStatus::ok) {
+    state.SkipWithError("plan failed");
+    return;
+  }
+  JointState s;
+  double t = 0.0;
+  const double T = traj.duration_s();
+  for (auto _ : state) {
+    traj.sample(t, s);
+    benchmark::DoNotOptimize(s);
+    t += 1e-3;
+    if (t > T) {
+      t = 0.0;
+    }
+  }
+}
+BENCHMARK(BM_SamplePtpOneCycle);
+
+JointVector lin_start() {
+  JointVector q;
+  q << 0.2, 0.3, -0.4, 0.3, 0.9, -0.2;
+  return q;
+}
+
+kr210::control::Pose lin_target(const kr210::kinematics::RobotModel& model) {
+  kr210::control::Pose target = kr210::kinematics::forward(model, lin_start());
+  target.translation() += Eigen::Vector3d(0.3, 0.6, -0.7).normalized();  // 1 m
+  return target;
+}
+
+void BM_PlanLin1m(benchmark::State& state) {
+  const auto model = kr210::kinematics::kr210_defaults();
+  const auto target = lin_target(model);
+  for (auto _ : state) {
+    auto plan = kr210::control::plan_lin(model, lin_start(), target, 1.0, 1e-3);
+    if (plan.status != kr210::control::PlanStatus::ok) {
+      state.SkipWithError(plan.reason.c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(plan);
+  }
+}
+BENCHMARK(BM_PlanLin1m)->Unit(benchmark::kMillisecond);
+
+void BM_SampleLinOneCycle(benchmark::State& state) {
+  const auto model = kr210::kinematics::kr210_defaults();
+  const auto plan = kr210::control::plan_lin(model, lin_start(), lin_target(model), 1.0, 1e-3);
+  JointState s;
+  double t = 0.0;
+  const double T = plan.trajectory.duration_s();
+  for (auto _ : state) {
+    plan.trajectory.sample(t, s);
+    benchmark::DoNotOptimize(s);
+    t += 0.77e-3;
+    if (t > T) {
+      t = 0.0;
+    }
+  }
+}
+BENCHMARK(BM_SampleLinOneCycle);
+
+}  // namespace
