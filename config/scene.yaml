@@ -47,15 +47,17 @@ task:
   # gripper_link at the grasp, relative to the cylinder centre: the finger centres (0.15 ahead of
   # gripper_link) on the cylinder axis, at the cylinder's mid height. Gripper x along base +x.
   grasp_offset: [-0.15, 0.0, 0.0]
-  pregrasp_backoff: 0.25    # pre-grasp = grasp - backoff along x; the approach is a straight line
-  lift: 0.04                # straight up after the grasp
-  withdraw: 0.35            # then straight back out of the shelf
+  pregrasp_backoff: 0.5     # pre-grasp = grasp - backoff along x, clear of the shelf front; the approach is a straight line
+  lift: 0.03                # straight up after the grasp
+  withdraw: 0.5             # then straight back out of the shelf
   drop_position: [-0.1, 2.5, 1.65]   # gripper_link above the bin (identity orientation)
+  bin_via_offset: [0.0, -0.6, 0.1]   # via point of to_bin (from the drop position): swing round
+                                     # pulled in, clear of the shelf, then reach over the bin
   release_retreat: 0.15     # straight up after the release
   clearance: 0.01           # minimum gap of gripper, fingers and held cylinder to the shelf
   check_step: 0.01          # [s] sampling of the planned path for the clearance check
   grasp_timeout: 3.0        # [s] close (or open) must finish within this
-  settle_time: 0.5          # [s] wait before judging "at rest in the bin"
+  settle_time: 1.0          # [s] wait before judging "at rest in the bin"
 
 simulation:
   step: 0.001               # [s] fixed physics step
@@ -63,8 +65,10 @@ simulation:
   position_gain: 60.0       # [1/s] drive position loop (velocity set-point = ff + gain * error)
   effort_scale: 10.0
   realtime_max_steps: 20    # at most this many physics steps per write in realtime mode
-  contact_erp: 0.4
-  contact_cfm: 1.0e-6
+  contact_erp: 0.1
+  contact_cfm: 1.0e-3
   max_correcting_velocity: 0.2   # [m/s]
+  rolling_friction: 0.002        # [m] rolling resistance of the cylinder on shelf, bin, ground
   gripper_stop_velocity: 0.002   # [m/s] a finger slower than this counts as stopped
   gripper_stop_time: 0.05        # [s] stopped this long = the open/close has finished
+  gripper_loss_gap: 0.004        # [m] holding, the gap closing this much more = object lost

@@ -94,8 +94,8 @@ TargetConfig read_target(const YamlNode& node) {
 
 TaskConfig read_task(const YamlNode& node) {
   node.expect_keys({"home_joints", "grasp_offset", "pregrasp_backoff", "lift", "withdraw",
-                    "drop_position", "release_retreat", "clearance", "check_step", "grasp_timeout",
-                    "settle_time"});
+                    "drop_position", "bin_via_offset", "release_retreat", "clearance", "check_step",
+                    "grasp_timeout", "settle_time"});
   TaskConfig task;
   const auto home = node["home_joints"].items(6);
   for (int i = 0; i < 6; ++i) {
@@ -106,6 +106,7 @@ TaskConfig read_task(const YamlNode& node) {
   task.lift_m = node["lift"].as_double(0.0, 1.0);
   task.withdraw_m = node["withdraw"].as_double(0.0, 2.0);
   task.drop_position_m = read_vector3(node["drop_position"], -kWorld, kWorld);
+  task.bin_via_offset_m = read_vector3(node["bin_via_offset"], -2.0, 2.0);
   task.release_retreat_m = node["release_retreat"].as_double(0.0, 2.0);
   task.clearance_m = node["clearance"].as_double(0.0, 0.5);
   task.check_step_s = node["check_step"].as_double(0.0005, 0.5);
@@ -117,7 +118,8 @@ TaskConfig read_task(const YamlNode& node) {
 PhysicsConfig read_physics(const YamlNode& node) {
   node.expect_keys({"step", "solver_iterations", "position_gain", "effort_scale",
                     "realtime_max_steps", "contact_erp", "contact_cfm", "max_correcting_velocity",
-                    "gripper_stop_velocity", "gripper_stop_time"});
+                    "rolling_friction", "gripper_stop_velocity", "gripper_stop_time",
+                    "gripper_loss_gap"});
   PhysicsConfig physics;
   physics.step_s = node["step"].as_double(1e-5, 0.01);
   physics.solver_iterations = static_cast<int>(node["solver_iterations"].as_int(1, 1000));
@@ -127,8 +129,10 @@ PhysicsConfig read_physics(const YamlNode& node) {
   physics.contact_erp = node["contact_erp"].as_double(0.0, 1.0);
   physics.contact_cfm = node["contact_cfm"].as_double(0.0, 1.0);
   physics.max_correcting_velocity_m_s = node["max_correcting_velocity"].as_double(0.0, 100.0);
+  physics.rolling_friction_m = node["rolling_friction"].as_double(0.0, 0.1);
   physics.gripper_stop_velocity_m_s = node["gripper_stop_velocity"].as_double(1e-6, 1.0);
   physics.gripper_stop_time_s = node["gripper_stop_time"].as_double(0.0, 10.0);
+  physics.gripper_loss_gap_m = node["gripper_loss_gap"].as_double(0.0005, 0.1);
   return physics;
 }
 

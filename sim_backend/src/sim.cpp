@@ -19,6 +19,8 @@ namespace {
 constexpr int kArm = hal::kNumJoints;
 constexpr int kMaxContactsPerPair = 4;
 constexpr double kGravity = 9.81;  // [m/s^2]
+// The finger coupling (the gripper's mechanism) is this much stronger than the drive force.
+constexpr double kCouplingForceFactor = 3.0;
 
 void init_ode_once() {
   static std::once_flag flag;
@@ -86,6 +88,10 @@ struct SimBackend::World {
   hal::GripperAction action = hal::GripperAction::open;
   hal::GripperAction last_command = hal::GripperAction::hold;
   double stopped_time_s = 0.0;
+  double gap_rate_m_s = 0.0;  // low-passed closing speed of the finger gap
+  bool done = false;
+  bool holding = false;
+  double grasp_gap_m = 0.0;  // finger gap when the grasp was detected
   double grip_force_n = 0.0;
   std::array<int, 2> finger_contacts{};
   std::array<int, 2> finger_contacts_step{};
@@ -98,6 +104,7 @@ struct SimBackend::World {
   double shelf_mu = 0.6;
   double bin_mu = 0.6;
   double finger_mu = 1.0;
+  double rolling_m = 0.002;
 
   // Clock.
   std::int64_t steps = 0;
@@ -157,6 +164,14 @@ struct SimBackend::World {
       contact.surface.mu = std::min(mu_of(sa), mu_of(sb));
       contact.surface.soft_erp = contact_erp;
       contact.surface.soft_cfm = contact_cfm;
+      const bool scene = sa == Surface::shelf || sa == Surface::bin || sa == Surface::ground ||
+                         sb == Surface::shelf || sb == Surface::bin || sb == Surface::ground;
+      if (scene && rolling_m > 0.0) {
+        contact.surface.mode |= dContactRolling;
+        contact.surface.rho = rolling_m;
+        contact.surface.rho2 = rolling_m;
+        contact.surface.rhoN = 0.0;
+      }
       const dJointID joint = dJointCreateContact(world, contact_group, &contact);
       dJointAttach(joint, dGeomGetBody(a), dGeomGetBody(b));
     }
@@ -208,6 +223,7 @@ hal::Status SimBackend::configure() {
   w.shelf_mu = scene_.shelf.friction;
   w.bin_mu = scene_.bin.friction;
   w.finger_mu = robot_.gripper.friction_mu;
+  w.rolling_m = physics.rolling_friction_m;
 
   // QuickStep shuffles constraints with ODE's global generator: seed it for repeatable runs.
   dRandSetSeed(1);
@@ -453,12 +469,8 @@ void SimBackend::update_state() noexcept {
       0.5 * (dJointGetSliderPosition(w.sliders[0]) + dJointGetSliderPosition(w.sliders[1]));
   gripper_state_.opening_m = gripper.gap_at_zero_m - 2.0 * q;
   gripper_state_.force_n = w.grip_force_n;
-  const bool done = w.stopped_time_s >= scene_.physics.gripper_stop_time_s;
-  gripper_state_.done = done;
-  const double limit = std::min(
-      {gripper_command_.max_force_n, gripper.finger_effort_n, options_.gripper_force_limit_n});
-  gripper_state_.holding = done && w.action == hal::GripperAction::close && limit > 0.0 &&
-                           q < w.finger_target_m - 0.002 && w.grip_force_n >= 0.5 * limit;
+  gripper_state_.done = w.done;
+  gripper_state_.holding = w.holding;
   w.finger_contacts = w.finger_contacts_step;
 }
 
@@ -489,32 +501,77 @@ void SimBackend::step_once() noexcept {
     w.finger_target_m =
         action == hal::GripperAction::close ? gripper.close_command_m : gripper.open_command_m;
     w.stopped_time_s = 0.0;
+    w.done = false;
+    w.holding = false;
   }
   w.last_command = action;
   const double force_limit =
       std::max(0.0, std::min({gripper_command_.max_force_n, gripper.finger_effort_n,
                               options_.gripper_force_limit_n}));
-  bool stopped = true;
   double force = 0.0;
-  for (int f = 0; f < 2; ++f) {
-    const auto idx = static_cast<std::size_t>(f);
-    const double q = dJointGetSliderPosition(w.sliders[idx]);
-    // Proportional slow-down in the last few millimetres, full finger speed before.
-    const double v = std::clamp(20.0 * (w.finger_target_m - q), -gripper.finger_velocity_m_s,
-                                gripper.finger_velocity_m_s);
-    dJointSetSliderParam(w.sliders[idx], dParamVel, v);
-    dJointSetSliderParam(w.sliders[idx], dParamFMax, force_limit);
-    if (std::abs(dJointGetSliderPositionRate(w.sliders[idx])) >
-        scene_.physics.gripper_stop_velocity_m_s) {
-      stopped = false;
+  const std::array<double, 2> q{dJointGetSliderPosition(w.sliders[0]),
+                                dJointGetSliderPosition(w.sliders[1])};
+  const std::array<double, 2> rate{dJointGetSliderPositionRate(w.sliders[0]),
+                                   dJointGetSliderPositionRate(w.sliders[1])};
+  const double gap_rate = rate[0] + rate[1];
+  const bool pressing = w.action == hal::GripperAction::close &&
+                        (w.finger_contacts_step[0] > 0 || w.finger_contacts_step[1] > 0);
+  if (pressing) {
+    // On the object the drive switches from speed to force control (as an electric gripper
+    // does at stall). The fingers are coupled like a rack-and-pinion mechanism: the right one
+    // pushes with the force limit (lightly damped), the left one mirrors its position with a
+    // stiff servo, so the grip stays centred and rigid sideways. Two velocity motors fighting
+    // through a 50 g object would chatter in the iterative solver instead.
+    dJointSetSliderParam(w.sliders[0], dParamFMax, 0.0);
+    const double push = std::clamp(force_limit - 20.0 * rate[0], 0.0, force_limit);
+    dJointAddSliderForce(w.sliders[0], push);
+    force = push;
+    dJointSetSliderParam(w.sliders[1], dParamVel, 50.0 * (q[0] - q[1]));
+    dJointSetSliderParam(w.sliders[1], dParamFMax, kCouplingForceFactor * gripper.finger_effort_n);
+  } else {
+    for (std::size_t f = 0; f < 2; ++f) {
+      // Proportional slow-down in the last few millimetres, full finger speed before; a little
+      // centring keeps the coupled fingers symmetric.
+      const double v = std::clamp(20.0 * (w.finger_target_m - q[f]), -gripper.finger_velocity_m_s,
+                                  gripper.finger_velocity_m_s) +
+                       10.0 * (q[1 - f] - q[f]);
+      dJointSetSliderParam(w.sliders[f], dParamVel, v);
+      dJointSetSliderParam(w.sliders[f], dParamFMax, force_limit);
+      // The motor's force is part of the joint's constraint force along its axis.
+      const dJointFeedback& fb = w.slider_feedback[f];
+      dVector3 axis;
+      dJointGetSliderAxis(w.sliders[f], axis);
+      force += 0.5 * std::abs(fb.f1[0] * axis[0] + fb.f1[1] * axis[1] + fb.f1[2] * axis[2]);
     }
-    const dJointFeedback& fb = w.slider_feedback[idx];
-    dVector3 axis;
-    dJointGetSliderAxis(w.sliders[idx], axis);
-    force += std::abs(fb.f1[0] * axis[0] + fb.f1[1] * axis[1] + fb.f1[2] * axis[2]);
   }
-  w.grip_force_n = 0.5 * force;
+  // The gripper judges "stopped" on the gap between the fingers, filtered over ~20 ms as a
+  // position encoder would be: a squeezed object chatters in contact, the gap does not move.
+  const double alpha = std::min(1.0, w.step_s / 0.02);
+  w.gap_rate_m_s += alpha * (gap_rate - w.gap_rate_m_s);
+  const bool stopped = std::abs(w.gap_rate_m_s) < scene_.physics.gripper_stop_velocity_m_s;
+  w.grip_force_n = force;
   w.stopped_time_s = stopped ? w.stopped_time_s + w.step_s : 0.0;
+  // Status as a gripper controller reports it: "holding" latches when the fingers stall on an
+  // object short of the close position while pushing; it is lost only when the fingers close
+  // on past the grasp gap (the object slipped out), not on contact chatter.
+  const double gap = gripper.gap_at_zero_m - (q[0] + q[1]);
+  if (w.holding) {
+    if (gap < w.grasp_gap_m - scene_.physics.gripper_loss_gap_m) {
+      w.holding = false;
+      w.done = false;
+      w.stopped_time_s = 0.0;
+    }
+  } else if (w.stopped_time_s >= scene_.physics.gripper_stop_time_s) {
+    w.done = true;
+    const double q_mean = 0.5 * (q[0] + q[1]);
+    if (w.action == hal::GripperAction::close && force_limit > 0.0 &&
+        q_mean < w.finger_target_m - 0.002 && w.grip_force_n >= 0.5 * force_limit) {
+      w.holding = true;
+      w.grasp_gap_m = gap;
+    }
+  } else if (w.stopped_time_s == 0.0 && !w.holding) {
+    w.done = false;
+  }
 
   w.collide();
   dWorldQuickStep(w.world, w.step_s);

@@ -73,12 +73,12 @@ TEST(SceneConfig, ShelfBoxesAndBaysFollowTheBoardsAndUprights) {
 }
 
 TEST(SceneConfig, UnknownKeyIsNamedWithItsLine) {
-  const auto text = replace(shipped_text(), "  lift: 0.04", "  lfit: 0.04");
+  const auto text = replace(shipped_text(), "  settle_time:", "  setle_time:");
   try {
     (void)load_scene_from_string(text, "scene.yaml");
     FAIL() << "expected a ConfigError";
   } catch (const ConfigError& error) {
-    EXPECT_NE(std::string(error.what()).find("lfit"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("setle_time"), std::string::npos) << error.what();
     EXPECT_GT(error.line(), 0);
   }
 }

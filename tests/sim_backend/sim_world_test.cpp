@@ -2,7 +2,7 @@
 #include "kr210/sim_backend/sim.hpp"
 
 #include "kr210/config/scene.hpp"
-#include "kr210/kinematics/model.hpp"
+#include "kr210/control/trajectory.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,36 +14,8 @@ namespace {
 using kr210::hal::JointVector;
 using namespace std::chrono_literals;
 
-// Until config/kr210.yaml and load_robot land, the robot facts of shared/reference/kr210.md.
 kr210::config::RobotConfig test_robot() {
-  kr210::config::RobotConfig robot;
-  robot.model = kr210::kinematics::kr210_defaults();
-  const double masses[8] = {150, 138, 95, 71, 17, 7, 0.5, 0.3};
-  const Eigen::Vector3d coms[8] = {{0, 0, 0},
-                                   {0, 0, 0.4},
-                                   {0, 0, 0.44751},
-                                   {0.18842, 0.18344, -0.042799},
-                                   {0.27146, -0.007326, 0},
-                                   {0, 0, 0},
-                                   {0, 0, 0},
-                                   {0, 0, 0}};
-  const Eigen::Vector3d inertias[8] = {
-      {60, 70, 100},      {30, 50, 50},         {40, 40, 10},          {1, 10, 10},
-      {0.18, 0.55, 0.64}, {0.04, 0.068, 0.068}, {0.004, 0.003, 0.003}, {1e-4, 2e-4, 1e-4}};
-  for (int i = 0; i < 8; ++i) {
-    robot.links[i] = {"link", masses[i], coms[i], inertias[i]};
-  }
-  const Eigen::Vector3d origins[7] = {{0, 0, 0.33},      {0.35, 0, 0.42}, {0, 0, 1.25},
-                                      {0.96, 0, -0.054}, {0.54, 0, 0},    {0.193, 0, 0},
-                                      {0.11, 0, 0}};
-  const Eigen::Vector3d axes[7] = {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY(),
-                                   Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitX(),
-                                   Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitX(),
-                                   Eigen::Vector3d::UnitX()};
-  for (int i = 0; i < 7; ++i) {
-    robot.urdf_joints[i] = {"joint", origins[i], axes[i], i < 6 ? 300.0 : 0.0};
-  }
-  return robot;
+  return kr210::config::load_robot(kr210::config::default_robot_path());
 }
 
 kr210::config::SceneConfig scene() {
@@ -74,6 +46,51 @@ TEST(SimWorldSim, HoldsHomeAgainstGravity) {
   std::printf("torque %s\n",
               (std::ostringstream() << sim.stats().max_abs_torque_nm.transpose()).str().c_str());
   EXPECT_LT(sag.cwiseAbs().maxCoeff(), 1e-3);
+}
+
+// Follows a full-speed PTP; returns the largest |measured - commanded| over the move and after.
+double follow_ptp(kr210::sim::SimBackend& sim, const JointVector& target, double speed) {
+  kr210::control::JointState start;
+  start.q = sim.state().position_rad;
+  kr210::control::Trajectory trajectory;
+  const auto robot = test_robot();
+  EXPECT_EQ(kr210::control::plan_ptp(robot.model.limits, start, target, speed, trajectory),
+            kr210::control::PlanStatus::ok);
+  double max_error = 0.0;
+  const int cycles = static_cast<int>(trajectory.duration_s() * 1000) + 500;
+  kr210::control::JointState sample;
+  for (int i = 0; i < cycles; ++i) {
+    EXPECT_EQ(sim.read(i * 1ms, 1ms), kr210::hal::ReturnType::ok);
+    // The loop's bound compares the measurement with the command it last sent.
+    max_error = std::max(
+        max_error, (sim.state().position_rad - sim.command().position_rad).cwiseAbs().maxCoeff());
+    trajectory.sample(i * 1e-3, sample);
+    sim.command().position_rad = sample.q;
+    sim.command().velocity_ff_rad_s = sample.qd;
+    EXPECT_EQ(sim.write(i * 1ms, 1ms), kr210::hal::ReturnType::ok);
+  }
+  return max_error;
+}
+
+TEST(SimWorldSim, FollowsFullSpeedJointMovesClosely) {
+  kr210::sim::SimBackend sim(test_robot(), scene(), {});
+  ASSERT_TRUE(sim.configure().ok);
+  ASSERT_TRUE(sim.activate().ok);
+  JointVector far;
+  far << 1.6, 0.9, -1.2, 2.5, 1.5, 3.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const double e1 = follow_ptp(sim, far, 1.0);
+  const double e2 = follow_ptp(sim, JointVector::Zero(), 1.0);
+  std::printf(
+      "us/cycle %.2f\n",
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() /
+          sim.stats().steps);
+  std::printf("err %g %g torque %s sat %ld\n", e1, e2,
+              (std::ostringstream() << sim.stats().max_abs_torque_nm.transpose()).str().c_str(),
+              (long)sim.stats().saturated_steps);
+  EXPECT_LT(e1, 0.01);
+  EXPECT_LT(e2, 0.01);
+  EXPECT_LT((sim.state().position_rad).cwiseAbs().maxCoeff(), 1e-3);
 }
 
 }  // namespace

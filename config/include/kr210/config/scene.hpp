@@ -68,6 +68,9 @@ struct TaskConfig {
   double lift_m = 0.04;
   double withdraw_m = 0.35;
   Eigen::Vector3d drop_position_m = Eigen::Vector3d(-0.1, 2.5, 1.65);  ///< gripper_link
+  /// Via point of the move to the bin, relative to the drop position: the arm swings round
+  /// pulled in, clear of the shelf front, then reaches out over the bin.
+  Eigen::Vector3d bin_via_offset_m = Eigen::Vector3d(0.0, -0.6, 0.1);
   double release_retreat_m = 0.15;
   double clearance_m = 0.01;
   double check_step_s = 0.01;
@@ -84,8 +87,12 @@ struct PhysicsConfig {
   double contact_erp = 0.4;
   double contact_cfm = 1e-6;
   double max_correcting_velocity_m_s = 0.2;
+  /// Rolling resistance of the cylinder on the scene (ODE rho) [m]; a lying cylinder stops.
+  double rolling_friction_m = 0.002;
   double gripper_stop_velocity_m_s = 0.002;
   double gripper_stop_time_s = 0.05;
+  /// While holding, the gap closing this much below the grasp gap means the object is gone [m].
+  double gripper_loss_gap_m = 0.004;
 };
 
 struct SceneConfig {
