@@ -32,7 +32,16 @@ void check_trajectory(const Trajectory& traj, const JointLimits& lim, const Join
   ASSERT_EQ(traj.kind(), Trajectory::Kind::profile);
   const double T = traj.duration_s();
   JointState s;
+  // Plain comparisons first (the 1 kHz loop runs 30 million times over the suite), gtest
+  // assertions only to report a failure.
   auto check_state = [&](const JointState& st, double t) {
+    const bool ok = (st.qd.array().abs() <= lim.velocity_rad_s.array() * (1 + kRel)).all() &&
+                    (st.qdd.array().abs() <= lim.acceleration_rad_s2.array() * (1 + kRel)).all() &&
+                    (st.q.array() >= pos.lower_rad.array() - 1e-9).all() &&
+                    (st.q.array() <= pos.upper_rad.array() + 1e-9).all();
+    if (ok) {
+      return;
+    }
     for (int i = 0; i < kNumJoints; ++i) {
       ASSERT_LE(std::fabs(st.qd[i]), lim.velocity_rad_s[i] * (1 + kRel))
           << "joint " << i << " t " << t;

@@ -84,8 +84,9 @@ enum class ScurveStatus : std::uint8_t { ok, invalid_input, infeasible };
                                              double target, AxisProfile& out) noexcept;
 
 /// The same move stretched to last `duration_s` (>= the fastest duration) by lowering the peak
-/// velocity (or, when the axis cannot otherwise arrive that late, by overshooting and
-/// returning). Returns infeasible when no profile of that family lasts exactly duration_s.
+/// velocity and cruising longer. Returns infeasible when no profile of that family lasts exactly
+/// duration_s: only when the axis must brake exactly onto the target (the PTP then lets that
+/// axis arrive first and rest).
 [[nodiscard]] ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start,
                                            double target, double duration_s,
                                            AxisProfile& out) noexcept;
