@@ -96,6 +96,7 @@ SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& st
   planned_ = false;
   start_q_ = start_q;
   JointVector q = start_q;
+  int reduced = 0;
   auto fail = [&](int index, PlanStatus status, std::string reason) {
     SequencePlan p;
     p.status = status;
@@ -140,6 +141,7 @@ SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& st
         if (lin.status != PlanStatus::ok) {
           return fail(i, lin.status, "LIN refused: " + lin.reason);
         }
+        reduced += lin.speed_reduced ? 1 : 0;
         st.trajectory = std::move(lin.trajectory);
         break;
       }
@@ -161,7 +163,9 @@ SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& st
   }
   end_q_ = q;
   planned_ = true;
-  return {};
+  SequencePlan ok;
+  ok.speed_reduced_steps = reduced;
+  return ok;
 }
 
 const char* to_string(RunnerStatus status) noexcept {
@@ -238,6 +242,9 @@ Phase SequenceRunner::current_phase() const noexcept {
 RunnerStatus SequenceRunner::update(double t_s, const hal::GripperState& gripper,
                                     JointState& setpoint,
                                     hal::GripperCommand& gripper_command) noexcept {
+  if (status_ == RunnerStatus::idle) {
+    return status_;  // never started: nothing to command
+  }
   gripper_command.action = last_action_;
   if (status_ != RunnerStatus::running && status_ != RunnerStatus::step_finished) {
     setpoint = hold_;

@@ -18,6 +18,8 @@ struct SequencePlan {
   int failed_step = -1;       ///< index of the first step that cannot be done; -1 on ok
   Phase phase = Phase::idle;  ///< that step's phase
   std::string reason;
+  /// LIN steps whose speed was lowered to keep the joint velocity/acceleration limits.
+  int speed_reduced_steps = 0;
   [[nodiscard]] bool ok() const noexcept { return status == PlanStatus::ok; }
 };
 
@@ -98,7 +100,8 @@ class SequenceRunner {
   /// Starts at step 0 at time t_s. Allocation free.
   void start(const MotionSequence& planned, double t_s) noexcept;
   /// One control cycle at time t_s: writes the setpoint and the gripper command.
-  /// Returns running, step_finished (a step ended this cycle, more follow), done or failed.
+  /// Returns running, step_finished (a step ended this cycle, more follow), done or failed;
+  /// idle (and writes nothing) before the first start().
   [[nodiscard]] RunnerStatus update(double t_s, const hal::GripperState& gripper,
                                     JointState& setpoint,
                                     hal::GripperCommand& gripper_command) noexcept;
