@@ -31,7 +31,7 @@ std::string errno_text(int error) {
 
 std::atomic<int> g_signal{0};
 
-extern "C" void on_stop_signal(int signal_number) {
+void on_stop_signal(int signal_number) {  // internal linkage: no clash with other handlers
   g_signal.store(signal_number, std::memory_order_relaxed);
 }
 
