@@ -227,6 +227,38 @@ TEST(Ptp, FastStartTowardsNearTargetOvershootsThenReturns) {
   EXPECT_GT(hi, 0.1);
 }
 
+TEST(Ptp, LoweringTheOverrideMidMotionSlowsDownWithinTheRealLimits) {
+  const JointLimits l = limits();
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int n = 0; n < 500; ++n) {
+    JointState start;
+    JointVector target;
+    for (int i = 0; i < kNumJoints; ++i) {
+      start.q[i] = 0.5 * u(rng);
+      target[i] = 0.5 * u(rng);
+      start.qd[i] = 0.5 * l.velocity_rad_s[i] * u(rng);  // beyond the 10 % limits
+    }
+    Trajectory traj;
+    const PlanStatus status = plan_ptp(l, start, target, 0.1, traj);
+    if (status == PlanStatus::out_of_limits) {
+      continue;
+    }
+    ASSERT_EQ(status, PlanStatus::ok);
+    JointState s;
+    for (double t = 0.0; t <= traj.duration_s(); t += 1e-3) {
+      traj.sample(t, s);
+      for (int i = 0; i < kNumJoints; ++i) {
+        ASSERT_LE(std::fabs(s.qd[i]),
+                  std::max(std::fabs(start.qd[i]), 0.1 * l.velocity_rad_s[i]) + 1e-9);
+        ASSERT_LE(std::fabs(s.qdd[i]), l.acceleration_rad_s2[i] * 0.01 * (1 + 1e-9));
+      }
+    }
+    traj.sample(traj.duration_s(), s);
+    ASSERT_LE((s.q - target).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
 TEST(Ptp, RejectsInvalidInput) {
   const JointLimits l = limits();
   JointState start;

@@ -108,6 +108,39 @@ TEST(Stop, BrakesInTheMinimumTimeFromConstantVelocity) {
   }
 }
 
+TEST(Stop, FromStatesAtTheLimitsKeepsThem) {
+  const JointLimits l = limits();
+  // Every combination of velocity and acceleration at -limit, 0, +limit on all axes at once.
+  for (int vs = -1; vs <= 1; ++vs) {
+    for (int as = -1; as <= 1; ++as) {
+      JointState start;
+      start.q = 0.5 * (l.lower_rad + l.upper_rad);
+      start.qd = vs * l.velocity_rad_s;
+      start.qdd = as * l.acceleration_rad_s2;
+      Trajectory stop;
+      const PlanStatus status = plan_stop(l, start, stop);
+      ASSERT_TRUE(status == PlanStatus::ok || status == PlanStatus::out_of_limits);
+      JointState s;
+      for (double t = 0.0; t <= stop.duration_s(); t += 1e-4) {
+        stop.sample(t, s);
+        // A state at full speed still accelerating must overshoot the velocity limit a little
+        // (the acceleration takes a / j to reach zero); nothing else may exceed a limit.
+        const double v_over = vs * as > 0
+                                  ? 1.0 + 0.5 * (l.acceleration_rad_s2.array().square() /
+                                                 (l.jerk_rad_s3.array() * l.velocity_rad_s.array()))
+                                                    .maxCoeff()
+                                  : 1.0;
+        for (int i = 0; i < kNumJoints; ++i) {
+          ASSERT_LE(std::fabs(s.qd[i]), l.velocity_rad_s[i] * v_over * (1 + 1e-9));
+          ASSERT_LE(std::fabs(s.qdd[i]), l.acceleration_rad_s2[i] * (1 + 1e-9));
+        }
+      }
+      stop.sample(stop.duration_s(), s);
+      EXPECT_EQ(s.qd, JointVector::Zero());
+    }
+  }
+}
+
 TEST(Stop, FromBeyondTheAccelerationLimitRampsDownFirst) {
   const JointLimits l = limits();
   JointState start;
