@@ -1,0 +1,335 @@
+// kr210-drives: emulated CiA 402 drives (DriveEmulator, one per node) on one SocketCAN interface.
+//
+//   kr210-drives --interface vcan0 [--nodes 1-6] [--config config/can.yaml] [--drop P]
+//                [--delay-cycles N] [--fault NODE@T] [--silence NODE@T] [--corrupt P]
+//                [--refuse-enable NODE] [--log FILE] [--duration S] [--seed N]
+//
+// Every frame on the bus goes to every emulated node; what the nodes send goes out on the same
+// socket. T is seconds since start. --log writes every frame received and sent in candump -L
+// format ("(sec.usec) vcan0 123#DEADBEEF", FD as "123##<flags>DATA"). Exits cleanly on SIGINT
+// and SIGTERM with a per-node summary on stderr. Exit status: 0 ok, 1 bus error, 2 bad arguments.
+#include "kr210/can_backend/drive_emulator.hpp"
+#include "kr210/can_backend/socketcan.hpp"
+#include "kr210/config/can.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <csignal>
+#include <cstdio>
+#include <exception>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace cb = kr210::can_backend;
+using Clock = std::chrono::steady_clock;
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) {
+  g_stop = 1;
+}
+
+struct NodeAtTime {
+  int node = 0;
+  double t_s = 0.0;
+};
+
+NodeAtTime parse_node_at(const std::string& text, const char* option) {
+  const auto at = text.find('@');
+  try {
+    if (at == std::string::npos) {
+      throw std::invalid_argument("no @");
+    }
+    std::size_t used = 0;
+    NodeAtTime out;
+    out.node = std::stoi(text.substr(0, at), &used);
+    if (used != at) {
+      throw std::invalid_argument("node");
+    }
+    const std::string t = text.substr(at + 1);
+    out.t_s = std::stod(t, &used);
+    if (used != t.size() || out.t_s < 0.0) {
+      throw std::invalid_argument("time");
+    }
+    return out;
+  } catch (const std::exception&) {
+    throw CLI::ValidationError(option, "'" + text + "' is not NODE@SECONDS, e.g. 3@2.5");
+  }
+}
+
+std::set<int> parse_nodes(const std::string& text) {
+  std::set<int> nodes;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const auto comma = text.find(',', pos);
+    const std::string part =
+        text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    const auto dash = part.find('-');
+    try {
+      const int first = std::stoi(part.substr(0, dash));
+      const int last = dash == std::string::npos ? first : std::stoi(part.substr(dash + 1));
+      if (first < 1 || last > 127 || first > last) {
+        throw std::invalid_argument("range");
+      }
+      for (int n = first; n <= last; ++n) {
+        nodes.insert(n);
+      }
+    } catch (const std::exception&) {
+      throw CLI::ValidationError("--nodes", "'" + text + "' is not a node list like 1-6 or 1,3,5");
+    }
+    if (comma == std::string::npos) {
+      break;
+    }
+    pos = comma + 1;
+  }
+  return nodes;
+}
+
+// candump -L: "(1700000000.123456) vcan0 123#DEADBEEF"; FD "123##1DEADBEEF"; RTR "123#R".
+void log_frame(std::FILE* log, std::chrono::nanoseconds wall, const std::string& iface,
+               const cb::Frame& f) {
+  if (log == nullptr) {
+    return;
+  }
+  const long long ns = wall.count();
+  std::fprintf(log, "(%lld.%06lld) %s ", ns / 1'000'000'000LL, (ns % 1'000'000'000LL) / 1000,
+               iface.c_str());
+  if (cb::is_extended(f)) {
+    std::fprintf(log, "%08X", f.id & cb::kExtIdMask);
+  } else {
+    std::fprintf(log, "%03X", f.id & cb::kStdIdMask);
+  }
+  if (cb::is_fd(f)) {
+    const unsigned flags =
+        ((f.flags & cb::kFlagBrs) ? 1u : 0u) | ((f.flags & cb::kFlagEsi) ? 2u : 0u);
+    std::fprintf(log, "##%X", flags);
+  } else if (cb::is_rtr(f)) {
+    std::fprintf(log, "#R\n");
+    return;
+  } else {
+    std::fputc('#', log);
+  }
+  for (std::size_t i = 0; i < f.len && i < cb::kFdMaxLen; ++i) {
+    std::fprintf(log, "%02X", f.data[i]);
+  }
+  std::fputc('\n', log);
+}
+
+std::chrono::nanoseconds wall_now() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+      std::chrono::system_clock::now().time_since_epoch());
+}
+
+struct Options {
+  std::string interface;
+  std::string nodes = "1-6";
+  std::string config = kr210::config::default_can_config_path();
+  double drop = 0.0;
+  double corrupt = 0.0;
+  std::uint32_t delay_cycles = 0;
+  std::vector<std::string> faults;
+  std::vector<std::string> silences;
+  std::vector<int> refuse_enable;
+  std::string log;
+  double duration_s = 0.0;
+  std::uint64_t seed = 1;
+};
+
+int run(const Options& opt) {
+  const kr210::config::CanConfig cfg = kr210::config::load_can_config(opt.config);
+  const std::string iface = opt.interface.empty() ? cfg.interface : opt.interface;
+  const std::set<int> wanted = parse_nodes(opt.nodes);
+
+  std::vector<NodeAtTime> faults;
+  for (const auto& s : opt.faults) {
+    faults.push_back(parse_node_at(s, "--fault"));
+  }
+  std::vector<NodeAtTime> silences;
+  for (const auto& s : opt.silences) {
+    silences.push_back(parse_node_at(s, "--silence"));
+  }
+
+  std::vector<std::unique_ptr<cb::DriveEmulator>> drives;
+  std::set<int> known;
+  for (int joint = 1; joint <= kr210::config::kCanJoints; ++joint) {
+    const int id = cfg.nodes[static_cast<std::size_t>(joint - 1)].node_id;
+    known.insert(id);
+    if (wanted.count(id) == 0) {
+      continue;
+    }
+    cb::DriveEmulatorConfig dc = cb::emulator_config(cfg, joint);
+    dc.faults.drop_probability = opt.drop;
+    dc.faults.corrupt_probability = opt.corrupt;
+    dc.faults.delay_cycles = opt.delay_cycles;
+    dc.faults.seed = opt.seed * 1000 + static_cast<std::uint64_t>(id);
+    for (const auto& f : faults) {
+      if (f.node == id) {
+        dc.faults.fault_at =
+            std::chrono::duration_cast<cb::Duration>(std::chrono::duration<double>(f.t_s));
+      }
+    }
+    for (const auto& s : silences) {
+      if (s.node == id) {
+        dc.faults.silence_at =
+            std::chrono::duration_cast<cb::Duration>(std::chrono::duration<double>(s.t_s));
+      }
+    }
+    for (int n : opt.refuse_enable) {
+      dc.faults.refuse_enable = dc.faults.refuse_enable || n == id;
+    }
+    drives.push_back(std::make_unique<cb::DriveEmulator>(dc));
+  }
+  for (int n : wanted) {
+    if (known.count(n) == 0) {
+      throw CLI::ValidationError("--nodes",
+                                 "node " + std::to_string(n) + " is not in " + opt.config);
+    }
+  }
+  auto check_node = [&known, &opt](int n, const char* option) {
+    if (known.count(n) == 0) {
+      throw CLI::ValidationError(option, "node " + std::to_string(n) + " is not in " + opt.config);
+    }
+  };
+  for (const auto& f : faults)
+    check_node(f.node, "--fault");
+  for (const auto& s : silences)
+    check_node(s.node, "--silence");
+  for (int n : opt.refuse_enable)
+    check_node(n, "--refuse-enable");
+
+  cb::SocketCanOptions so;
+  so.interface = iface;
+  so.fd = true;
+  so.require_fd = cfg.fd;
+  auto opened = cb::SocketCan::open(so);
+  if (!opened) {
+    std::fprintf(stderr, "kr210-drives: %s\n", opened.error.c_str());
+    return 1;
+  }
+  cb::SocketCan bus = std::move(*opened.socket);
+
+  std::FILE* log = nullptr;
+  if (!opt.log.empty()) {
+    log = std::fopen(opt.log.c_str(), "w");
+    if (log == nullptr) {
+      std::fprintf(stderr, "kr210-drives: cannot write the log %s\n", opt.log.c_str());
+      return 2;
+    }
+  }
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::fprintf(stderr, "kr210-drives: %zu node(s) on %s%s\n", drives.size(), iface.c_str(),
+               bus.fd_enabled() ? " (CAN FD enabled)" : "");
+
+  const auto start = Clock::now();
+  std::array<cb::Frame, 32> out;
+  int exit_status = 0;
+  std::uint64_t tx_failures = 0;
+  while (g_stop == 0) {
+    const auto now = std::chrono::duration_cast<cb::Duration>(Clock::now() - start);
+    if (opt.duration_s > 0.0 && now >= std::chrono::duration<double>(opt.duration_s)) {
+      break;
+    }
+    (void)bus.wait_readable(std::chrono::milliseconds(1));
+    cb::Frame rx;
+    std::chrono::nanoseconds stamp{0};
+    for (;;) {
+      const cb::RxResult r = bus.receive(rx, stamp);
+      if (r == cb::RxResult::none) {
+        break;
+      }
+      if (r == cb::RxResult::failed) {
+        std::fprintf(stderr, "kr210-drives: receive failed (errno %d)\n", bus.last_errno());
+        exit_status = 1;
+        g_stop = 1;
+        break;
+      }
+      if (r == cb::RxResult::error_frame) {
+        continue;
+      }
+      log_frame(log, stamp.count() > 0 ? stamp : wall_now(), iface, rx);
+      const auto t = std::chrono::duration_cast<cb::Duration>(Clock::now() - start);
+      for (auto& d : drives) {
+        d->on_frame(rx, t);
+      }
+    }
+    const auto t = std::chrono::duration_cast<cb::Duration>(Clock::now() - start);
+    for (auto& d : drives) {
+      for (std::size_t n = d->poll(t, out); n > 0; n = d->poll(t, out)) {
+        for (std::size_t i = 0; i < n; ++i) {
+          if (bus.send(out[i]) == cb::TxResult::ok) {
+            log_frame(log, wall_now(), iface, out[i]);
+          } else {
+            ++tx_failures;
+          }
+        }
+      }
+    }
+  }
+  if (log != nullptr) {
+    std::fclose(log);
+  }
+  for (const auto& d : drives) {
+    const auto& c = d->counters();
+    std::fprintf(
+        stderr,
+        "node %d: %s, nmt 0x%02X, position %d, rx %llu, tx %llu, dropped %llu, corrupted "
+        "%llu, sdo %llu (aborts %llu), syncs %llu\n",
+        d->node(), cb::cia402::to_string(d->state()), static_cast<unsigned>(d->nmt_state()),
+        d->position_counts(), static_cast<unsigned long long>(c.received),
+        static_cast<unsigned long long>(c.sent), static_cast<unsigned long long>(c.dropped),
+        static_cast<unsigned long long>(c.corrupted),
+        static_cast<unsigned long long>(c.sdo_requests),
+        static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.syncs));
+  }
+  if (tx_failures > 0) {
+    std::fprintf(stderr, "kr210-drives: %llu frame(s) could not be sent\n",
+                 static_cast<unsigned long long>(tx_failures));
+  }
+  return exit_status;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"kr210-drives: emulated CiA 402 drives on a SocketCAN interface"};
+  Options opt;
+  app.add_option("--interface", opt.interface, "CAN interface (default: interface of the config)");
+  app.add_option("--nodes", opt.nodes, "node ids to emulate, e.g. 1-6 or 1,3,5")
+      ->capture_default_str();
+  app.add_option("--config", opt.config, "drive bus configuration")->capture_default_str();
+  app.add_option("--drop", opt.drop, "fraction of sent frames to drop")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--corrupt", opt.corrupt, "fraction of sent frames to corrupt")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--delay-cycles", opt.delay_cycles,
+                 "send SDO responses and TPDOs this many SYNCs late");
+  app.add_option("--fault", opt.faults, "NODE@T: node enters fault T seconds after start");
+  app.add_option("--silence", opt.silences, "NODE@T: node's heartbeat stops at T seconds");
+  app.add_option("--refuse-enable", opt.refuse_enable,
+                 "NODE: stays in switch on disabled whatever it is told");
+  app.add_option("--log", opt.log, "candump -L log of every frame received and sent");
+  app.add_option("--duration", opt.duration_s, "stop after S seconds (default: until a signal)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", opt.seed, "seed of the drop and corrupt randomness")
+      ->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    return run(opt);
+  } catch (const CLI::ValidationError& e) {
+    std::fprintf(stderr, "kr210-drives: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "kr210-drives: error: %s\n", e.what());
+    return 2;
+  }
+}
