@@ -247,6 +247,23 @@ CanHardware::CanHardware(config::CanConfig config, CanHardwareOptions options)
     build(config_.rpdo, node.rpdo, node.rpdo_count, false);
   }
   gripper_state_.done = true;  // no gripper on the drive bus
+
+  if (options_.control_period.count() > 0) {
+    const double control_s = std::chrono::duration<double>(options_.control_period).count();
+    const double bus_s = 1.0 / config_.rate_hz;
+    if (control_s >= bus_s) {
+      config_.rate_hz = 1.0 / control_s;  // a slower bus always fits
+    } else {
+      const double ratio = bus_s / control_s;
+      bus_divider_ = static_cast<int>(std::lround(ratio));
+      if (std::abs(ratio - bus_divider_) > 0.01 * ratio) {
+        throw std::invalid_argument(
+            "can: the control period " + std::to_string(control_s * 1e3) +
+            " ms does not divide the bus period " + std::to_string(bus_s * 1e3) +
+            " ms (rate_hz in can.yaml); choose rates whose ratio is a whole number");
+      }
+    }
+  }
 }
 
 CanHardware::~CanHardware() {
@@ -655,6 +672,8 @@ hal::Status CanHardware::activate() {
   fault_ = CanFault::none;
   fault_joint_ = -1;
   syncs_at_last_read_ = syncs_sent_;
+  writes_in_cycle_ = 0;
+  gripper_action_ = hal::GripperAction::hold;
   first_read_ = true;
   monitoring_ = true;
   active_ = true;
@@ -966,10 +985,39 @@ hal::ReturnType CanHardware::read(hal::Duration time, hal::Duration /*period*/) 
   return fault_ == CanFault::none ? hal::ReturnType::ok : hal::ReturnType::error;
 }
 
+void CanHardware::update_gripper() noexcept {
+  // The drive bus has no gripper. A new open/close is accepted (done cleared) and, with the ideal
+  // stand-in, finished at the next cycle; without it, finished at once.
+  const hal::GripperAction action = gripper_command_.action;
+  if (action == hal::GripperAction::hold) {
+    gripper_state_.done = true;
+    return;
+  }
+  if (options_.gripper == CanGripper::none) {
+    gripper_action_ = action;
+    gripper_state_.done = true;
+    gripper_state_.holding = false;
+    return;
+  }
+  if (action != gripper_action_) {
+    gripper_action_ = action;
+    gripper_state_.done = false;
+    return;
+  }
+  gripper_state_.done = true;
+  gripper_state_.holding = action == hal::GripperAction::close;
+}
+
 hal::ReturnType CanHardware::write(hal::Duration /*time*/, hal::Duration /*period*/) noexcept {
   if (!active_ || !bus_) {
     latch(CanFault::not_active, -1, "can: write before activate");
     return hal::ReturnType::error;
+  }
+  const bool bus_cycle = writes_in_cycle_ == 0;
+  writes_in_cycle_ = (writes_in_cycle_ + 1) % bus_divider_;
+  update_gripper();
+  if (!bus_cycle) {
+    return fault_ == CanFault::none ? hal::ReturnType::ok : hal::ReturnType::error;
   }
   for (Node& node : nodes_) {
     const int j = node.joint;
@@ -992,11 +1040,6 @@ hal::ReturnType CanHardware::write(hal::Duration /*time*/, hal::Duration /*perio
     send_rpdos(node, cia402::cw::kEnableOperation, target, velocity);
   }
   (void)send_sync();
-  if (gripper_command_.action != hal::GripperAction::hold) {
-    // The drive bus has no gripper: nothing to wait for.
-    gripper_state_.done = true;
-    gripper_state_.holding = false;
-  }
   return fault_ == CanFault::none ? hal::ReturnType::ok : hal::ReturnType::error;
 }
 

@@ -22,7 +22,9 @@
 ///              sending the last command (the drives hold) and returns error.
 ///   deactivate every drive to Switch on disabled, NMT pre-operational.   shutdown: also closes.
 ///
-/// The drive bus has no gripper: a gripper command is reported done at once, holding false.
+/// The drive bus has no gripper: by default a gripper command is reported done at once and
+/// holding false; CanGripper::ideal reports an ideal gripper instead (for sequences that need
+/// grasp feedback; it is a stand-in, not a measurement).
 /// Loop time: read/write take the loop's clock; the drives run in real time, so the controller
 /// must use its realtime clock with this backend (a stepped clock runs cycles faster than the
 /// bus answers and trips the TPDO check).
@@ -94,8 +96,19 @@ struct CanBusStats {
   std::uint64_t late_cycles = 0;
 };
 
+/// What the backend reports for the gripper, which is not on the drive bus.
+enum class CanGripper : std::uint8_t {
+  none,   ///< every command is done at once, holding stays false
+  ideal,  ///< an ideal stand-in: busy for one cycle, then done; holding after a close
+};
+
 /// Tuning beyond can.yaml.
 struct CanHardwareOptions {
+  /// The control loop's period (0 = the bus period). The bus runs one SYNC cycle every
+  /// round(bus period / control period) writes, so a 1 kHz loop drives a 250 Hz bus; a control
+  /// period longer than the bus period makes the bus run at the control rate.
+  std::chrono::nanoseconds control_period{0};
+  CanGripper gripper = CanGripper::none;
   int sdo_attempts = 3;  ///< tries per SDO request before a drive counts as not answering
   /// Longest wait for a drive's first TPDO after NMT start.
   std::chrono::milliseconds first_tpdo_timeout{2000};
@@ -184,6 +197,7 @@ class CanHardware final : public hal::HardwareInterface {
   void send_rpdos(Node& node, std::uint16_t controlword, std::int32_t target,
                   std::int32_t velocity) noexcept;
   bool send_sync() noexcept;
+  void update_gripper() noexcept;
   template <typename... Args>
   void latch(CanFault fault, int joint, const char* format, Args... args) noexcept;
   [[nodiscard]] std::string node_name(const Node& node) const;
@@ -197,6 +211,9 @@ class CanHardware final : public hal::HardwareInterface {
   bool active_ = false;
   bool monitoring_ = false;  // active checks on (after activate)
   bool first_read_ = true;   // heartbeat timers start at the first read
+  int bus_divider_ = 1;      // writes per bus cycle
+  int writes_in_cycle_ = 0;  // writes since the last SYNC
+  hal::GripperAction gripper_action_ = hal::GripperAction::hold;
   std::uint64_t syncs_sent_ = 0;
   std::uint64_t syncs_at_last_read_ = 0;
   CanFault fault_ = CanFault::none;

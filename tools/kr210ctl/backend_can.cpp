@@ -1,0 +1,46 @@
+// The "can" backend: six CiA 402 drives on a SocketCAN bus (can_backend/can_hardware.hpp),
+// configured from config/can.yaml (or the command's can_path).
+// Options: can_interface = NAME (overrides `interface:`), can_gripper = none | ideal (the drive bus
+// has no gripper: `none` reports every gripper command done at once and never holding; `ideal`
+// stands in an ideal gripper, for sequences that need grasp feedback).
+#include "backend_registry.hpp"
+#include "kr210/can_backend/can_hardware.hpp"
+#include "kr210/config/can.hpp"
+
+#include <chrono>
+#include <stdexcept>
+
+namespace kr210::cli {
+namespace {
+
+const BackendRegistrar registrar("can", [](const BackendContext& context) {
+  if (context.clock == ClockMode::stepped) {
+    throw std::runtime_error(
+        "can: the drives on the bus run in real time; the stepped clock runs cycles faster than "
+        "they answer. Use the realtime clock with --backend can.");
+  }
+  const std::string path =
+      context.can_path.empty() ? config::default_can_config_path() : context.can_path;
+  config::CanConfig bus = config::load_can_config(path);
+  if (const auto it = context.options.find("can_interface"); it != context.options.end()) {
+    bus.interface = it->second;
+  }
+  can_backend::CanHardwareOptions options;
+  if (context.period_s > 0.0) {
+    options.control_period = std::chrono::duration_cast<std::chrono::nanoseconds>(
+        std::chrono::duration<double>(context.period_s));
+  }
+  if (const auto it = context.options.find("can_gripper"); it != context.options.end()) {
+    if (it->second == "ideal") {
+      options.gripper = can_backend::CanGripper::ideal;
+    } else if (it->second != "none") {
+      throw std::runtime_error("can: option can_gripper is '" + it->second +
+                               "', allowed: none, ideal");
+    }
+  }
+  return std::unique_ptr<hal::HardwareInterface>(
+      std::make_unique<can_backend::CanHardware>(std::move(bus), options));
+});
+
+}  // namespace
+}  // namespace kr210::cli
