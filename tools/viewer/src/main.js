@@ -143,7 +143,8 @@ function buildScene(sceneData) {
 }
 
 function formatDeg(rad) {
-  return ((rad * 180) / Math.PI).toFixed(1);
+  const text = ((rad * 180) / Math.PI).toFixed(1);
+  return text === '-0.0' ? '0.0' : text;
 }
 
 function main() {
@@ -189,9 +190,10 @@ function main() {
 
   const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 100);
   camera.up.set(0, 0, 1);  // base_link is z-up
-  const target = new THREE.Vector3(1.2, 0.7, 1.1);
   const viewName = params.get('view') || 'front';
-  if (viewName === 'top') camera.position.set(0.9, 0.9, 9.0);
+  const target = new THREE.Vector3(1.2, 0.7, 1.1);
+  if (viewName === 'top') target.set(1.2, 0.7, 0.0);
+  if (viewName === 'top') camera.position.set(1.2, 0.6, 9.0);
   else camera.position.set(-3.0, -5.0, 3.8);
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.target.copy(target);

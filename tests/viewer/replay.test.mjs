@@ -1,0 +1,281 @@
+// Browser test of `kr210ctl view`: Debian's chromium, headless, loads the replay page that
+// kr210ctl serves on 127.0.0.1 (and the file it writes with --out), and the checks read what a
+// person would see: screenshot pixels of the arm where the arm must be (with a negative control
+// that hides it), the drawn gripper against the kinematics module's FK, and the cylinder in the
+// bin after scrubbing to the end.
+//
+// Run by tools/browser-test, which makes the inputs. Environment:
+//   KR210CTL          the kr210ctl executable
+//   KR210_VIEWER_PAGE the bundled page (build/viewer/viewer.html)
+//   KR210_TEST_DIR    folder with syn.csv and syn.json (kr210_synth_telemetry), and optionally
+//                     real.csv from `kr210ctl pick-place --backend sim` when that run succeeded
+//   CHROMIUM          the browser (default /usr/bin/chromium)
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn, spawnSync } from 'node:child_process';
+import { existsSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { createRequire } from 'node:module';
+import { countPixels, decodePng } from './png.mjs';
+
+const require = createRequire(import.meta.url);
+const here = new URL('.', import.meta.url).pathname;
+const { chromium } = require(join(here, '..', '..', 'tools', 'viewer', 'node_modules', 'playwright-core'));
+
+const kr210ctl = process.env.KR210CTL;
+const pagePath = process.env.KR210_VIEWER_PAGE;
+const dir = process.env.KR210_TEST_DIR;
+const browserPath = process.env.CHROMIUM || '/usr/bin/chromium';
+assert.ok(kr210ctl && pagePath && dir, 'set KR210CTL, KR210_VIEWER_PAGE and KR210_TEST_DIR');
+const expected = JSON.parse(readFileSync(join(dir, 'syn.json'), 'utf8'));
+
+// The arm is KUKA orange (hue 30 deg); nothing else in the scene has that hue and saturation.
+const isArm = (h, s, v) => h >= 15 && h <= 45 && s > 0.55 && v > 0.25;
+// The cylinder is saturated blue; the shelf's blue-grey is far less saturated.
+const isCylinder = (h, s, v) => h >= 205 && h <= 240 && s > 0.55 && v > 0.3;
+
+let context;
+let userDataDir;
+let server;
+let serverUrl;
+let serverExit;
+
+function startServer(csv) {
+  const child = spawn(kr210ctl, ['view', csv, '--port', '0', '--page', pagePath], {
+    stdio: ['ignore', 'pipe', 'pipe'],
+  });
+  const exited = new Promise((resolve) => child.on('exit', (code, signal) => resolve({ code, signal })));
+  const url = new Promise((resolve, reject) => {
+    let out = '';
+    child.stdout.on('data', (chunk) => {
+      out += chunk;
+      const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\//);
+      if (m) resolve(m[0]);
+    });
+    child.stderr.on('data', (chunk) => process.stderr.write(chunk));
+    exited.then((e) => reject(new Error(`kr210ctl view exited early: ${JSON.stringify(e)} ${out}`)));
+    setTimeout(() => reject(new Error('kr210ctl view printed no URL within 20 s')), 20000);
+  });
+  return { child, url, exited };
+}
+
+before(async () => {
+  userDataDir = mkdtempSync(join(tmpdir(), 'kr210-chromium-'));
+  // A fresh profile each run (playwright passes it as --user-data-dir).
+  context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath: browserPath,
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport: { width: 1200, height: 760 },
+    deviceScaleFactor: 1,
+  });
+  server = startServer(join(dir, 'syn.csv'));
+  serverUrl = await server.url;
+  serverExit = server.exited;
+});
+
+after(async () => {
+  if (context) await context.close();
+  if (server && server.child.exitCode === null) server.child.kill('SIGKILL');
+  if (userDataDir) rmSync(userDataDir, { recursive: true, force: true });
+});
+
+/** Opens the page at `url` and waits until the replay is ready; records every request. */
+async function open(url) {
+  const page = await context.newPage();
+  const requests = [];
+  const errors = [];
+  page.on('request', (r) => requests.push(r.url()));
+  page.on('pageerror', (e) => errors.push(e.message));
+  page.on('console', (m) => {
+    if (m.type() === 'error') errors.push(m.text());
+  });
+  await page.goto(url);
+  await page.waitForFunction(() => window.kr210 && window.kr210.ready, null, { timeout: 20000 });
+  return { page, requests, errors };
+}
+
+async function shot(page, name) {
+  const buffer = await page.screenshot({ path: join(dir, `${name}.png`) });
+  return decodePng(buffer);
+}
+
+async function canvasRect(page) {
+  return page.evaluate(() => {
+    const r = document.querySelector('#view canvas').getBoundingClientRect();
+    return [r.left, r.top, r.right, r.bottom];
+  });
+}
+
+/** Screen rectangle around the arm: the projections of the base, shoulder and FK gripper. */
+async function armRegion(page, gripper) {
+  const points = [[0, 0, 0], [0, 0, 0.75], [0.35, 0, 0.75], gripper];
+  const xy = await page.evaluate((ps) => ps.map((p) => window.kr210.project(p)), points);
+  const xs = xy.map((p) => p[0]);
+  const ys = xy.map((p) => p[1]);
+  const pad = 60;
+  return [Math.min(...xs) - pad, Math.min(...ys) - pad, Math.max(...xs) + pad, Math.max(...ys) + pad];
+}
+
+function sampleAt(t) {
+  return expected.samples.reduce((best, s) => (Math.abs(s.t - t) < Math.abs(best.t - t) ? s : best));
+}
+
+test('the served page loads on loopback and fetches nothing else', async () => {
+  assert.match(serverUrl, /^http:\/\/127\.0\.0\.1:\d+\/$/);
+  const { page, requests, errors } = await open(serverUrl);
+  assert.deepEqual(errors, []);
+  const others = requests.filter((u) => u !== serverUrl && !u.startsWith('data:'));
+  assert.deepEqual(others, [], 'the page must load nothing but itself');
+  const state = await page.evaluate(() => window.kr210.state());
+  assert.equal(state.phaseName, 'idle');
+  assert.ok(Math.abs((await page.evaluate(() => window.kr210.duration)) - expected.duration) < 1e-6);
+  await page.close();
+});
+
+test('the server answers only the page: other paths are 404, other methods 405', async () => {
+  const missing = await fetch(new URL('/secret', serverUrl));
+  assert.equal(missing.status, 404);
+  const post = await fetch(serverUrl, { method: 'POST', body: 'x' });
+  assert.equal(post.status, 405);
+  const page = await fetch(serverUrl);
+  assert.equal(page.status, 200);
+  assert.match(await page.text(), /id="kr210-data"/);
+});
+
+test('the arm is drawn where it stands (and not when hidden: negative control)', async () => {
+  const home = expected.samples[0];
+  const shown = await open(`${serverUrl}?t=${home.t}`);
+  const region = await armRegion(shown.page, home.gripper);
+  const canvas = await canvasRect(shown.page);
+  const withArm = await shot(shown.page, 'arm');
+  const inRegion = countPixels(withArm, region, isArm);
+  const everywhere = countPixels(withArm, canvas, isArm);
+  await shown.page.close();
+
+  const hidden = await open(`${serverUrl}?t=${home.t}&hideArm=1`);
+  assert.equal((await hidden.page.evaluate(() => window.kr210.state())).armVisible, false);
+  const withoutArm = await shot(hidden.page, 'arm-hidden');
+  const hiddenCount = countPixels(withoutArm, canvas, isArm).count;
+  await hidden.page.close();
+
+  console.log(`arm pixels: ${inRegion.count} in its region, ${everywhere.count} in the canvas, ` +
+    `${hiddenCount} with the arm hidden`);
+  assert.ok(inRegion.count > 3000, `too few arm pixels where the arm stands: ${inRegion.count}`);
+  assert.ok(inRegion.count >= 0.97 * everywhere.count, 'arm pixels outside the arm region');
+  assert.ok(hiddenCount < 50, `arm-coloured pixels with the arm hidden: ${hiddenCount}`);
+});
+
+test('the drawn arm follows the telemetry: gripper matches the kinematics FK', async () => {
+  const { page } = await open(serverUrl);
+  let worst = 0;
+  for (const s of expected.samples) {
+    const state = await page.evaluate((t) => {
+      window.kr210.seek(t);
+      return window.kr210.state();
+    }, s.t);
+    for (let k = 0; k < 6; ++k) assert.ok(Math.abs(state.q[k] - s.q[k]) < 1e-4, `q${k + 1} at ${s.t}`);
+    const d = Math.hypot(...state.gripper.map((v, k) => v - s.gripper[k]));
+    worst = Math.max(worst, d);
+    assert.ok(d < 0.002, `drawn gripper ${state.gripper} vs FK ${s.gripper} at t=${s.t}: ${d} m`);
+  }
+  console.log(`gripper: drawn vs FK within ${(worst * 1000).toFixed(3)} mm over ${expected.samples.length} samples`);
+  // And on the screen: the arm's pixels move when joint 1 has turned the arm towards the bin.
+  const before = countPixels(await shot(page, 'arm-start'), await canvasRect(page), isArm);
+  const turned = expected.samples.reduce((a, b) => (Math.abs(b.q[0]) > Math.abs(a.q[0]) ? b : a));
+  await page.evaluate((t) => window.kr210.seek(t), turned.t);
+  const after = countPixels(await shot(page, 'arm-turned'), await canvasRect(page), isArm);
+  const moved = Math.hypot(after.centroid[0] - before.centroid[0], after.centroid[1] - before.centroid[1]);
+  assert.ok(moved > 40, `arm centroid moved only ${moved.toFixed(1)} px when q1 = ${turned.q[0]}`);
+  await page.close();
+});
+
+test('scrubbing to the end shows the cylinder in the bin', async () => {
+  const { page } = await open(`${serverUrl}?view=top`);
+  const bin = expected.bin;
+  const binRegion = async () => {
+    const c = await page.evaluate((p) => window.kr210.project(p), [bin.center[0], bin.center[1], bin.bottom_z]);
+    const e = await page.evaluate((p) => window.kr210.project(p),
+      [bin.center[0] + bin.inner_radius, bin.center[1], bin.bottom_z]);
+    const r = Math.hypot(e[0] - c[0], e[1] - c[1]);
+    return [c[0] - r, c[1] - r, c[0] + r, c[1] + r];
+  };
+  const start = countPixels(await shot(page, 'top-start'), await binRegion(), isCylinder);
+  // Scrub like a user: focus the slider and press End.
+  await page.focus('#scrub');
+  await page.keyboard.press('End');
+  const state = await page.evaluate(() => window.kr210.state());
+  assert.ok(Math.abs(state.time - expected.duration) < 1e-6, `at ${state.time} s after End`);
+  assert.equal(await page.textContent('#phase'), 'done');
+  const [x, y, z] = state.cylinder;
+  const r = Math.hypot(x - bin.center[0], y - bin.center[1]);
+  assert.ok(r < bin.inner_radius, `cylinder ${r} m from the bin axis`);
+  assert.ok(z > bin.bottom_z && z < bin.bottom_z + bin.height, `cylinder at z ${z}`);
+  const d = Math.hypot(...state.cylinder.map((v, k) => v - expected.final_object[k]));
+  assert.ok(d < 0.005, `drawn cylinder ${state.cylinder} vs telemetry ${expected.final_object}`);
+  assert.equal(await page.textContent('#obj-x'), x.toFixed(3));
+  const end = countPixels(await shot(page, 'top-end'), await binRegion(), isCylinder);
+  console.log(`cylinder pixels inside the bin outline: ${start.count} at the start, ${end.count} at the end`);
+  assert.ok(start.count < 20, 'cylinder pixels in the bin before the run');
+  assert.ok(end.count > 100, `too few cylinder pixels in the bin at the end: ${end.count}`);
+  await page.close();
+});
+
+test('play runs the replay forward at the chosen speed, pause stops it', async () => {
+  const { page } = await open(serverUrl);
+  await page.selectOption('#speed', '4');
+  await page.click('#play');
+  await page.waitForFunction(() => window.kr210.state().time > 1.0, null, { timeout: 10000 });
+  await page.click('#play');
+  const paused = await page.evaluate(() => window.kr210.state());
+  assert.equal(paused.playing, false);
+  assert.notEqual(paused.phaseName, 'idle');
+  await page.waitForTimeout(300);
+  const later = await page.evaluate(() => window.kr210.state());
+  assert.equal(later.time, paused.time);
+  const shownDeg = Number(await page.textContent('#q-1'));
+  assert.ok(Math.abs(shownDeg - (paused.q[0] * 180) / Math.PI) < 0.051, 'joint table shows q1');
+  await page.close();
+});
+
+test('--out writes one self-contained file that replays the same run', async () => {
+  const out = join(dir, 'syn.html');
+  const r = spawnSync(kr210ctl, ['view', join(dir, 'syn.csv'), '--out', out, '--page', pagePath]);
+  assert.equal(r.status, 0, String(r.stderr));
+  const { page, requests, errors } = await open(`file://${out}`);
+  assert.deepEqual(errors, []);
+  assert.deepEqual(requests.filter((u) => u !== `file://${out}`), []);
+  const image = await shot(page, 'file');
+  assert.ok(countPixels(image, await canvasRect(page), isArm).count > 3000);
+  await page.close();
+});
+
+test('a real simulated pick-and-place ends with the cylinder in the bin', { skip: !existsSync(join(dir, 'real.csv')) && 'no real run (kr210ctl pick-place --backend sim not available or failed)' }, async () => {
+  const real = startServer(join(dir, 'real.csv'));
+  try {
+    const { page, errors } = await open(await real.url);
+    assert.deepEqual(errors, []);
+    await page.focus('#scrub');
+    await page.keyboard.press('End');
+    const state = await page.evaluate(() => window.kr210.state());
+    const bin = state.bin;
+    const [x, y, z] = state.cylinder;
+    console.log(`real run: ${state.time.toFixed(2)} s, phase ${state.phaseName}, cylinder (${x.toFixed(3)}, ${y.toFixed(3)}, ${z.toFixed(3)})`);
+    assert.ok(Math.hypot(x - bin.center[0], y - bin.center[1]) < bin.inner_radius);
+    assert.ok(z > bin.center[2] && z < bin.center[2] + bin.height);
+    await shot(page, 'real-end');
+    await page.close();
+  } finally {
+    real.child.kill('SIGINT');
+    await real.exited;
+  }
+});
+
+test('Ctrl-C stops the server cleanly', async () => {
+  server.child.kill('SIGINT');
+  const timeout = new Promise((resolve) => setTimeout(() => resolve('timeout'), 5000));
+  const result = await Promise.race([serverExit, timeout]);
+  assert.deepEqual(result, { code: 0, signal: null });
+});
