@@ -1,4 +1,5 @@
-// The pick-and-place job end to end against the ODE world (label sim).
+// The pick-and-place job end to end against the ODE world (label sim): every spawn location,
+// seeded random shelf targets, refusals, a failed grasp, a slip in transit, the realtime clock.
 #include "kr210/control/pick_place.hpp"
 #include "kr210/sim_backend/sim.hpp"
 
@@ -8,40 +9,183 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <random>
+#include <string>
 
 namespace {
 
-kr210::config::RobotConfig robot_config() {
-  return kr210::config::load_robot(kr210::config::default_robot_path());
-}
+using kr210::control::Phase;
+using kr210::control::PickPlaceResult;
 
-kr210::config::ControllerConfig stepped_config() {
-  kr210::config::ControllerConfig config;
-  config.telemetry.enabled = false;
-  config.realtime.lock_memory = false;
-  config.realtime.fifo_priority = 0;
+const kr210::config::RobotConfig& robot() {
+  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
   return config;
 }
 
-kr210::control::PickPlaceResult pick(const Eigen::Vector3d& target, double speed = 1.0) {
-  const auto scene = kr210::config::load_scene(kr210::config::default_scene_path());
-  const auto robot = robot_config();
-  kr210::sim::SimOptions options;
-  options.object_position_m = target;
-  kr210::sim::SimBackend sim(robot, scene, options);
-  kr210::control::PickPlaceOptions run;
-  run.speed_fraction = speed;
-  run.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); };
-  return kr210::control::run_pick_place(robot, stepped_config(), scene, sim, target, run);
+const kr210::config::SceneConfig& scene() {
+  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
+  return config;
 }
 
-TEST(PickPlaceSim, AllNineSpawnLocations) {
-  const auto scene = kr210::config::load_scene(kr210::config::default_scene_path());
-  for (const auto& target : scene.target.spawn_locations_m) {
-    const auto result = pick(target);
-    EXPECT_TRUE(result.placed) << result.reason;
-    std::printf("cycle %.2f err %.4f\n", result.cycle_time_s, result.max_following_error_rad);
+kr210::config::ControllerConfig controller_config() {
+  kr210::config::ControllerConfig config =
+      kr210::config::load_controller(kr210::config::default_controller_path());
+  config.telemetry.enabled = false;
+  return config;
+}
+
+/// Takes the cylinder away at a loop time (the slip test).
+class RemoveAt final : public kr210::control::CycleHook {
+ public:
+  RemoveAt(kr210::sim::SimBackend& sim, double at_s) : sim_(sim), at_s_(at_s) {}
+  void on_cycle(double t_s, const kr210::hal::JointState&,
+                kr210::control::JointState&) noexcept override {
+    if (t_s >= at_s_) {
+      sim_.remove_object();
+    }
   }
+
+ private:
+  kr210::sim::SimBackend& sim_;
+  double at_s_;
+};
+
+struct PickSetup {
+  double gripper_force_limit_n = std::numeric_limits<double>::infinity();
+  double remove_at_s = -1.0;
+  bool realtime = false;
+};
+
+PickPlaceResult pick(const Eigen::Vector3d& target, const PickSetup& setup = {}) {
+  kr210::sim::SimOptions options;
+  options.object_position_m = target;
+  options.gripper_force_limit_n = setup.gripper_force_limit_n;
+  options.clock = setup.realtime ? kr210::sim::ClockMode::realtime : kr210::sim::ClockMode::stepped;
+  kr210::sim::SimBackend sim(robot(), scene(), options);
+  RemoveAt remover(sim, setup.remove_at_s);
+  kr210::control::PickPlaceOptions run;
+  run.realtime = setup.realtime;
+  run.extra_hook = setup.remove_at_s >= 0.0 ? &remover : nullptr;
+  return kr210::control::run_pick_place(robot(), controller_config(), scene(), sim, target, run);
+}
+
+TEST(PickPlaceSim, EverySpawnLocationIsPlacedTheSameWayThreeTimes) {
+  const auto& spawns = scene().target.spawn_locations_m;
+  ASSERT_EQ(spawns.size(), 9u);
+  for (std::size_t i = 0; i < spawns.size(); ++i) {
+    const PickPlaceResult first = pick(spawns[i]);
+    EXPECT_TRUE(first.placed) << "target " << i + 1 << ": " << first.reason;
+    ASSERT_TRUE(first.object_final_m.has_value());
+    EXPECT_TRUE(kr210::control::inside_bin(scene().bin, *first.object_final_m));
+    EXPECT_LT(first.max_following_error_rad, 0.01);  // the loop's bound is 0.05 rad
+    EXPECT_EQ(first.overruns, 0u);
+    for (int run = 0; run < 2; ++run) {
+      const PickPlaceResult again = pick(spawns[i]);
+      EXPECT_EQ(again.placed, first.placed);
+      EXPECT_EQ(again.cycles, first.cycles);
+      EXPECT_EQ(again.cycle_time_s, first.cycle_time_s);
+      ASSERT_TRUE(again.object_final_m.has_value());
+      // Stepped ODE with a seeded solver is bit-for-bit repeatable.
+      EXPECT_EQ(*again.object_final_m, *first.object_final_m) << "target " << i + 1;
+    }
+  }
+}
+
+TEST(PickPlaceSim, RandomShelfTargetsArePlacedOrRefusedBeforeMotion) {
+  std::mt19937 rng(20261213);
+  const auto bays = kr210::config::shelf_bays(scene().shelf);
+  const auto& t = scene().target;
+  const auto& shelf = scene().shelf;
+  std::uniform_int_distribution<std::size_t> pick_bay(0, bays.size() - 1);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int placed = 0;
+  int refused = 0;
+  for (int n = 0; n < 50; ++n) {
+    const auto& bay = bays[pick_bay(rng)];
+    // Anywhere the cylinder stands on the board inside the bay.
+    const double x = shelf.front_x_m + t.radius_m +
+                     unit(rng) * (shelf.back_x_m - shelf.front_x_m - 2 * t.radius_m);
+    const double y =
+        bay.y_min_m + t.radius_m + unit(rng) * (bay.y_max_m - bay.y_min_m - 2 * t.radius_m);
+    const Eigen::Vector3d target(x, y, bay.floor_z_m + 0.5 * t.length_m + 0.001);
+    const PickPlaceResult r = pick(target);
+    if (r.refused) {
+      ++refused;
+      EXPECT_FALSE(r.reason.empty());
+      EXPECT_EQ(r.cycle_time_s, 0.0);
+      // Refused before motion: the cylinder is where it was put.
+      ASSERT_TRUE(r.object_final_m.has_value());
+      EXPECT_LT((*r.object_final_m - target).norm(), 0.01) << target.transpose();
+    } else {
+      EXPECT_TRUE(r.placed) << target.transpose() << ": " << r.reason;
+      placed += r.placed ? 1 : 0;
+    }
+  }
+  std::printf("random targets: %d placed, %d refused of 50\n", placed, refused);
+  EXPECT_GT(placed, 10);  // the check must not simply refuse everything
+}
+
+TEST(PickPlaceSim, TargetOutOfReachIsRefusedBeforeMotion) {
+  const Eigen::Vector3d far(4.5, 0.0, 1.0);
+  const PickPlaceResult r = pick(far);
+  EXPECT_TRUE(r.refused);
+  EXPECT_FALSE(r.placed);
+  EXPECT_NE(r.reason.find("refused before motion"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.cycle_time_s, 0.0);
+}
+
+TEST(PickPlaceSim, TargetAgainstAnUprightIsRefusedByTheClearanceCheck) {
+  // Centre 6 cm from the upright at y = 0.4: the open gripper (0.2 m wide) cannot pass.
+  const PickPlaceResult r = pick({2.6, 0.34, 0.911});
+  EXPECT_TRUE(r.refused);
+  EXPECT_NE(r.reason.find("too close to the shelf"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("upright"), std::string::npos) << r.reason;
+}
+
+TEST(PickPlaceSim, ZeroGripForceFailsTheGraspAndSaysSo) {
+  PickSetup setup;
+  setup.gripper_force_limit_n = 0.0;
+  const PickPlaceResult r = pick(scene().target.spawn_locations_m[1], setup);
+  EXPECT_FALSE(r.placed);
+  EXPECT_FALSE(r.refused);
+  EXPECT_EQ(r.failed_phase, Phase::grasp);
+  EXPECT_NE(r.reason.find("grasp failed"), std::string::npos) << r.reason;
+  // The cylinder never left the shelf.
+  ASSERT_TRUE(r.object_final_m.has_value());
+  EXPECT_LT((*r.object_final_m - scene().target.spawn_locations_m[1]).norm(), 0.02);
+}
+
+TEST(PickPlaceSim, CylinderRemovedInTransitIsReportedAsASlip) {
+  // Find when the move to the bin starts in an undisturbed run, then remove the cylinder 0.3 s
+  // into it.
+  const Eigen::Vector3d target = scene().target.spawn_locations_m[4];
+  const PickPlaceResult clean = pick(target);
+  ASSERT_TRUE(clean.placed) << clean.reason;
+  double to_bin_start = 0.0;
+  for (const auto& phase : clean.phases) {
+    if (phase.phase == Phase::to_bin) {
+      break;
+    }
+    to_bin_start += phase.duration_s;
+  }
+  PickSetup setup;
+  setup.remove_at_s = to_bin_start + 0.3;
+  const PickPlaceResult r = pick(target, setup);
+  EXPECT_FALSE(r.placed);
+  EXPECT_EQ(r.failed_phase, Phase::to_bin);
+  EXPECT_NE(r.reason.find("slipped"), std::string::npos) << r.reason;
+}
+
+TEST(PickPlaceSim, RealtimeClockRunsAWholePickAndPlace) {
+  PickSetup setup;
+  setup.realtime = true;
+  const PickPlaceResult r = pick(scene().target.spawn_locations_m[4], setup);
+  EXPECT_TRUE(r.placed) << r.reason;
+  EXPECT_GT(r.cycles, 7000u);  // about 1 kHz over the run
+  EXPECT_LT(r.max_following_error_rad, 0.05);
+  std::printf("realtime: cycle %.2f s, %llu cycles, %llu overruns, max following error %.4f rad\n",
+              r.cycle_time_s, static_cast<unsigned long long>(r.cycles),
+              static_cast<unsigned long long>(r.overruns), r.max_following_error_rad);
 }
 
 }  // namespace
