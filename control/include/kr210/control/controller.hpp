@@ -101,7 +101,8 @@ struct ControllerStatus {
   bool configured = false;
   bool active = false;
 
-  /// No motion running or stopping (idle or holding) and nothing still queued.
+  /// No motion running or stopping (idle or holding). A motion submitted but not yet taken by
+  /// the control thread does not count: compare motion_id / last_finished_id with submit's id.
   [[nodiscard]] bool at_rest() const noexcept {
     return motion == MotionMode::idle || motion == MotionMode::holding;
   }
