@@ -5,6 +5,10 @@
 #include "kr210/can_backend/drive_emulator.hpp"
 #include "kr210/can_backend/socketcan.hpp"
 #include "kr210/config/can.hpp"
+#include "kr210/config/controller.hpp"
+#include "kr210/config/robot.hpp"
+#include "kr210/config/scene.hpp"
+#include "kr210/control/pick_place.hpp"
 
 #include "alloc_guard.hpp"
 
@@ -16,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -432,7 +437,14 @@ TEST(CanHardwareVcan, EmcyAndFaultStateAreDetectedAtOnce) {
   EXPECT_NE(r.error.find("node 6 (joint A6)"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("0x2310"), std::string::npos) << r.error;  // the emulated fault's code
   EXPECT_LE(r.error_cycle - injected_at, 5);
+  // The EMCY may come a cycle before the statusword with the fault bit: read on a little.
+  for (int i = 0; i < 25 && hw.state().drive[5] != hal::DriveStatus::fault; ++i) {
+    std::this_thread::sleep_for(4ms);
+    (void)hw.write(r.error_time + (2 * i + 1) * 4ms, 4ms);
+    (void)hw.read(r.error_time + (2 * i + 2) * 4ms, 4ms);
+  }
   EXPECT_EQ(hw.state().drive[5], hal::DriveStatus::fault);
+  EXPECT_NE(std::string(hw.error_message()).find("node 6"), std::string::npos) << "still latched";
 }
 
 TEST(CanHardwareVcan, MissingTpdosAreDetectedAfterTheConfiguredCycles) {
@@ -560,6 +572,141 @@ TEST(CanHardwareVcan, SustainedRate) {
       EXPECT_EQ(r.error_cycle, -1) << r.error;
     }
   }
+}
+
+/// Counts what crosses the bus by CANopen class, as candump would show it.
+class BusSniffer {
+ public:
+  explicit BusSniffer(const std::string& interface) {
+    SocketCanOptions o;
+    o.interface = interface;
+    auto opened = SocketCan::open(o);
+    if (!opened) {
+      throw std::runtime_error(opened.error);
+    }
+    bus_ = std::make_unique<SocketCan>(std::move(*opened.socket));
+    thread_ = std::thread([this] {
+      Frame f;
+      std::chrono::nanoseconds stamp{};
+      while (!stop_) {
+        (void)bus_->wait_readable(5ms);
+        while (bus_->receive(f, stamp) == RxResult::frame) {
+          std::lock_guard lock(mutex_);
+          ++counts_[name(f)];
+        }
+      }
+    });
+  }
+  ~BusSniffer() {
+    stop_ = true;
+    thread_.join();
+  }
+  std::map<std::string, std::uint64_t> counts() {
+    std::lock_guard lock(mutex_);
+    return counts_;
+  }
+
+ private:
+  static std::string name(const Frame& f) {
+    const canopen::CobInfo c = canopen::classify(f.id);
+    switch (c.cls) {
+      case canopen::CobClass::nmt:
+        return "NMT";
+      case canopen::CobClass::sync:
+        return "SYNC";
+      case canopen::CobClass::emcy:
+        return "EMCY";
+      case canopen::CobClass::tpdo:
+        return "TPDO";
+      case canopen::CobClass::rpdo:
+        return "RPDO";
+      case canopen::CobClass::sdo_rx:
+        return "SDO request";
+      case canopen::CobClass::sdo_tx:
+        return "SDO response";
+      case canopen::CobClass::heartbeat:
+        return "heartbeat";
+      default:
+        return "other";
+    }
+  }
+  std::unique_ptr<SocketCan> bus_;
+  std::mutex mutex_;
+  std::map<std::string, std::uint64_t> counts_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+TEST(PickPlaceVcan, WholePickAndPlaceOnTheDriveBusTracksTheCommands) {
+  const config::RobotConfig robot = config::load_robot(config::default_robot_path());
+  const config::SceneConfig scene = config::load_scene(config::default_scene_path());
+  ASSERT_FALSE(scene.target.spawn_locations_m.empty());
+  config::ControllerConfig cc = config::load_controller(config::default_controller_path());
+  cc.backend = "can";
+  cc.rate_hz = 250;  // the bus rate: one SYNC per control cycle
+  cc.telemetry.enabled = false;
+  cc.realtime.lock_memory = false;
+  // The software-emulated guest on a loaded host stalls for 100+ ms now and then.
+  cc.safety.feedback_timeout_cycles = 125;
+  cc.overrun.max_consecutive = 1000;
+  const config::CanConfig c = test_config();
+
+  // The drives start where the task starts: at home.
+  EmulatedDrives drives(c, [&](DriveEmulatorConfig& dc, int joint) {
+    const JointScale scale = make_joint_scale(c.nodes[static_cast<std::size_t>(joint)]);
+    std::int32_t counts = 0;
+    ASSERT_EQ(position_to_counts(scale, scene.task.home_joints_rad[joint], counts), UnitStatus::ok);
+    dc.axis.initial_position_counts = counts;
+    // The emulated axis must be able to move as fast as the robot's joint may.
+    dc.axis.max_velocity_counts_s =
+        1.5 * robot.model.limits.velocity_rad_s[joint] * scale.counts_per_rad;
+  });
+  BusSniffer sniffer(c.interface);
+  CanHardwareOptions options;
+  options.gripper = CanGripper::ideal;  // no gripper on the drive bus
+  CanHardware hw(c, options);
+
+  control::PickPlaceOptions po;
+  po.realtime = true;
+  // Feedback lags the command by the SYNC round trip and the drive's 10 ms lag, and the guest
+  // misses periods: at a quarter of the joint speeds that stays well inside the 0.05 rad bound.
+  po.speed_fraction = 0.25;
+  po.timeout_s = 120.0;
+  po.progress = [](const std::string& line) { std::printf("  %s\n", line.c_str()); };
+  const control::PickPlaceResult r =
+      control::run_pick_place(robot, cc, scene, hw, scene.target.spawn_locations_m.front(), po);
+
+  EXPECT_FALSE(r.refused) << r.reason;
+  EXPECT_TRUE(r.sequence_done) << r.reason << " (" << hw.error_message() << ")";
+  EXPECT_FALSE(r.placement_measured) << "the drive bus has no ground truth of the object";
+  EXPECT_EQ(hw.fault(), CanFault::none) << hw.error_message();
+  // The drives' reported positions track the commands (the controller's own bound, too).
+  EXPECT_LT(r.max_following_error_rad, cc.safety.following_error_rad);
+  std::printf("  cycles %llu, overruns %llu, cycle time %.2f s, max following error %.4f rad\n",
+              static_cast<unsigned long long>(r.cycles),
+              static_cast<unsigned long long>(r.overruns), r.cycle_time_s,
+              r.max_following_error_rad);
+  // Back home, as the drives report it.
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_NEAR(hw.state().position_rad[j], scene.task.home_joints_rad[j], 1e-3) << "joint " << j;
+  }
+
+  const auto counts = sniffer.counts();
+  for (const auto& [kind, n] : counts) {
+    std::printf("  bus: %-12s %llu frames\n", kind.c_str(), static_cast<unsigned long long>(n));
+  }
+  auto count = [&](const char* kind) {
+    const auto it = counts.find(kind);
+    return it == counts.end() ? std::uint64_t{0} : it->second;
+  };
+  EXPECT_GE(count("NMT"), 7u);  // pre-operational, six starts, pre-operational at the end
+  EXPECT_GE(count("SDO request"), 6u * 20u);
+  EXPECT_GE(count("SDO response"), 6u * 20u);
+  EXPECT_GE(count("SYNC"), r.cycles / 2);
+  EXPECT_GE(count("RPDO"), 6 * count("SYNC") - 6);
+  EXPECT_GE(count("TPDO"), count("SYNC"));  // two TPDOs per drive per SYNC, minus losses
+  EXPECT_GE(count("heartbeat"), 6u * 10u);
+  EXPECT_EQ(count("EMCY"), 0u);
 }
 
 }  // namespace
