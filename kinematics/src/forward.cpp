@@ -9,25 +9,17 @@ namespace kr210::kinematics {
 using detail::sincos_exact;
 
 Pose dh_transform(const DhRow& row, double q_rad) noexcept {
-  // T = Rx(alpha) * Tx(a) * Rz(theta) * Tz(d), multiplied out.
-  const auto [sa, ca] = sincos_exact(row.alpha_rad);
-  const auto [st, ct] = sincos_exact(q_rad + row.theta_offset_rad);
-  Pose t;
-  // clang-format off
-  t.matrix() << ct,      -st,      0.0,  row.a_m,
-                st * ca, ct * ca,  -sa,  -sa * row.d_m,
-                st * sa, ct * sa,  ca,   ca * row.d_m,
-                0.0,     0.0,      0.0,  1.0;
-  // clang-format on
+  Pose t = Pose::Identity();
+  detail::apply_dh(t, row, q_rad);
   return t;
 }
 
 Pose forward(const RobotModel& model, const JointVector& q) noexcept {
-  Pose t = dh_transform(model.joints[0], q[0]);
-  for (int i = 1; i < kNumJoints; ++i) {
-    t = t * dh_transform(model.joints[static_cast<std::size_t>(i)], q[i]);
+  Pose t = Pose::Identity();
+  for (int i = 0; i < kNumJoints; ++i) {
+    detail::apply_dh(t, model.joints[static_cast<std::size_t>(i)], q[i]);
   }
-  t = t * dh_transform(model.tool, 0.0);
+  detail::apply_dh(t, model.tool, 0.0);
   t.linear() = t.linear() * model.dh_to_urdf;
   return t;
 }
@@ -36,10 +28,10 @@ void forward_all(const RobotModel& model, const JointVector& q, LinkFrames& out)
   Pose t = Pose::Identity();
   for (int i = 0; i < kNumJoints; ++i) {
     const auto index = static_cast<std::size_t>(i);
-    t = t * dh_transform(model.joints[index], q[i]);
+    detail::apply_dh(t, model.joints[index], q[i]);
     out.frames[index] = t;
   }
-  t = t * dh_transform(model.tool, 0.0);
+  detail::apply_dh(t, model.tool, 0.0);
   t.linear() = t.linear() * model.dh_to_urdf;
   out.frames[kNumJoints] = t;
 }

@@ -30,30 +30,47 @@ constexpr double kLimitTolerance = 1e-12;
   return error.cwiseAbs().maxCoeff() <= kOrthonormalTolerance && r.determinant() > 0.0;
 }
 
-// Wraps to [-pi, pi].
+// Wraps to [-pi, pi]. Inputs are sums of a few atan2 results and offsets, so the rounding to
+// the nearest whole turn fits an int; the cast is one instruction (std::remainder and
+// std::nearbyint are library calls).
 [[nodiscard]] double wrap(double angle) noexcept {
-  return std::remainder(angle, 2.0 * kPi);
+  constexpr double kTwoPi = 2.0 * kPi;
+  constexpr double kTurnsPerRad = 1.0 / kTwoPi;
+  const double turns = angle * kTurnsPerRad;
+  return angle - kTwoPi * static_cast<double>(static_cast<int>(turns + std::copysign(0.5, turns)));
 }
 
-// Pushes every combination of the in-limit 2pi copies of `q`, or the wrapped `q` flagged out of
-// limits when some joint has no in-limit copy.
-void emit(const RobotModel& model, const JointVector& q, bool singular, IkResult& out) noexcept {
-  std::array<std::array<double, 3>, kNumJoints> values{};
-  std::array<int, kNumJoints> counts{};
+// The in-limit values among q - 2pi, q, q + 2pi (clamped by at most kLimitTolerance). The limit
+// tests are branch-free: on random poses their outcome is a coin toss, and mispredicted branches
+// were a third of the cost of the IK.
+struct Candidates {
+  double value[3];
+  int count;
+  double wrapped;
+};
+
+[[nodiscard]] Candidates candidates(double q, double lower, double upper) noexcept {
+  Candidates c;
+  c.wrapped = wrap(q);
+  c.count = 0;
+  for (const double v : {c.wrapped - 2.0 * kPi, c.wrapped, c.wrapped + 2.0 * kPi}) {
+    const bool in = (v >= lower - kLimitTolerance) & (v <= upper + kLimitTolerance);
+    c.value[c.count] = std::min(std::max(v, lower), upper);
+    c.count += in ? 1 : 0;
+  }
+  return c;
+}
+
+[[nodiscard]] Candidates candidates(const RobotModel& model, int joint, double q) noexcept {
+  return candidates(q, model.limits.lower_rad[joint], model.limits.upper_rad[joint]);
+}
+
+// Pushes every combination of the joints' in-limit values, or, when some joint has none, the
+// wrapped values flagged out of limits.
+void emit(const Candidates (&c)[kNumJoints], bool singular, IkResult& out) noexcept {
   bool within = true;
   for (int i = 0; i < kNumJoints; ++i) {
-    const auto j = static_cast<std::size_t>(i);
-    const double lower = model.limits.lower_rad[i];
-    const double upper = model.limits.upper_rad[i];
-    const double base = wrap(q[i]);
-    for (const double v : {base - 2.0 * kPi, base, base + 2.0 * kPi}) {
-      if (v >= lower - kLimitTolerance && v <= upper + kLimitTolerance) {
-        values[j][static_cast<std::size_t>(counts[j]++)] = std::clamp(v, lower, upper);
-      }
-    }
-    if (counts[j] == 0) {
-      within = false;
-    }
+    within = within & (c[i].count > 0);
   }
   if (!within) {
     if (out.count >= kMaxIkSolutions) {
@@ -62,14 +79,13 @@ void emit(const RobotModel& model, const JointVector& q, bool singular, IkResult
     }
     IkSolution& s = out.solutions[static_cast<std::size_t>(out.count++)];
     for (int i = 0; i < kNumJoints; ++i) {
-      const auto j = static_cast<std::size_t>(i);
-      s.q[i] = counts[j] > 0 ? values[j][0] : wrap(q[i]);
+      s.q[i] = c[i].count > 0 ? c[i].value[0] : c[i].wrapped;
     }
     s.within_limits = false;
     s.singular = singular;
     return;
   }
-  std::array<int, kNumJoints> index{};
+  int index[kNumJoints] = {};
   while (true) {
     if (out.count >= kMaxIkSolutions) {
       out.truncated = true;
@@ -77,19 +93,17 @@ void emit(const RobotModel& model, const JointVector& q, bool singular, IkResult
     }
     IkSolution& s = out.solutions[static_cast<std::size_t>(out.count++)];
     for (int i = 0; i < kNumJoints; ++i) {
-      const auto j = static_cast<std::size_t>(i);
-      s.q[i] = values[j][static_cast<std::size_t>(index[j])];
+      s.q[i] = c[i].value[index[i]];
     }
     s.within_limits = true;
     s.singular = singular;
     // Next combination (odometer over the joints).
     int i = kNumJoints - 1;
     for (; i >= 0; --i) {
-      const auto j = static_cast<std::size_t>(i);
-      if (++index[j] < counts[j]) {
+      if (++index[i] < c[i].count) {
         break;
       }
-      index[j] = 0;
+      index[i] = 0;
     }
     if (i < 0) {
       return;
@@ -128,13 +142,17 @@ IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector&
   const bool shoulder_singular = r < model.shoulder_singularity_m;
 
   // Elbow triangle: upper arm c2, forearm k = |(a2, c3)| at angle phi in frame 3.
-  const double k = std::hypot(p.a2_m, p.c3_m);
+  const double k = std::sqrt(p.a2_m * p.a2_m + p.c3_m * p.c3_m);
   const double phi = std::atan2(p.c3_m, -p.a2_m);
+  const double cos_phi = -p.a2_m / k;
+  const double sin_phi = p.c3_m / k;
   const double height = p.c1_m - wc.z();
+  const double azimuth = std::atan2(wc.y(), wc.x());
 
   for (int shoulder = 0; shoulder < 2; ++shoulder) {
     double radial = shoulder == 0 ? r : -r;
-    double theta1 = std::atan2(wc.y(), wc.x()) - std::atan2(p.b_m, radial);
+    double theta1 =
+        azimuth - (p.b_m == 0.0 ? (shoulder == 0 ? 0.0 : kPi) : std::atan2(p.b_m, radial));
     const auto elbow_cos = [&](double in_plane) {
       const double reach = in_plane - p.a1_m;
       return (reach * reach + height * height - p.c2_m * p.c2_m - k * k) / (2.0 * p.c2_m * k);
@@ -164,28 +182,47 @@ IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector&
     const bool elbow_singular =
         elbow_abs <= model.elbow_singularity_rad || kPi - elbow_abs <= model.elbow_singularity_rad;
     const int elbows = sin_elbow > 0.0 ? 2 : 1;
+    const detail::SinCos sc1 = detail::sincos_exact(theta1);
     for (int elbow = 0; elbow < elbows; ++elbow) {
-      const double elbow_angle = elbow == 0 ? elbow_abs : -elbow_abs;
-      const double theta3 = elbow_angle - phi;
+      const double sin_e = elbow == 0 ? sin_elbow : -sin_elbow;
+      // theta3 = elbow angle - phi; its sine and cosine by the difference formulas.
+      const double theta3 = (elbow == 0 ? elbow_abs : -elbow_abs) - phi;
+      const detail::SinCos sc3{sin_e * cos_phi - cos_elbow * sin_phi,
+                               cos_elbow * cos_phi + sin_e * sin_phi};
+      // theta2 = atan2(height, reach) - atan2(w, u) for the elbow's (u, w) in frame 2, as one
+      // atan2 of the difference.
       const double u = p.c2_m + k * cos_elbow;
-      const double w = k * std::sin(elbow_angle);
-      const double theta2 = std::atan2(height, reach) - std::atan2(w, u);
+      const double w = k * sin_e;
+      const double y2 = height * u - reach * w;
+      const double x2 = reach * u + height * w;
+      const double n2 = std::sqrt(x2 * x2 + y2 * y2);
+      if (!(n2 > 0.0)) {
+        continue;  // wrist centre on the joint_2 axis: only possible if c2 = k
+      }
+      const double theta2 = std::atan2(y2, x2);
+      const detail::SinCos sc2{y2 / n2, x2 / n2};
 
       JointVector q;
       q[0] = theta1 - rows[0].theta_offset_rad;
       q[1] = theta2 - rows[1].theta_offset_rad;
       q[2] = theta3 - rows[2].theta_offset_rad;
-      const Eigen::Matrix3d r03 =
-          (dh_transform(rows[0], q[0]) * dh_transform(rows[1], q[1]) * dh_transform(rows[2], q[2]))
-              .linear();
-      const Eigen::Matrix3d r36 = r03.transpose() * r06;
+      Pose t03 = Pose::Identity();
+      detail::apply_dh(t03, rows[0], sc1);
+      detail::apply_dh(t03, rows[1], sc2);
+      detail::apply_dh(t03, rows[2], sc3);
+      const Eigen::Matrix3d r36 = t03.linear().transpose() * r06;
+      // q1..q3 are shared by both wrist solutions: their candidates once.
+      Candidates c[kNumJoints];
+      for (int i = 0; i < 3; ++i) {
+        c[i] = candidates(model, i, q[i]);
+      }
       // R36 = Rx(-pi/2) Rz(t4) Rx(pi/2) Rz(t5) Rx(-pi/2) Rz(t6) = Rx(-pi/2) Rz(t4) Ry(-t5) Rz(t6),
       // so m = Rx(pi/2) R36 is Z-Y-Z with the middle angle beta = -t5.
       Eigen::Matrix3d m;
       m.row(0) = r36.row(0);
       m.row(1) = -r36.row(2);
       m.row(2) = r36.row(1);
-      const double sin_beta = std::hypot(m(0, 2), m(1, 2));
+      const double sin_beta = std::sqrt(m(0, 2) * m(0, 2) + m(1, 2) * m(1, 2));
       const double beta = std::atan2(sin_beta, m(2, 2));  // [0, pi]
       const bool wrist_singular = beta < model.wrist_singularity_rad;
       const bool singular = shoulder_singular || elbow_singular || wrist_singular ||
@@ -197,7 +234,10 @@ IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector&
         q[3] = seed[3];
         q[4] = 0.0 - rows[4].theta_offset_rad;  // +0, never -0
         q[5] = sum - theta4 - rows[5].theta_offset_rad;
-        emit(model, q, singular, out);
+        for (int i = 3; i < kNumJoints; ++i) {
+          c[i] = candidates(model, i, q[i]);
+        }
+        emit(c, singular, out);
         continue;
       }
       const double theta4 = std::atan2(m(1, 2), m(0, 2));
@@ -209,7 +249,10 @@ IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector&
         q[3] = t4 - rows[3].theta_offset_rad;
         q[4] = t5 - rows[4].theta_offset_rad;
         q[5] = t6 - rows[5].theta_offset_rad;
-        emit(model, q, singular, out);
+        for (int i = 3; i < kNumJoints; ++i) {
+          c[i] = candidates(model, i, q[i]);
+        }
+        emit(c, singular, out);
       }
     }
   }

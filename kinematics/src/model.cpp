@@ -67,10 +67,13 @@ std::optional<OpwParameters> opw_parameters(const RobotModel& model) noexcept {
   p.c3_m = j[3].d_m;
   p.c4_m = model.tool.d_m;
   // OPW zero: upper arm straight up (DH theta2 = -pi/2) and forearm along it (theta3 = -pi/2).
-  p.offsets_rad << -j[0].theta_offset_rad, -kHalfPi - j[1].theta_offset_rad,
-      -kHalfPi - j[2].theta_offset_rad, -j[3].theta_offset_rad, -j[4].theta_offset_rad,
-      -j[5].theta_offset_rad;
-  if (p.c2_m <= 0.0 || std::hypot(p.a2_m, p.c3_m) <= 0.0) {
+  p.offsets_rad[0] = -j[0].theta_offset_rad;
+  p.offsets_rad[1] = -kHalfPi - j[1].theta_offset_rad;
+  p.offsets_rad[2] = -kHalfPi - j[2].theta_offset_rad;
+  p.offsets_rad[3] = -j[3].theta_offset_rad;
+  p.offsets_rad[4] = -j[4].theta_offset_rad;
+  p.offsets_rad[5] = -j[5].theta_offset_rad;
+  if (p.c2_m <= 0.0 || p.a2_m * p.a2_m + p.c3_m * p.c3_m <= 0.0) {
     return std::nullopt;
   }
   return p;
