@@ -41,14 +41,32 @@ struct IkResult {
   IkStatus status = IkStatus::invalid_input;
   int count = 0;  ///< valid entries in solutions
   std::array<IkSolution, kMaxIkSolutions> solutions{};
-  /// More candidates existed than fit in `solutions` (impossible while every joint range spans
-  /// less than 4 pi; the candidates dropped are the last ones of the enumeration).
+  /// More candidates existed than fit in `solutions`: impossible with limits where at most three
+  /// joints span more than 2 pi (the KR210: joints 1, 4, 6); the last ones enumerated are dropped.
   bool truncated = false;
 };
 
-/// Every candidate solution of `target`. `seed` (the current joints) resolves the singular cases:
-/// at the wrist singularity q4 keeps the seed's value, at the shoulder singularity q1 does.
-/// Never writes NaN: an unreachable or invalid target gives count 0 and the status.
+/// Every candidate solution of `target` (closed form, wrist-centre decoupling): shoulder front and
+/// back, elbow up and down, wrist and flipped wrist (q4 + pi, -q5, q6 + pi), each with every
+/// combination of in-limit +-2pi copies of its joints (within_limits = true), or, if some joint
+/// has no in-limit copy, once with values wrapped to [-pi, pi] and within_limits = false.
+///
+/// Singularities, on purpose (`seed`, the current joints, resolves the free joint):
+/// - wrist, |q5| < wrist_singularity_rad: q5 is set to 0, q4 keeps the seed's value and q6 takes
+///   the whole rotation about the aligned axes (one solution per arm branch instead of two). The
+///   pose then differs from the target by at most that angle (gripper: c4 times it).
+/// - shoulder, wrist centre within shoulder_singularity_m of the joint_1 axis: q1 keeps the seed's
+///   value (and the seed's + pi for the back shoulder); the wrist centre is projected into that
+///   arm plane (an error of at most the threshold), unless that leaves the reach, then the exact
+///   q1 is used.
+/// - elbow, within elbow_singularity_rad of stretched or folded (the workspace boundary): still
+///   solved; a target exactly on the boundary gives one elbow solution.
+/// Every solution touched by one of these has singular = true.
+///
+/// Status: ok (count > 0, possibly none within limits), unreachable (wrist centre out of reach),
+/// invalid_input (non-finite target or seed, a rotation that is not orthonormal and right-handed
+/// to 1e-6, or a model the closed form cannot solve: see opw_parameters). Never writes NaN: the
+/// last two give count 0.
 [[nodiscard]] IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector& seed,
                                IkResult& out) noexcept;
 
