@@ -11,6 +11,15 @@
 namespace kr210::control {
 namespace {
 
+// The property tests run their full counts in optimised builds (the default build of tools/test);
+// Debug + sanitizer builds, some hundred times slower here, run a fraction within the CTest
+// timeout.
+#if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
+constexpr int kCaseDivisor = 1;
+#else
+constexpr int kCaseDivisor = 20;
+#endif
+
 constexpr double kPeriod = 1e-3;
 
 JointVector joints(double q1, double q2, double q3, double q4, double q5, double q6) {
@@ -76,7 +85,7 @@ TEST(Lin, RandomReachableLinesFollowTheLine) {
   std::mt19937_64 rng(31);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int planned = 0;
-  for (int n = 0; n < 60; ++n) {
+  for (int n = 0; n < 60 / kCaseDivisor; ++n) {
     const JointVector start_q = joints(0.8 * u(rng), 0.3 + 0.3 * u(rng), -0.3 + 0.3 * u(rng),
                                        u(rng), 0.6 + 0.4 * u(rng), u(rng));
     Pose target = kinematics::forward(model, start_q);
@@ -94,7 +103,7 @@ TEST(Lin, RandomReachableLinesFollowTheLine) {
     ++planned;
     ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan)) << "case " << n;
   }
-  EXPECT_GT(planned, 40);
+  EXPECT_GT(planned, 40 / kCaseDivisor);
 }
 
 TEST(Lin, ThroughTheWristSingularityIsRefused) {

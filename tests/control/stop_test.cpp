@@ -11,6 +11,17 @@
 namespace kr210::control {
 namespace {
 
+// The property tests run their full counts in optimised builds (the default build of tools/test);
+// Debug + sanitizer builds, some hundred times slower here, run a fraction within the CTest
+// timeout.
+#if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
+constexpr int kCaseDivisor = 1;
+#else
+constexpr int kCaseDivisor = 50;
+#endif
+
+constexpr int kRandomCases = 10000 / kCaseDivisor;
+
 JointLimits limits() {
   return kinematics::kr210_defaults().limits;
 }
@@ -26,7 +37,7 @@ TEST(Stop, FromRandomMidMotionStatesReachesRestWithinLimits) {
   std::mt19937_64 rng(4242);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   int inside = 0;
-  for (int n = 0; n < 10000; ++n) {
+  for (int n = 0; n < kRandomCases; ++n) {
     JointState start;
     JointVector target;
     for (int i = 0; i < kNumJoints; ++i) {
@@ -83,14 +94,14 @@ TEST(Stop, FromRandomMidMotionStatesReachesRestWithinLimits) {
     ASSERT_LE(before.qd.cwiseAbs().maxCoeff(), 1e-6);
     ASSERT_LE((before.q - s.q).cwiseAbs().maxCoeff(), 1e-9);
   }
-  EXPECT_GT(inside, 9900);
+  EXPECT_GT(inside, kRandomCases * 99 / 100);
 }
 
 TEST(Stop, BrakesInTheMinimumTimeFromConstantVelocity) {
   const JointLimits l = limits();
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int n = 0; n < 2000; ++n) {
+  for (int n = 0; n < 2000 / kCaseDivisor; ++n) {
     JointState start;
     for (int i = 0; i < kNumJoints; ++i) {
       start.qd[i] = l.velocity_rad_s[i] * u(rng) * (n % 3 == 0 ? 0.05 : 1.0);
