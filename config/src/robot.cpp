@@ -281,16 +281,24 @@ std::string default_robot_path() {
   return KR210_CONFIG_DIR "/kr210.yaml";
 }
 
-kinematics::Pose urdf_forward(const RobotConfig& robot, const kinematics::JointVector& q) noexcept {
+void urdf_link_frames(const RobotConfig& robot, const kinematics::JointVector& q,
+                      std::array<kinematics::Pose, 8>& out) noexcept {
   kinematics::Pose t = kinematics::Pose::Identity();
+  out[0] = t;
   for (std::size_t i = 0; i < robot.urdf_joints.size(); ++i) {
     const UrdfJoint& joint = robot.urdf_joints[i];
     t.translate(joint.origin_m);
     if (i < static_cast<std::size_t>(kNumJoints)) {
       t.rotate(Eigen::AngleAxisd(q[static_cast<int>(i)], joint.axis));
     }
+    out[i + 1] = t;
   }
-  return t;
+}
+
+kinematics::Pose urdf_forward(const RobotConfig& robot, const kinematics::JointVector& q) noexcept {
+  std::array<kinematics::Pose, 8> frames;
+  urdf_link_frames(robot, q, frames);
+  return frames.back();
 }
 
 }  // namespace kr210::config

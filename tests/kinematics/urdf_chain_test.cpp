@@ -77,6 +77,37 @@ TEST(UrdfChain, LinkFramesSitOnTheUrdfJointAxes) {
   }
 }
 
+TEST(UrdfChain, EveryDhLinkFrameIsItsUrdfLinkFrameTimesAConstant) {
+  // Both frames are fixed to the same rigid link, so T_dh^-1 T_urdf must not depend on q.
+  const RobotModel model = kr210_defaults();
+  const config::RobotConfig robot = config::load_robot(config::default_robot_path());
+  std::array<Pose, 8> urdf;
+  LinkFrames dh;
+  config::urdf_link_frames(robot, JointVector::Zero(), urdf);
+  forward_all(model, JointVector::Zero(), dh);
+  std::array<Pose, kNumJoints> constant;
+  for (std::size_t i = 0; i < constant.size(); ++i) {
+    constant[i] = dh.frames[i].inverse() * urdf[i + 1];
+  }
+  EXPECT_TRUE(dh.frames[kNumJoints].isApprox(urdf[7], 1e-12));
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> wide(-2.0 * kPi, 2.0 * kPi);
+  for (int n = 0; n < 10'000; ++n) {
+    JointVector q;
+    for (int i = 0; i < kNumJoints; ++i) {
+      q[i] = wide(rng);
+    }
+    config::urdf_link_frames(robot, q, urdf);
+    forward_all(model, q, dh);
+    for (std::size_t i = 0; i < constant.size(); ++i) {
+      const Pose relative = dh.frames[i].inverse() * urdf[i + 1];
+      ASSERT_LT((relative.matrix() - constant[i].matrix()).cwiseAbs().maxCoeff(), 1e-9)
+          << "link_" << i + 1 << " at q " << q.transpose();
+    }
+    ASSERT_LT((dh.frames[kNumJoints].matrix() - urdf[7].matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
 TEST(Opw, ParametersDerivedFromTheDhTableMatchTheReference) {
   // kr210.md section 2: a1 = 0.35, a2 = +0.054, b = 0, c1 = 0.75, c2 = 1.25, c3 = 1.5,
   // c4 = 0.303, offsets [0, 0, -pi/2, 0, 0, 0].

@@ -69,4 +69,9 @@ std::string default_robot_path();
 [[nodiscard]] kinematics::Pose urdf_forward(const RobotConfig& robot,
                                             const kinematics::JointVector& q) noexcept;
 
+/// Every URDF link frame in base_link by the same chain: base_link (identity), link_1 .. link_6,
+/// gripper_link, in the order of RobotConfig::links. noexcept, no allocation.
+void urdf_link_frames(const RobotConfig& robot, const kinematics::JointVector& q,
+                      std::array<kinematics::Pose, 8>& out) noexcept;
+
 }  // namespace kr210::config
