@@ -2,7 +2,7 @@
 //
 //   kr210-drives --interface vcan0 [--nodes 1-6] [--config config/can.yaml] [--drop P]
 //                [--delay-cycles N] [--fault NODE@T] [--silence NODE@T] [--corrupt P]
-//                [--refuse-enable NODE] [--log FILE] [--duration S] [--seed N]
+//                [--refuse-enable NODE] [--log FILE] [--duration S] [--seed N] [--fifo PRIO]
 //
 // Every frame on the bus goes to every emulated node; what the nodes send goes out on the same
 // socket. T is seconds since start. --log writes every frame received and sent in candump -L
@@ -14,8 +14,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include <sched.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <memory>
 #include <set>
@@ -136,6 +140,7 @@ struct Options {
   std::string log;
   double duration_s = 0.0;
   std::uint64_t seed = 1;
+  int fifo_priority = 0;
 };
 
 int run(const Options& opt) {
@@ -220,6 +225,16 @@ int run(const Options& opt) {
     }
   }
 
+  if (opt.fifo_priority > 0) {
+    // Beside a SCHED_FIFO master on few CPUs the drives must not be starved, as real drives
+    // never are.
+    sched_param sp{};
+    sp.sched_priority = opt.fifo_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "kr210-drives: SCHED_FIFO %d refused (%s); running SCHED_OTHER\n",
+                   opt.fifo_priority, std::strerror(errno));
+    }
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::fprintf(stderr, "kr210-drives: %zu node(s) on %s%s\n", drives.size(), iface.c_str(),
@@ -317,6 +332,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--seed", opt.seed, "seed of the drop and corrupt randomness")
       ->capture_default_str();
+  app.add_option("--fifo", opt.fifo_priority,
+                 "run SCHED_FIFO at this priority (1..99; 0 = SCHED_OTHER)")
+      ->check(CLI::Range(0, 99));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
