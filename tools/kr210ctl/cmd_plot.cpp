@@ -330,7 +330,9 @@ int run_plot(const PlotOptions& options) {
     const auto hist_panel = [&](double x, const std::string& title, const std::string& file,
                                 const Histogram& h) {
       gp << "set origin " << num(x) << ",0\nset size 0.25," << num(row_h) << "\nset title "
-         << gp_quote(title) << "\nset xlabel '[us]'\nset ylabel 'cycles'\nset logscale y\n"
+         << gp_quote(title)
+         << " font ',8'\nset xlabel '[us]'\nset ylabel 'cycles'\nset logscale y\n"
+         << "set xtics font ',7'\n"
          << "set yrange [0.8:*]\nset style fill solid 0.6 border -1\n";
       if (h.bins.empty())
         gp << "set label 1 'no samples' at graph 0.4, graph 0.5\nplot 1 notitle\nunset label 1\n";
