@@ -195,8 +195,20 @@ struct SimBackend::World {
     }
     // Only the cylinder moves among things it can touch: itself vs the static scene, and vs the
     // gripper. The arm never touches the scene in a checked task, so it is not tested.
-    dSpaceCollide2(object_geom, reinterpret_cast<dGeomID>(static_space), this, &near_static);
+    // A sleeping cylinder needs no support contacts; only the gripper can wake it.
+    if (dBodyIsEnabled(object) != 0) {
+      dSpaceCollide2(object_geom, reinterpret_cast<dGeomID>(static_space), this, &near_static);
+    }
+    dReal object_box[6];
+    dGeomGetAABB(object_geom, object_box);
     for (dGeomID geom : gripper_geoms) {
+      // dCollide runs the full (costly) cylinder-box test: cull by bounding boxes first.
+      dReal box[6];
+      dGeomGetAABB(geom, box);
+      if (box[0] > object_box[1] || box[1] < object_box[0] || box[2] > object_box[3] ||
+          box[3] < object_box[2] || box[4] > object_box[5] || box[5] < object_box[4]) {
+        continue;
+      }
       add_contacts(object_geom, geom);
     }
   }
@@ -416,7 +428,13 @@ hal::Status SimBackend::configure() {
     dMassSetCylinderTotal(&mass, t.mass_kg, 3, t.radius_m, t.length_m);
     dBodySetMass(w.object, &mass);
     set_body_pose(w.object, *options_.object_position_m, Eigen::Matrix3d::Identity());
-    dBodySetAutoDisableFlag(w.object, 0);
+    // At rest (on the shelf, in the bin) the cylinder leaves the solver: most of a run's
+    // contact rows disappear. A contact with the moving gripper wakes it.
+    dBodySetAutoDisableFlag(w.object, 1);
+    dBodySetAutoDisableLinearThreshold(w.object, 0.005);
+    dBodySetAutoDisableAngularThreshold(w.object, 0.02);
+    dBodySetAutoDisableSteps(w.object, 20);
+    dBodySetAutoDisableTime(w.object, 0);
     w.object_geom = dCreateCylinder(nullptr, t.radius_m, t.length_m);
     dGeomSetBody(w.object_geom, w.object);
     tag(w.object_geom, Surface::object);

@@ -1,0 +1,127 @@
+// The pick-and-place task without physics: poses from the scene config, the shelf clearance
+// check, the bin test, and a whole run on the loopback machine (no ground truth).
+#include "kr210/control/pick_place.hpp"
+
+#include "kr210/config/controller.hpp"
+#include "kr210/config/scene.hpp"
+#include "kr210/hal/loopback.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+namespace {
+
+using kr210::control::Phase;
+
+const kr210::config::RobotConfig& robot() {
+  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
+  return config;
+}
+
+const kr210::config::SceneConfig& scene() {
+  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
+  return config;
+}
+
+TEST(PickPlaceTask, PosesComeFromTheTargetAndTheSceneConfig) {
+  const Eigen::Vector3d target(2.6, 0.3, 1.2);
+  const auto poses = kr210::control::pick_place_poses(scene(), target);
+  const auto& task = scene().task;
+  EXPECT_TRUE(poses.grasp.translation().isApprox(target + task.grasp_offset_m));
+  EXPECT_NEAR(poses.grasp.translation().x() - poses.pregrasp.translation().x(),
+              task.pregrasp_backoff_m, 1e-12);
+  EXPECT_NEAR(poses.lifted.translation().z() - poses.grasp.translation().z(), task.lift_m, 1e-12);
+  EXPECT_NEAR(poses.lifted.translation().x() - poses.withdrawn.translation().x(), task.withdraw_m,
+              1e-12);
+  EXPECT_TRUE(poses.drop.translation().isApprox(task.drop_position_m));
+  EXPECT_TRUE(poses.grasp.linear().isIdentity(1e-12));
+
+  // Another scene file moves them: nothing is a constant in the code.
+  auto moved = scene();
+  moved.task.grasp_offset_m = Eigen::Vector3d(-0.2, 0.0, -0.1);
+  const auto other = kr210::control::pick_place_poses(moved, target);
+  EXPECT_TRUE(other.grasp.translation().isApprox(target + Eigen::Vector3d(-0.2, 0.0, -0.1)));
+}
+
+TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
+  for (const auto& target : scene().target.spawn_locations_m) {
+    const auto plan = kr210::control::plan_pick_place(robot(), scene(), target,
+                                                      scene().task.home_joints_rad, 1.0, 0.001);
+    EXPECT_TRUE(plan.ok) << target.transpose() << ": " << plan.reason;
+    // The grasp pose puts the finger centres on the cylinder axis.
+    const int grasp_step = 2;  // open, to_pregrasp, approach
+    ASSERT_GT(plan.sequence.size(), grasp_step);
+    const auto& end = plan.sequence.step(grasp_step).trajectory.end_state();
+    const auto pose = kr210::kinematics::forward(robot().model, end.q);
+    const Eigen::Vector3d finger_centre =
+        pose *
+        (0.5 * (robot().gripper.right_finger_origin_m + robot().gripper.left_finger_origin_m));
+    EXPECT_LT((finger_centre - target).norm(), 1e-3) << target.transpose();
+  }
+}
+
+TEST(PickPlaceTask, ClearanceCheckRefusesAPathThroughABoard) {
+  // A target centre 3 cm above a board top: the gripper, centred on it, reaches into the board.
+  const double board_top = scene().shelf.board_tops_m[1];
+  const auto plan =
+      kr210::control::plan_pick_place(robot(), scene(), Eigen::Vector3d(2.6, 0.0, board_top + 0.03),
+                                      scene().task.home_joints_rad, 1.0, 0.001);
+  EXPECT_FALSE(plan.ok);
+  EXPECT_NE(plan.reason.find("board"), std::string::npos) << plan.reason;
+}
+
+TEST(PickPlaceTask, ClearanceDependsOnTheConfiguredMargin) {
+  // 0.17 m from the upright face: passes with 1 cm clearance, refused with 10 cm.
+  const Eigen::Vector3d target(2.6, 0.4 - 0.17, 0.911);
+  const auto ok = kr210::control::plan_pick_place(robot(), scene(), target,
+                                                  scene().task.home_joints_rad, 1.0, 0.001);
+  EXPECT_TRUE(ok.ok) << ok.reason;
+  auto strict = scene();
+  strict.task.clearance_m = 0.10;
+  const auto refused = kr210::control::plan_pick_place(robot(), strict, target,
+                                                       strict.task.home_joints_rad, 1.0, 0.001);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.reason.find("too close to the shelf"), std::string::npos) << refused.reason;
+}
+
+TEST(PickPlaceTask, UnreachableTargetIsRefusedWithTheFailingPhase) {
+  const auto plan = kr210::control::plan_pick_place(
+      robot(), scene(), Eigen::Vector3d(6.0, 0.0, 1.0), scene().task.home_joints_rad, 1.0, 0.001);
+  EXPECT_FALSE(plan.ok);
+  EXPECT_EQ(plan.failed_phase, Phase::to_pregrasp);
+  EXPECT_NE(plan.reason.find("cannot plan to_pregrasp"), std::string::npos) << plan.reason;
+}
+
+TEST(PickPlaceTask, InsideBinMeansWithinTheWallsAboveTheFloor) {
+  const auto& bin = scene().bin;
+  const Eigen::Vector3d centre(bin.center_xy_m.x(), bin.center_xy_m.y(), bin.bottom_z_m + 0.1);
+  EXPECT_TRUE(kr210::control::inside_bin(bin, centre));
+  EXPECT_FALSE(kr210::control::inside_bin(
+      bin, centre + Eigen::Vector3d(bin.inner_radius_m + 0.01, 0.0, 0.0)));
+  EXPECT_FALSE(kr210::control::inside_bin(bin, centre + Eigen::Vector3d(0, 0, bin.height_m)));
+  EXPECT_FALSE(kr210::control::inside_bin(bin, Eigen::Vector3d(2.6, 0.0, 0.911)));
+}
+
+TEST(PickPlaceTask, LoopbackRunCompletesButCannotMeasurePlacement) {
+  kr210::hal::LoopbackHardware hw(scene().task.home_joints_rad);
+  auto config = kr210::config::load_controller(kr210::config::default_controller_path());
+  config.telemetry.enabled = false;
+  kr210::control::PickPlaceOptions options;
+  const auto result = kr210::control::run_pick_place(robot(), config, scene(), hw,
+                                                     scene().target.spawn_locations_m[4], options);
+  EXPECT_TRUE(result.sequence_done) << result.reason;
+  EXPECT_FALSE(result.placement_measured);
+  EXPECT_FALSE(result.placed);
+  EXPECT_NE(result.reason.find("not measured"), std::string::npos);
+  EXPECT_FALSE(result.object_final_m.has_value());
+  // Every task phase ran, in order.
+  const Phase expected[] = {Phase::to_pregrasp, Phase::approach, Phase::grasp,   Phase::lift,
+                            Phase::to_bin,      Phase::release,  Phase::retreat, Phase::home};
+  ASSERT_GE(result.phases.size(), 8u);
+  for (std::size_t i = 0; i < 8; ++i) {
+    EXPECT_EQ(result.phases[i].phase, expected[i]) << i;
+  }
+  EXPECT_GT(result.cycle_time_s, 1.0);
+}
+
+}  // namespace
