@@ -11,8 +11,15 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 namespace {
+
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 const kr210::config::RobotConfig& robot() {
   static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
@@ -69,6 +76,7 @@ void BM_SimPickPlaceStepped(benchmark::State& state) {
   auto controller_config = kr210::config::load_controller(kr210::config::default_controller_path());
   controller_config.telemetry.enabled = false;
   double wall_s = 0.0;
+  double cpu_s = 0.0;
   double sim_s = 0.0;
   double cycle_time_s = 0.0;
   double placed = 1.0;
@@ -81,8 +89,10 @@ void BM_SimPickPlaceStepped(benchmark::State& state) {
     kr210::control::PickPlaceOptions run;
     run.extra_hook = &limits;
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = thread_cpu_s();
     const auto result =
         kr210::control::run_pick_place(robot(), controller_config, scene(), sim, target, run);
+    cpu_s += thread_cpu_s() - cpu_start;
     wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     sim_s += sim.sim_time_s();
     cycles += static_cast<double>(result.cycles);
@@ -93,6 +103,9 @@ void BM_SimPickPlaceStepped(benchmark::State& state) {
   state.counters["placed"] = placed;
   state.counters["x_realtime"] = sim_s / wall_s;
   state.counters["us_per_cycle"] = 1e6 * wall_s / cycles;
+  // On a shared machine the wall clock counts other people's work; the thread's CPU time not.
+  state.counters["x_realtime_cpu"] = sim_s / cpu_s;
+  state.counters["cpu_us_per_cycle"] = 1e6 * cpu_s / cycles;
   state.counters["max_cmd_vel_ratio"] = limits.cmd_velocity;
   state.counters["max_meas_vel_ratio"] = limits.measured_velocity;
   state.counters["limit_violation_rad"] = std::max(0.0, limits.position_violation);
