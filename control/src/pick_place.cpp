@@ -93,6 +93,7 @@ class TaskWatch final : public CycleHook {
       y_.store(pose.translation().y(), std::memory_order_relaxed);
       z_.store(pose.translation().z(), std::memory_order_relaxed);
       has_object_.store(true, std::memory_order_relaxed);
+      ever_seen_.store(true, std::memory_order_relaxed);
     } else {
       has_object_.store(false, std::memory_order_relaxed);
     }
@@ -103,6 +104,10 @@ class TaskWatch final : public CycleHook {
 
   [[nodiscard]] double max_error() const noexcept {
     return max_error_.load(std::memory_order_relaxed);
+  }
+  /// The backend reported the object at least once (it has ground truth).
+  [[nodiscard]] bool ever_seen() const noexcept {
+    return ever_seen_.load(std::memory_order_relaxed);
   }
   [[nodiscard]] std::optional<Eigen::Vector3d> object() const noexcept {
     if (!has_object_.load(std::memory_order_relaxed)) {
@@ -122,6 +127,7 @@ class TaskWatch final : public CycleHook {
   std::atomic<double> y_{0.0};
   std::atomic<double> z_{0.0};
   std::atomic<bool> has_object_{false};
+  std::atomic<bool> ever_seen_{false};
 };
 
 std::string failure_reason(RunnerFailure failure, Phase phase) {
@@ -428,7 +434,7 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
   controller.shutdown();
 
   Eigen::Isometry3d pose;
-  result.placement_measured = hardware.object_pose(pose) || after.has_value();
+  result.placement_measured = hardware.object_pose(pose) || watch.ever_seen();
   result.object_final_m = after;
   if (!result.placement_measured) {
     result.placed = false;
