@@ -50,6 +50,7 @@ inline Pose pose_from(const Eigen::Vector3d& position, double qx, double qy, dou
 }
 
 #ifdef KR210_TEST_UNDER_ASAN
+// The ASan build is also unoptimised (Debug): 100,000 round trips take about 2 minutes there.
 constexpr int kRoundTrips = 100'000;
 #else
 constexpr int kRoundTrips = 1'000'000;
