@@ -13,6 +13,9 @@ foreach(module IN ITEMS kinematics config hal control sim_backend can_backend)
   endif()
 endforeach()
 target_compile_definitions(kr210ctl PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# CLI11 2.1 (Debian 12) is header-only and costs ~15 s of code generation in every file that
+# includes it; compiling the subcommands in two batches keeps that to twice per build.
+set_target_properties(kr210ctl PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 
 # kr210_bench: Google Benchmark, every tools/benchmarks/*.cpp.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*.cpp)

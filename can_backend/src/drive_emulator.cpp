@@ -89,6 +89,11 @@ DriveEmulatorConfig emulator_config(const config::CanConfig& config, int joint) 
   out.node = static_cast<canopen::NodeId>(node.node_id);
   out.heartbeat_ms = static_cast<std::uint16_t>(config.heartbeat_producer_ms);
   out.fd = config.fd;
+  // The emulated axis is as fast as a typical servo motor (6000 rpm) through its encoder, so the
+  // joint can move at the robot's own speed limits (J1 at gear 160: 3.9 rad/s > 2.15 rad/s).
+  constexpr double kMotorMaxRevPerS = 6000.0 / 60.0;
+  out.axis.max_velocity_counts_s =
+      kMotorMaxRevPerS * static_cast<double>(node.counts_per_motor_turn);
   auto convert = [](const std::vector<config::CanPdoConfig>& in, std::array<EmulatedPdo, 4>& pdos,
                     std::uint8_t& count) {
     count = 0;

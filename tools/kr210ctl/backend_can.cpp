@@ -15,7 +15,7 @@
 namespace kr210::cli {
 namespace {
 
-const BackendRegistrar registrar("can", [](const BackendContext& context) {
+const BackendRegistrar backend_can_registrar("can", [](const BackendContext& context) {
   if (context.clock == ClockMode::stepped) {
     throw std::runtime_error(
         "can: the drives on the bus run in real time; the stepped clock runs cycles faster than "

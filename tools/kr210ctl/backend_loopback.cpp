@@ -30,7 +30,7 @@ hal::JointVector initial_position(const BackendContext& context) {
   return q;
 }
 
-const BackendRegistrar registrar("loopback", [](const BackendContext& context) {
+const BackendRegistrar backend_loopback_registrar("loopback", [](const BackendContext& context) {
   auto hw = std::make_unique<hal::LoopbackHardware>(initial_position(context));
   if (context.robot != nullptr) {
     const auto& g = context.robot->gripper;

@@ -23,7 +23,7 @@ Eigen::Vector3d parse_xyz(const std::string& text) {
   return p;
 }
 
-const BackendRegistrar registrar("sim", [](const BackendContext& context) {
+const BackendRegistrar backend_sim_registrar("sim", [](const BackendContext& context) {
   if (context.robot == nullptr) {
     throw std::runtime_error("sim: the backend needs the robot config");
   }

@@ -134,7 +134,7 @@ int run_busload(const BusloadOptions& opt) {
   return kExitOk;
 }
 
-const Registrar registrar{
+const Registrar cmd_busload_registrar{
     "busload", "CAN bus load of the cyclic drive traffic (SYNC + RPDOs + TPDOs) of a can.yaml",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<BusloadOptions>();

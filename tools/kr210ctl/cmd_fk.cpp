@@ -50,7 +50,7 @@ int run_fk(const FkOptions& opt) {
   return kExitOk;
 }
 
-const Registrar registrar{
+const Registrar cmd_fk_registrar{
     "fk", "Forward kinematics: gripper pose of six joint values", [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<FkOptions>();
       add_numbers(app, "joints", opt->joints, kinematics::kNumJoints,

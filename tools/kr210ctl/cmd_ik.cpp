@@ -105,7 +105,7 @@ int run_ik(const IkOptions& opt) {
   return best ? kExitOk : kExitFailure;
 }
 
-const Registrar registrar{
+const Registrar cmd_ik_registrar{
     "ik", "Inverse kinematics: every joint solution of a gripper pose, nearest the seed marked",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<IkOptions>();

@@ -144,29 +144,28 @@ int run_jitter(const JitterOptions& opt) {
   return fault.latched() ? kExitFailure : kExitOk;
 }
 
-const Registrar registrar("jitter", "measure the control loop's wake-up latency and compute time",
-                          [](CLI::App& app) -> Runner {
-                            auto opt = std::make_shared<JitterOptions>();
-                            app.add_option("--rate", opt->rate_hz, "loop rate [Hz]")
-                                ->check(CLI::Range(100.0, 4000.0))
-                                ->capture_default_str();
-                            app.add_option("--duration", opt->duration_s, "run time [s]")
-                                ->check(CLI::PositiveNumber)
-                                ->capture_default_str();
-                            app.add_option("--priority", opt->priority,
-                                           "SCHED_FIFO priority (0 = SCHED_OTHER)")
-                                ->check(CLI::Range(0, 99))
-                                ->capture_default_str();
-                            app.add_option("--cpu", opt->cpu, "pin the loop to this CPU (-1: no)")
-                                ->check(CLI::Range(-1, 1023))
-                                ->capture_default_str();
-                            app.add_flag("--no-mlock", opt->no_mlock, "do not mlockall");
-                            app.add_option("--telemetry", opt->telemetry,
-                                           "also write the per-cycle telemetry CSV here");
-                            app.add_flag("--json", opt->json, "one JSON object on stdout");
-                            add_robot_config(app, opt->robot_path);
-                            return [opt] { return run_jitter(*opt); };
-                          });
+const Registrar cmd_jitter_registrar(
+    "jitter", "measure the control loop's wake-up latency and compute time",
+    [](CLI::App& app) -> Runner {
+      auto opt = std::make_shared<JitterOptions>();
+      app.add_option("--rate", opt->rate_hz, "loop rate [Hz]")
+          ->check(CLI::Range(100.0, 4000.0))
+          ->capture_default_str();
+      app.add_option("--duration", opt->duration_s, "run time [s]")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+      app.add_option("--priority", opt->priority, "SCHED_FIFO priority (0 = SCHED_OTHER)")
+          ->check(CLI::Range(0, 99))
+          ->capture_default_str();
+      app.add_option("--cpu", opt->cpu, "pin the loop to this CPU (-1: no)")
+          ->check(CLI::Range(-1, 1023))
+          ->capture_default_str();
+      app.add_flag("--no-mlock", opt->no_mlock, "do not mlockall");
+      app.add_option("--telemetry", opt->telemetry, "also write the per-cycle telemetry CSV here");
+      app.add_flag("--json", opt->json, "one JSON object on stdout");
+      add_robot_config(app, opt->robot_path);
+      return [opt] { return run_jitter(*opt); };
+    });
 
 }  // namespace
 }  // namespace kr210::cli

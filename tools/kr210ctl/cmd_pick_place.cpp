@@ -315,7 +315,7 @@ int run(const PickPlaceCli& opt) {
   return all_ok ? kExitOk : kExitFailure;
 }
 
-const Registrar registrar(
+const Registrar cmd_pick_place_registrar(
     "pick-place", "pick the target cylinder from the shelf and drop it into the bin",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<PickPlaceCli>();

@@ -126,7 +126,7 @@ void add_common(CLI::App& app, PlanOptions& opt) {
   app.add_option("--config", opt.config, "robot configuration file")->capture_default_str();
 }
 
-const Registrar registrar{
+const Registrar cmd_plan_registrar{
     "plan", "plan a PTP or LIN motion and print it as CSV (t,q1..q6,qd1..qd6,qdd1..qdd6)",
     [](CLI::App& app) -> Runner {
       app.require_subcommand(1);

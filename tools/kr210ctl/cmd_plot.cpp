@@ -376,7 +376,7 @@ int run_plot(const PlotOptions& options) {
   return kExitOk;
 }
 
-const Registrar registrar{
+const Registrar cmd_plot_registrar{
     "plot", "Plot a telemetry file: joint curves against the limits, following error, loop latency",
     [](CLI::App& app) -> Runner {
       auto options = std::make_shared<PlotOptions>();

@@ -159,7 +159,7 @@ int run_run(const RunOptions& opt) {
   return s.fault.latched() ? kExitFailure : kExitOk;
 }
 
-const Registrar registrar(
+const Registrar cmd_run_registrar(
     "run", "run PTP moves on a backend with telemetry; SIGINT/SIGTERM stop it cleanly",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<RunOptions>();

@@ -141,13 +141,13 @@ int run_telemetry(const TelemetryOptions& opt) {
   return ok ? kExitOk : kExitFailure;
 }
 
-const Registrar registrar("telemetry", "check and summarise a telemetry CSV file",
-                          [](CLI::App& app) -> Runner {
-                            auto opt = std::make_shared<TelemetryOptions>();
-                            app.add_option("file", opt->path, "telemetry CSV")->required();
-                            app.add_flag("--json", opt->json, "one JSON object on stdout");
-                            return [opt] { return run_telemetry(*opt); };
-                          });
+const Registrar cmd_telemetry_registrar(
+    "telemetry", "check and summarise a telemetry CSV file", [](CLI::App& app) -> Runner {
+      auto opt = std::make_shared<TelemetryOptions>();
+      app.add_option("file", opt->path, "telemetry CSV")->required();
+      app.add_flag("--json", opt->json, "one JSON object on stdout");
+      return [opt] { return run_telemetry(*opt); };
+    });
 
 }  // namespace
 }  // namespace kr210::cli

@@ -98,7 +98,7 @@ int run_can_check(const CanCheckOptions& opt) {
   return kExitOk;
 }
 
-const Registrar registrar{
+const Registrar cmd_vcan_registrar{
     "can-check", "check the SocketCAN interface the can backend uses, optionally count its traffic",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<CanCheckOptions>();

@@ -395,7 +395,7 @@ int run_view(const ViewOptions& options) {
   return serve(html, options.port);
 }
 
-const Registrar registrar{
+const Registrar cmd_view_registrar{
     "view", "Replay a telemetry file in 3D in the browser (serves 127.0.0.1 or writes --out)",
     [](CLI::App& app) -> Runner {
       auto options = std::make_shared<ViewOptions>();
