@@ -33,20 +33,22 @@ std::string ptp_reason(const JointLimits& l, const JointVector& target, PlanStat
 
 }  // namespace
 
-void MotionSequence::add_ptp(const JointVector& target, Phase phase) {
+void MotionSequence::add_ptp(const JointVector& target, Phase phase, double blend_s) {
   Step s;
   s.kind = StepKind::ptp;
   s.phase = phase;
   s.joint_target = target;
+  s.blend_s = blend_s;
   steps_.push_back(std::move(s));
   planned_ = false;
 }
 
-void MotionSequence::add_ptp_to_pose(const Pose& target, Phase phase) {
+void MotionSequence::add_ptp_to_pose(const Pose& target, Phase phase, double blend_s) {
   Step s;
   s.kind = StepKind::ptp_to_pose;
   s.phase = phase;
   s.pose_target = target;
+  s.blend_s = blend_s;
   steps_.push_back(std::move(s));
   planned_ = false;
 }
@@ -81,6 +83,27 @@ void MotionSequence::add_gripper(hal::GripperAction action, Phase phase) {
 void MotionSequence::clear() {
   steps_.clear();
   planned_ = false;
+}
+
+bool MotionSequence::try_blend_into(int index, const JointLimits& limits, double speed_fraction) {
+  Step& prev = steps_[static_cast<std::size_t>(index - 1)];
+  Step& next = steps_[static_cast<std::size_t>(index)];
+  const bool prev_is_ptp = prev.kind == StepKind::ptp || prev.kind == StepKind::ptp_to_pose;
+  const double full = prev.trajectory.duration_s();
+  if (!prev_is_ptp || prev.blend_s <= 0.0 || full <= 0.0) {
+    return false;
+  }
+  const double handover = full - std::min(prev.blend_s, 0.5 * full);
+  JointState from;
+  prev.trajectory.sample(handover, from);
+  Trajectory blended;
+  if (plan_ptp(limits, from, next.joint_target, speed_fraction, blended) != PlanStatus::ok) {
+    return false;  // e.g. the moving state cannot reach the target within the limits: stop exactly
+  }
+  prev.trajectory.truncate(handover);
+  prev.blended = true;
+  next.trajectory = blended;
+  return true;
 }
 
 double MotionSequence::motion_duration_s() const noexcept {
@@ -127,6 +150,14 @@ SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& st
         [[fallthrough]];
       }
       case StepKind::ptp: {
+        if (!(st.blend_s >= 0.0 && std::isfinite(st.blend_s))) {
+          return fail(i, PlanStatus::invalid_input,
+                      format("blend of %.3f s is not a finite non-negative time", st.blend_s));
+        }
+        st.blended = false;
+        if (i > 0 && try_blend_into(i, model.limits, speed_fraction)) {
+          break;
+        }
         JointState from;
         from.q = q;
         const PlanStatus status =
@@ -159,7 +190,11 @@ SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& st
         st.trajectory.set_rest(q);
         break;
     }
-    q = st.trajectory.end_state().q;
+    // The next step starts where this one ends; after a PTP that is its target (a blend into
+    // the next PTP only shortens this trajectory, the next one is planned from the handover).
+    q = (st.kind == StepKind::ptp || st.kind == StepKind::ptp_to_pose)
+            ? st.joint_target
+            : st.trajectory.end_state().q;
   }
   end_q_ = q;
   planned_ = true;
@@ -316,6 +351,16 @@ RunnerStatus SequenceRunner::update(double t_s, const hal::GripperState& gripper
     return status_;
   }
   begin_step(finished_at);
+  // The next motion step already runs for the rest of this cycle: its setpoint belongs to t_s, not
+  // the previous step's end (which lies up to one cycle back). After a blended PTP the robot is
+  // moving at the handover, so holding that end state for a cycle would lag and then jump.
+  const MotionSequence::Step& next = sequence_->step(step_);
+  if (next.kind == StepKind::ptp || next.kind == StepKind::ptp_to_pose ||
+      next.kind == StepKind::lin) {
+    elapsed_s_ = t_s - step_start_s_;
+    next.trajectory.sample(elapsed_s_, setpoint);
+    hold_ = setpoint;
+  }
   status_ = RunnerStatus::step_finished;
   return status_;
 }

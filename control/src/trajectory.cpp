@@ -71,6 +71,16 @@ void Trajectory::set_table(std::vector<JointState> samples, double period_s) {
   duration_s_ = period_s * static_cast<double>(table_.size() - 1);
 }
 
+void Trajectory::truncate(double t_s) noexcept {
+  if (kind_ == Kind::rest || !(t_s > 0.0 && t_s < duration_s_)) {
+    return;
+  }
+  JointState at;
+  sample(t_s, at);
+  end_ = at;
+  duration_s_ = t_s;
+}
+
 void Trajectory::sample(double t_s, JointState& out) const noexcept {
   if (kind_ == Kind::rest || !(t_s < duration_s_)) {
     out = end_;

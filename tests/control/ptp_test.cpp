@@ -189,6 +189,41 @@ TEST(Ptp, SynchronisedMoveTakesTheSlowestAxisTime) {
   }
 }
 
+TEST(Ptp, TruncateEndsTheMoveMovingAtThatInstant) {
+  const JointLimits l = limits();
+  JointState start;
+  JointVector target = JointVector::Constant(0.5);
+  Trajectory traj;
+  ASSERT_EQ(plan_ptp(l, start, target, 1.0, traj), PlanStatus::ok);
+  const double full = traj.duration_s();
+  const double cut = 0.6 * full;
+  JointState at_cut;
+  traj.sample(cut, at_cut);
+  Trajectory original = traj;
+  {
+    kr210::testing::AllocGuard guard;
+    traj.truncate(cut);
+  }
+  EXPECT_DOUBLE_EQ(traj.duration_s(), cut);
+  EXPECT_EQ(traj.end_state().q, at_cut.q);
+  EXPECT_EQ(traj.end_state().qd, at_cut.qd);
+  EXPECT_GT(traj.end_state().qd.cwiseAbs().maxCoeff(), 0.0);
+  JointState after;
+  traj.sample(cut + 1.0, after);
+  EXPECT_EQ(after.q, at_cut.q);
+  // Earlier samples are the original's.
+  JointState a;
+  JointState b;
+  traj.sample(0.5 * cut, a);
+  original.sample(0.5 * cut, b);
+  EXPECT_EQ(a.q, b.q);
+  // Outside (0, duration) nothing changes.
+  traj.truncate(0.0);
+  traj.truncate(2.0 * full);
+  traj.truncate(std::nan(""));
+  EXPECT_DOUBLE_EQ(traj.duration_s(), cut);
+}
+
 TEST(Ptp, SpeedScalesTimeByItsInverse) {
   const JointLimits l = limits();
   JointState start;

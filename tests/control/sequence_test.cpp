@@ -157,6 +157,92 @@ TEST(Sequence, RunnerExecutesInOrderWithContinuousSetpoints) {
   EXPECT_NEAR(cycles * kPeriod, expected_s, 0.02);
 }
 
+/// Runs a sequence (no gripper steps) with the cycle grid offset from the step boundaries and
+/// returns the largest |dq| per cycle over the velocity limit (1 = at the limit).
+double run_and_measure_speed_ratio(const MotionSequence& seq, const RobotModel& model,
+                                   double& duration_s) {
+  SequenceRunner runner;
+  JointState sp;
+  JointState prev;
+  prev.q = seq.start_q();
+  hal::GripperCommand cmd;
+  const double t0 = 0.37e-3;  // not on the grid of the step boundaries
+  runner.start(seq, t0);
+  RunnerStatus status = RunnerStatus::running;
+  double worst = 0.0;
+  int k = 1;
+  for (; k < 100000 && status != RunnerStatus::done; ++k) {
+    status = runner.update(t0 + k * kPeriod, {}, sp, cmd);
+    for (int i = 0; i < kNumJoints; ++i) {
+      worst = std::max(worst,
+                       std::fabs(sp.q[i] - prev.q[i]) / (model.limits.velocity_rad_s[i] * kPeriod));
+    }
+    prev = sp;
+  }
+  duration_s = k * kPeriod;
+  return worst;
+}
+
+TEST(Sequence, BlendedPtpPassesTheViaWithoutStoppingWithinTheLimits) {
+  Fixture f;
+  const JointVector via = joints(0.8, 0.2, -0.2, 0.5, 0.8, 0.3);
+  const JointVector goal = joints(1.6, 0.1, 0.2, 0.9, 0.5, 0.6);
+  MotionSequence exact;
+  exact.add_ptp(via, Phase::to_bin);
+  exact.add_ptp(goal, Phase::to_bin);
+  ASSERT_TRUE(exact.plan(f.model, f.home, 1.0, kPeriod).ok());
+  MotionSequence blended;
+  blended.add_ptp(via, Phase::to_bin, 0.3);
+  blended.add_ptp(goal, Phase::to_bin);
+  ASSERT_TRUE(blended.plan(f.model, f.home, 1.0, kPeriod).ok());
+
+  ASSERT_TRUE(blended.step(0).blended);
+  EXPECT_FALSE(exact.step(0).blended);
+  const Trajectory& first = blended.step(0).trajectory;
+  const Trajectory& second = blended.step(1).trajectory;
+  // Handed over 0.3 s early, moving, and the next move starts exactly there.
+  EXPECT_NEAR(first.duration_s(), exact.step(0).trajectory.duration_s() - 0.3, 1e-9);
+  EXPECT_GT(first.end_state().qd.cwiseAbs().maxCoeff(), 0.1);
+  EXPECT_LE((second.start_state().q - first.end_state().q).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LE((second.start_state().qd - first.end_state().qd).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(blended.end_q(), goal);
+  // Shorter than stopping at the via, and it passes near the via (a cut corner, not a detour).
+  EXPECT_LT(blended.motion_duration_s(), exact.motion_duration_s() - 0.1);
+  double nearest = 1e9;
+  for (double t = 0.0; t <= second.duration_s(); t += 1e-3) {
+    JointState s;
+    second.sample(t, s);
+    nearest = std::min(nearest, (s.q - via).norm());
+  }
+  EXPECT_LT(nearest, 0.3);
+
+  // Run on a cycle grid that does not meet the handover: no cycle moves faster than the limit
+  // (holding the handover state for a cycle and then catching up would).
+  double exact_s = 0.0;
+  double blended_s = 0.0;
+  EXPECT_LE(run_and_measure_speed_ratio(exact, f.model, exact_s), 1.001);
+  EXPECT_LE(run_and_measure_speed_ratio(blended, f.model, blended_s), 1.001);
+  EXPECT_LT(blended_s, exact_s - 0.1);
+}
+
+TEST(Sequence, BlendIsIgnoredBeforeANonPtpStepAndMustBeFinite) {
+  Fixture f;
+  MotionSequence seq;
+  seq.add_ptp_to_pose(f.above(), Phase::to_pregrasp, 0.3);
+  seq.add_lin(f.grasp(), Phase::approach);  // a LIN starts at rest: exact stop before it
+  ASSERT_TRUE(seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  EXPECT_FALSE(seq.step(0).blended);
+  EXPECT_EQ(seq.step(0).trajectory.end_state().qd, JointVector::Zero());
+
+  for (const double bad : {-0.1, std::nan("")}) {
+    MotionSequence wrong;
+    wrong.add_ptp(joints(0.5, 0.2, 0.0, 0.0, 0.8, 0.0), Phase::to_bin, bad);
+    const SequencePlan plan = wrong.plan(f.model, f.home, 1.0, kPeriod);
+    EXPECT_EQ(plan.status, PlanStatus::invalid_input) << bad;
+    EXPECT_NE(plan.reason.find("blend"), std::string::npos) << plan.reason;
+  }
+}
+
 TEST(Sequence, ClosingOnNothingFails) {
   Fixture f;
   f.build();

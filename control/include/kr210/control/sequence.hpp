@@ -34,20 +34,28 @@ class MotionSequence {
     JointVector joint_target = JointVector::Zero();
     Pose pose_target = Pose::Identity();
     double wait_s = 0.0;
+    double blend_s = 0.0;  ///< approximate positioning: hand over this long before the end
+    bool blended = false;  ///< plan(): the step was handed over early (its trajectory truncated)
     hal::GripperAction gripper = hal::GripperAction::hold;
     Trajectory trajectory;  ///< filled by plan() for motion steps
   };
 
-  void add_ptp(const JointVector& target, Phase phase);
-  /// PTP to the IK solution (within limits) nearest the previous step's end joints.
-  void add_ptp_to_pose(const Pose& target, Phase phase);
+  /// blend_s > 0 asks for approximate positioning (as KUKA's C_PTP): when the next step is a PTP
+  /// too, this one hands over to it up to blend_s (at most half its duration) before its end,
+  /// and the next PTP starts from that moving state, so the robot passes near the target without
+  /// stopping. The blended path is what the step trajectories hold (what a clearance check
+  /// samples). Where the handover cannot be planned within the limits the step stops exactly.
+  void add_ptp(const JointVector& target, Phase phase, double blend_s = 0.0);
+  /// PTP to the IK solution (within limits) nearest the previous step's target joints.
+  void add_ptp_to_pose(const Pose& target, Phase phase, double blend_s = 0.0);
   void add_lin(const Pose& target, Phase phase);
   void add_wait(double duration_s, Phase phase);
   void add_gripper(hal::GripperAction action, Phase phase);
   void clear();
 
-  /// Plans every step from start_q, each from the previous step's end, at rest. On failure names
-  /// the first failing step; the sequence is then not runnable. Allocates.
+  /// Plans every step from start_q, each from the previous step's end, at rest (or moving, after
+  /// a blended PTP). On failure names the first failing step; the sequence is then not runnable.
+  /// Allocates.
   [[nodiscard]] SequencePlan plan(const RobotModel& model, const JointVector& start_q,
                                   double speed_fraction, double period_s);
 
@@ -60,6 +68,10 @@ class MotionSequence {
   [[nodiscard]] double motion_duration_s() const noexcept;
 
  private:
+  /// Plans step `index` (a PTP) from the state `blend_s` before the end of step index - 1 when
+  /// that one is a blended PTP; truncates it there. False (nothing changed) when not blended.
+  bool try_blend_into(int index, const JointLimits& limits, double speed_fraction);
+
   std::vector<Step> steps_;
   bool planned_ = false;
   JointVector start_q_ = JointVector::Zero();
@@ -82,7 +94,8 @@ enum class RunnerFailure : std::uint8_t {
 /// Executes a planned MotionSequence on the control thread. The sequence must outlive the run
 /// and stay unchanged. Rules:
 /// - Motion steps sample their trajectory at t - step start; a step ends when its duration has
-///   elapsed (the next starts at that instant, so no time is lost to the cycle grid).
+///   elapsed (the next starts at that instant, so no time is lost to the cycle grid; a motion
+///   step that follows is sampled in that same cycle, so a blended handover does not lag).
 /// - A wait step holds the last setpoint for its duration.
 /// - A gripper step sends its action every cycle and ends when the gripper reports done after
 ///   having reported not-done at least once since the step began (the backend clears `done` when

@@ -72,6 +72,11 @@ class Trajectory {
   void set_rest(const JointVector& q) noexcept;
   /// Takes six finished axis profiles; duration = the longest. Allocation free.
   void set_profiles(const std::array<AxisProfile, kNumJoints>& axes) noexcept;
+  /// Ends the trajectory at t_s (0 < t_s < duration): the end state becomes the (moving) state
+  /// there, sampling at and after t_s returns it. Used to hand a motion over to the next one
+  /// before it stops (approximate positioning). Outside (0, duration) nothing changes.
+  /// Allocation free.
+  void truncate(double t_s) noexcept;
   /// Takes a LIN table (>= 1 sample at period_s; the last sample is the end state, at rest).
   void set_table(std::vector<JointState> samples, double period_s);
 
