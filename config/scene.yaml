@@ -51,8 +51,11 @@ task:
   lift: 0.03                # straight up after the grasp
   withdraw: 0.5             # then straight back out of the shelf
   drop_position: [-0.1, 2.5, 1.65]   # gripper_link above the bin (identity orientation)
-  bin_via_offset: [0.0, -0.6, 0.1]   # via point of to_bin (from the drop position): swing round
-                                     # pulled in, clear of the shelf, then reach over the bin
+  bin_via_offset: [0.0, -0.6, 0.1]   # via point of to_bin (from the drop position), taken only
+                                     # when the direct joint move to the drop is not clear of the
+                                     # shelf: swing round pulled in, then reach over the bin
+  via_blend: 0.8            # [s] pass the via point without stopping: the move to the drop takes
+                            # over this long before the move to the via would end (0: stop there)
   release_retreat: 0.15     # straight up after the release
   clearance: 0.01           # minimum gap of gripper, fingers and held cylinder to the shelf
   check_step: 0.01          # [s] sampling of the planned path for the clearance check

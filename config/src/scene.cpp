@@ -94,8 +94,8 @@ TargetConfig read_target(const YamlNode& node) {
 
 TaskConfig read_task(const YamlNode& node) {
   node.expect_keys({"home_joints", "grasp_offset", "pregrasp_backoff", "lift", "withdraw",
-                    "drop_position", "bin_via_offset", "release_retreat", "clearance", "check_step",
-                    "grasp_timeout", "settle_time"});
+                    "drop_position", "bin_via_offset", "via_blend", "release_retreat", "clearance",
+                    "check_step", "grasp_timeout", "settle_time"});
   TaskConfig task;
   const auto home = node["home_joints"].items(6);
   for (int i = 0; i < 6; ++i) {
@@ -107,6 +107,7 @@ TaskConfig read_task(const YamlNode& node) {
   task.withdraw_m = node["withdraw"].as_double(0.0, 2.0);
   task.drop_position_m = read_vector3(node["drop_position"], -kWorld, kWorld);
   task.bin_via_offset_m = read_vector3(node["bin_via_offset"], -2.0, 2.0);
+  task.via_blend_s = node["via_blend"].as_double(0.0, 5.0);
   task.release_retreat_m = node["release_retreat"].as_double(0.0, 2.0);
   task.clearance_m = node["clearance"].as_double(0.0, 0.5);
   task.check_step_s = node["check_step"].as_double(0.0005, 0.5);

@@ -248,21 +248,25 @@ ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
   return {};
 }
 
-PickPlacePlan plan_pick_place(const config::RobotConfig& robot, const config::SceneConfig& scene,
-                              const Eigen::Vector3d& target_m, const JointVector& start_q,
-                              double speed_fraction, double period_s) {
-  PickPlacePlan plan;
-  plan.target_m = target_m;
-  plan.poses = pick_place_poses(scene, target_m);
+namespace {
+
+/// Plans one route of the job into plan.sequence and checks it; on failure fills reason and
+/// failed_phase. `via` adds the bin via point between the withdrawn pose and the drop.
+bool plan_route(const config::RobotConfig& robot, const config::SceneConfig& scene,
+                const JointVector& start_q, double speed_fraction, double period_s, bool via,
+                PickPlacePlan& plan) {
   const auto& p = plan.poses;
   auto& seq = plan.sequence;
+  seq.clear();
   seq.add_gripper(hal::GripperAction::open, Phase::to_pregrasp);
   seq.add_ptp_to_pose(p.pregrasp, Phase::to_pregrasp);
   seq.add_lin(p.grasp, Phase::approach);
   seq.add_gripper(hal::GripperAction::close, Phase::grasp);
   seq.add_lin(p.lifted, Phase::lift);
   seq.add_lin(p.withdrawn, Phase::lift);
-  seq.add_ptp_to_pose(p.bin_via, Phase::to_bin);
+  if (via) {
+    seq.add_ptp_to_pose(p.bin_via, Phase::to_bin, scene.task.via_blend_s);
+  }
   seq.add_ptp_to_pose(p.drop, Phase::to_bin);
   seq.add_gripper(hal::GripperAction::open, Phase::release);
   seq.add_lin(p.retreat, Phase::retreat);
@@ -274,7 +278,7 @@ PickPlacePlan plan_pick_place(const config::RobotConfig& robot, const config::Sc
     plan.reason = std::string("cannot plan ") + phase_name(planned.phase) + " (" +
                   to_string(planned.status) + ")" +
                   (planned.reason.empty() ? "" : ": " + planned.reason);
-    return plan;
+    return false;
   }
   const ClearanceReport clearance = check_shelf_clearance(robot, scene, seq);
   if (!clearance.ok) {
@@ -286,9 +290,41 @@ PickPlacePlan plan_pick_place(const config::RobotConfig& robot, const config::Sc
                   clearance.part.c_str(), scene.task.clearance_m, clearance.obstacle.c_str(),
                   phase_name(clearance.phase), clearance.t_s);
     plan.reason = buffer;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+PickPlacePlan plan_pick_place(const config::RobotConfig& robot, const config::SceneConfig& scene,
+                              const Eigen::Vector3d& target_m, const JointVector& start_q,
+                              double speed_fraction, double period_s) {
+  PickPlacePlan plan;
+  plan.target_m = target_m;
+  plan.poses = pick_place_poses(scene, target_m);
+  // The direct joint move from the withdrawn pose to the drop is the shorter cycle; where it
+  // sweeps the gripper or the held cylinder into the shelf, the route through the via point
+  // (pulled in, clear of the shelf) is taken instead. A failure before to_bin fails both
+  // routes the same way, so only to_bin failures are retried.
+  plan.via_used = false;
+  if (plan_route(robot, scene, start_q, speed_fraction, period_s, false, plan)) {
+    plan.ok = true;
     return plan;
   }
-  plan.ok = true;
+  if (plan.failed_phase != Phase::to_bin) {
+    return plan;
+  }
+  const std::string direct_reason = plan.reason;
+  plan.reason.clear();
+  plan.failed_phase = Phase::idle;
+  plan.via_used = true;
+  if (plan_route(robot, scene, start_q, speed_fraction, period_s, true, plan)) {
+    plan.ok = true;
+    plan.direct_refusal = direct_reason;
+    return plan;
+  }
+  plan.reason += " (the direct route: " + direct_reason + ")";
   return plan;
 }
 
@@ -329,8 +365,11 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     result.object_final_m = watch.object();
     return result;
   }
-  say(format("planned: %.2f s of motion (plus gripper time) at %.0f %% speed",
-             plan.sequence.motion_duration_s(), 100.0 * options.speed_fraction));
+  result.via_used = plan.via_used;
+  say(format("planned: %.2f s of motion (plus gripper time) at %.0f %% speed, %s",
+             plan.sequence.motion_duration_s(), 100.0 * options.speed_fraction,
+             plan.via_used ? "to the bin through the via point (the direct route is not clear)"
+                           : "straight to the bin"));
   const SubmitResult submitted = controller.submit(plan.sequence);
   if (!submitted.ok()) {
     controller.shutdown();

@@ -44,10 +44,27 @@ TEST(PickPlaceTask, PosesComeFromTheTargetAndTheSceneConfig) {
 }
 
 TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
+  int direct = 0;
+  int via = 0;
   for (const auto& target : scene().target.spawn_locations_m) {
     const auto plan = kr210::control::plan_pick_place(robot(), scene(), target,
                                                       scene().task.home_joints_rad, 1.0, 0.001);
     EXPECT_TRUE(plan.ok) << target.transpose() << ": " << plan.reason;
+    // Straight to the bin unless that sweeps into the shelf; then through the via point, and the
+    // plan says why the direct route was refused.
+    int to_bin_steps = 0;
+    for (int i = 0; i < plan.sequence.size(); ++i) {
+      to_bin_steps += plan.sequence.step(i).phase == Phase::to_bin ? 1 : 0;
+    }
+    EXPECT_EQ(to_bin_steps, plan.via_used ? 2 : 1) << target.transpose();
+    if (plan.via_used) {
+      ++via;
+      EXPECT_NE(plan.direct_refusal.find("too close to the shelf"), std::string::npos)
+          << plan.direct_refusal;
+    } else {
+      ++direct;
+      EXPECT_TRUE(plan.direct_refusal.empty()) << plan.direct_refusal;
+    }
     // The grasp pose puts the finger centres on the cylinder axis.
     const int grasp_step = 2;  // open, to_pregrasp, approach
     ASSERT_GT(plan.sequence.size(), grasp_step);
@@ -58,6 +75,9 @@ TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
         (0.5 * (robot().gripper.right_finger_origin_m + robot().gripper.left_finger_origin_m));
     EXPECT_LT((finger_centre - target).norm(), 1e-3) << target.transpose();
   }
+  // The near (y = +0.9) and middle bays go straight; the far ones (y = -0.9) need the via point.
+  EXPECT_EQ(direct, 6);
+  EXPECT_EQ(via, 3);
 }
 
 TEST(PickPlaceTask, ClearanceCheckRefusesAPathThroughABoard) {

@@ -79,6 +79,8 @@ TEST(PickPlaceSim, EverySpawnLocationIsPlacedTheSameWayThreeTimes) {
     EXPECT_TRUE(kr210::control::inside_bin(scene().bin, *first.object_final_m));
     EXPECT_LT(first.max_following_error_rad, 0.01);  // the loop's bound is 0.05 rad
     EXPECT_EQ(first.overruns, 0u);
+    // Simulated time, the same on any machine: the cycle budget at 100 % speed.
+    EXPECT_LE(first.cycle_time_s, 8.0) << "target " << i + 1;
     for (int run = 0; run < 2; ++run) {
       const PickPlaceResult again = pick(spawns[i]);
       EXPECT_EQ(again.placed, first.placed);

@@ -10,6 +10,7 @@
 //   {"runs":[{"target":[x,y,z],"placed":bool,"reason":string|null,"cycle_time_s":..,
 //             "object_final":[x,y,z]|null,"max_following_error_rad":..,"overruns":N,
 //             "refused":bool,"failed_phase":string|null,"placement_measured":bool,
+//             "route":"direct"|"via"|null (to the bin straight or through the via point),
 //             "phases":[{"phase":"to_pregrasp","duration_s":..},...]}]}
 // (progress then goes to stderr). "placed" is the simulator's ground truth: the cylinder at rest
 // inside the bin's walls. Backends without ground truth (loopback, can) report placed false with
@@ -275,6 +276,8 @@ int run(const PickPlaceCli& opt) {
                                          : json_string(control::phase_name(r.failed_phase)));
       out += ",\"placement_measured\":" + std::string(json_bool(r.placement_measured));
       out += ",\"cycles\":" + std::to_string(r.cycles);
+      out += ",\"route\":" +
+             (r.refused ? std::string("null") : json_string(r.via_used ? "via" : "direct"));
       out += ",\"phases\":[";
       for (std::size_t k = 0; k < r.phases.size(); ++k) {
         out += k ? "," : "";

@@ -71,6 +71,9 @@ struct TaskConfig {
   /// Via point of the move to the bin, relative to the drop position: the arm swings round
   /// pulled in, clear of the shelf front, then reaches out over the bin.
   Eigen::Vector3d bin_via_offset_m = Eigen::Vector3d(0.0, -0.6, 0.1);
+  /// Approximate positioning at the via point: the move to the via hands over to the move to the
+  /// drop this long before it would stop [s] (0: exact stop at the via).
+  double via_blend_s = 0.0;
   double release_retreat_m = 0.15;
   double clearance_m = 0.01;
   double check_step_s = 0.01;

@@ -67,8 +67,14 @@ struct PickPlacePlan {
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();
   PickPlacePoses poses;
   MotionSequence sequence;  ///< planned when ok
+  /// to_bin goes through poses.bin_via: the direct joint move to the drop is not clear of the
+  /// shelf (direct_refusal says why).
+  bool via_used = false;
+  std::string direct_refusal;
 };
-/// Builds and plans the sequence from `start_q` (the controller's q_cmd) and checks it.
+/// Builds and plans the sequence from `start_q` (the controller's q_cmd) and checks it. to_bin is
+/// a direct joint move to the drop when that passes the clearance check, else it goes through
+/// the via point (scene task.bin_via_offset).
 [[nodiscard]] PickPlacePlan plan_pick_place(const config::RobotConfig& robot,
                                             const config::SceneConfig& scene,
                                             const Eigen::Vector3d& target_m,
@@ -90,6 +96,7 @@ struct PickPlaceResult {
   bool sequence_done = false;       ///< the runner finished every step
   bool placement_measured = false;  ///< the backend has ground truth (object_pose)
   bool placed = false;              ///< at rest inside the bin (ground truth)
+  bool via_used = false;            ///< to_bin went through the via point (see PickPlacePlan)
   std::string reason;               ///< empty when placed; else why not
   Phase failed_phase = Phase::idle;
   double cycle_time_s = 0.0;  ///< sequence start to its end
