@@ -11,6 +11,10 @@ endif()
 
 option(KR210_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(KR210_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+# The sanitizer build runs the unit tests only: it leaves out the benchmarks and the drive
+# emulator's executable (their code is in the libraries the tests cover).
+option(KR210_BUILD_BENCHMARKS "Build kr210_bench (Google Benchmark)" ON)
+option(KR210_BUILD_EMULATOR_TOOL "Build kr210-drives, the drive emulator executable" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)

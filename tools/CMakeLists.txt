@@ -19,7 +19,7 @@ set_target_properties(kr210ctl PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 
 
 # kr210_bench: Google Benchmark, every tools/benchmarks/*.cpp.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*.cpp)
-if(bench_sources)
+if(bench_sources AND KR210_BUILD_BENCHMARKS)
   add_executable(kr210_bench ${bench_sources})
   target_link_libraries(kr210_bench PRIVATE benchmark::benchmark benchmark::benchmark_main Threads::Threads kr210_warnings
                                             kr210_sanitizers)

@@ -649,7 +649,10 @@ TEST(PickPlaceVcan, WholePickAndPlaceOnTheDriveBusTracksTheCommands) {
   // The software-emulated guest on a loaded host stalls for 100+ ms now and then.
   cc.safety.feedback_timeout_cycles = 125;
   cc.overrun.max_consecutive = 1000;
-  const config::CanConfig c = test_config();
+  config::CanConfig c = test_config();
+  // The same stalls starve the drive emulator's thread: its TPDOs and heartbeats come late too.
+  c.tpdo_timeout_cycles = cc.safety.feedback_timeout_cycles;
+  c.heartbeat_consumer_ms = 1000;
 
   // The drives start where the task starts: at home.
   EmulatedDrives drives(c, [&](DriveEmulatorConfig& dc, int joint) {

@@ -241,7 +241,13 @@ TEST(ControllerStepped, HundredThousandCyclesAllocateNothing) {
   std::uint64_t allocations = 0;
   std::uint64_t cycles = 0;
   bool forward = true;
-  while (cycles < 100000) {
+  // 100,000 cycles in optimised builds; the unoptimised sanitizer build runs a fifth.
+#if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
+  constexpr std::uint64_t kCycles = 100000;
+#else
+  constexpr std::uint64_t kCycles = 20000;
+#endif
+  while (cycles < kCycles) {
     const JointVector goal = forward ? target_a() : home();
     forward = !forward;
     // Planning and submitting allocate (non-real-time side); the cycles must not.
@@ -249,13 +255,13 @@ TEST(ControllerStepped, HundredThousandCyclesAllocateNothing) {
     const std::uint64_t id = rig.controller.status().motion_id + 1;
     testing::AllocGuard guard;
     cycles += rig.controller.run_until(
-        [&](const ControllerStatus& s) { return s.last_finished_id >= id; }, 100000 - cycles);
+        [&](const ControllerStatus& s) { return s.last_finished_id >= id; }, kCycles - cycles);
     allocations += guard.allocations();
     drain(rig.controller);
   }
   EXPECT_EQ(allocations, 0u);
-  EXPECT_GE(cycles, 100000u);
-  EXPECT_GT(hook.solved, 90000u);
+  EXPECT_GE(cycles, kCycles);
+  EXPECT_GT(hook.solved, kCycles * 9 / 10);
   rig.controller.shutdown();
   EXPECT_EQ(rig.controller.telemetry_rows_written(), rig.controller.statistics().cycles);
   EXPECT_EQ(rig.controller.statistics().telemetry_dropped, 0u);

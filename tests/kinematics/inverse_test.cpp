@@ -50,8 +50,10 @@ inline Pose pose_from(const Eigen::Vector3d& position, double qx, double qy, dou
 }
 
 #ifdef KR210_TEST_UNDER_ASAN
-// The ASan build is also unoptimised (Debug): 100,000 round trips take about 2 minutes there.
-constexpr int kRoundTrips = 100'000;
+// The ASan build is also unoptimised (Debug), some hundred times slower: 100,000 round trips took
+// 6 minutes there on a 2 GHz machine, 20,000 take about a minute. The full million runs in the
+// default (optimised) build.
+constexpr int kRoundTrips = 20'000;
 #else
 constexpr int kRoundTrips = 1'000'000;
 #endif

@@ -37,7 +37,13 @@ TEST(UrdfChain, AgreesWithDhForwardKinematics) {
   const config::RobotConfig robot = config::load_robot(config::default_robot_path());
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> wide(-2.0 * kPi, 2.0 * kPi);
-  for (int n = 0; n < 100'000; ++n) {
+  // 100,000 in optimised builds; the unoptimised sanitizer build runs a twentieth (a minute less).
+#if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
+  constexpr int kConfigurations = 100'000;
+#else
+  constexpr int kConfigurations = 5'000;
+#endif
+  for (int n = 0; n < kConfigurations; ++n) {
     JointVector q;
     for (int i = 0; i < kNumJoints; ++i) {
       q[i] = wide(rng);
