@@ -39,7 +39,7 @@ function(kr210_add_test)
   cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
-                                            kr210_warnings kr210_sanitizers)
+                                            Eigen3::Eigen kr210_warnings kr210_sanitizers)
   target_compile_definitions(${ARG_NAME} PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  KR210_BINARY_DIR="${PROJECT_BINARY_DIR}")
   # Unoptimised sanitizer build: GoogleTest and Eigen are parsed once per test executable, not once
