@@ -31,6 +31,10 @@ std::string ptp_reason(const JointLimits& l, const JointVector& target, PlanStat
   return std::string("PTP refused: ") + to_string(status);
 }
 
+bool is_ptp(MotionSequence::StepKind kind) noexcept {
+  return kind == MotionSequence::StepKind::ptp || kind == MotionSequence::StepKind::ptp_to_pose;
+}
+
 }  // namespace
 
 void MotionSequence::add_ptp(const JointVector& target, Phase phase, double blend_s) {
@@ -88,9 +92,8 @@ void MotionSequence::clear() {
 bool MotionSequence::try_blend_into(int index, const JointLimits& limits, double speed_fraction) {
   Step& prev = steps_[static_cast<std::size_t>(index - 1)];
   Step& next = steps_[static_cast<std::size_t>(index)];
-  const bool prev_is_ptp = prev.kind == StepKind::ptp || prev.kind == StepKind::ptp_to_pose;
   const double full = prev.trajectory.duration_s();
-  if (!prev_is_ptp || prev.blend_s <= 0.0 || full <= 0.0) {
+  if (!is_ptp(prev.kind) || prev.blend_s <= 0.0 || full <= 0.0) {
     return false;
   }
   const double handover = full - std::min(prev.blend_s, 0.5 * full);
@@ -192,9 +195,7 @@ SequencePlan MotionSequence::plan(const RobotModel& model, const JointVector& st
     }
     // The next step starts where this one ends; after a PTP that is its target (a blend into
     // the next PTP only shortens this trajectory, the next one is planned from the handover).
-    q = (st.kind == StepKind::ptp || st.kind == StepKind::ptp_to_pose)
-            ? st.joint_target
-            : st.trajectory.end_state().q;
+    q = is_ptp(st.kind) ? st.joint_target : st.trajectory.end_state().q;
   }
   end_q_ = q;
   planned_ = true;
@@ -355,8 +356,7 @@ RunnerStatus SequenceRunner::update(double t_s, const hal::GripperState& gripper
   // the previous step's end (which lies up to one cycle back). After a blended PTP the robot is
   // moving at the handover, so holding that end state for a cycle would lag and then jump.
   const MotionSequence::Step& next = sequence_->step(step_);
-  if (next.kind == StepKind::ptp || next.kind == StepKind::ptp_to_pose ||
-      next.kind == StepKind::lin) {
+  if (is_ptp(next.kind) || next.kind == StepKind::lin) {
     elapsed_s_ = t_s - step_start_s_;
     next.trajectory.sample(elapsed_s_, setpoint);
     hold_ = setpoint;
