@@ -15,6 +15,9 @@ option(KR210_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 # emulator's executable (their code is in the libraries the tests cover).
 option(KR210_BUILD_BENCHMARKS "Build kr210_bench (Google Benchmark)" ON)
 option(KR210_BUILD_EMULATOR_TOOL "Build kr210-drives, the drive emulator executable" ON)
+option(KR210_TARGET_CLONES
+       "FK also as an x86-64-v3 (AVX2) copy chosen at load time (GCC, x86-64); OFF: portable code only"
+       ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)

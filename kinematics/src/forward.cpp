@@ -9,31 +9,35 @@ namespace kr210::kinematics {
 using detail::sincos_exact;
 
 Pose dh_transform(const DhRow& row, double q_rad) noexcept {
-  Pose t = Pose::Identity();
+  detail::Frame t;
   detail::apply_dh(t, row, q_rad);
-  return t;
+  Pose out;
+  detail::store(t, out);
+  return out;
 }
 
-Pose forward(const RobotModel& model, const JointVector& q) noexcept {
-  Pose t = Pose::Identity();
-  for (int i = 0; i < kNumJoints; ++i) {
-    detail::apply_dh(t, model.joints[static_cast<std::size_t>(i)], q[i]);
-  }
+// Flattened: GCC at -O2 kept the small helpers out of line (calls, spills).
+KR210_KINEMATICS_HOT Pose forward(const RobotModel& model, const JointVector& q) noexcept {
+  detail::SinCos theta[kNumJoints];
+  detail::sincos_joints(model.joints, q, theta);
+  detail::Frame t;
+  detail::chain(t, model.joints, theta, [](int, const detail::Frame&) {});
   detail::apply_dh(t, model.tool, 0.0);
-  t.linear() = t.linear() * model.dh_to_urdf;
-  return t;
+  Pose out;
+  detail::store(t, out, &model.dh_to_urdf);
+  return out;
 }
 
-void forward_all(const RobotModel& model, const JointVector& q, LinkFrames& out) noexcept {
-  Pose t = Pose::Identity();
-  for (int i = 0; i < kNumJoints; ++i) {
-    const auto index = static_cast<std::size_t>(i);
-    detail::apply_dh(t, model.joints[index], q[i]);
-    out.frames[index] = t;
-  }
+KR210_KINEMATICS_HOT void forward_all(const RobotModel& model, const JointVector& q,
+                                      LinkFrames& out) noexcept {
+  detail::SinCos theta[kNumJoints];
+  detail::sincos_joints(model.joints, q, theta);
+  detail::Frame t;
+  detail::chain(t, model.joints, theta, [&out](int i, const detail::Frame& frame) {
+    detail::store(frame, out.frames[static_cast<std::size_t>(i)]);
+  });
   detail::apply_dh(t, model.tool, 0.0);
-  t.linear() = t.linear() * model.dh_to_urdf;
-  out.frames[kNumJoints] = t;
+  detail::store(t, out.frames[kNumJoints], &model.dh_to_urdf);
 }
 
 Jacobian jacobian(const RobotModel& model, const JointVector& q) noexcept {

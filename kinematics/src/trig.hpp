@@ -6,7 +6,21 @@
 
 #include <Eigen/Core>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
+
+/// For the hot entry points (FK): everything they call inlined into straight-line code, and with
+/// GCC on x86-64 a second copy compiled for x86-64-v3 (AVX2), chosen at load time by the CPU
+/// (glibc's ifunc, as libm does for its own FMA variants). Clang cannot combine the two
+/// attributes; its builds (the fuzzers) take the portable code only, and so does a build with
+/// KR210_TARGET_CLONES off (the sanitizer preset, so that CI runs both).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(KR210_NO_TARGET_CLONES)
+#define KR210_KINEMATICS_HOT [[gnu::flatten, gnu::target_clones("arch=x86-64-v3", "default")]]
+#else
+#define KR210_KINEMATICS_HOT [[gnu::flatten]]
+#endif
 
 namespace kr210::kinematics::detail {
 
@@ -34,32 +48,400 @@ struct SinCos {
   return {std::sin(x), std::cos(x)};
 }
 
+/// Two doubles in one SIMD register (GCC/Clang vector extension: SSE2 on every x86-64, NEON on
+/// AArch64), and the same bits as integers. Two, not four: six joints are three pairs, and in
+/// the AVX2 clone of FK (forward.cpp) three 128-bit passes took fewer instructions than two
+/// 256-bit ones with two lanes wasted.
+inline constexpr int kLaneCount = 2;
+using Lanes = double __attribute__((vector_size(kLaneCount * sizeof(double))));
+using LaneBits = std::uint64_t __attribute__((vector_size(kLaneCount * sizeof(double))));
+
+/// One column of a frame: x, y, z and a zero. Four lanes: one AVX register in the AVX2 clone of
+/// FK, two SSE2 registers otherwise, and no odd third element to shuffle either way. Only ever
+/// passed by reference: by value, its ABI differs with and without AVX.
+using Column = double __attribute__((vector_size(4 * sizeof(double))));
+
+/// Largest |x| [rad] the bounded reduction in sincos_lanes is accurate for: k = round(x 2/pi)
+/// stays below 2^20, so k * kHalfPi1 (33 significant bits) is exact.
+inline constexpr double kBoundedTrigLimit = 1e5;
+
+/// sin and cos of kLaneCount angles x + quarter_turns pi/2 at once, each |x| <=
+/// kBoundedTrigLimit. Error about 1 ulp (tests check it against std::sin and std::cos). The
+/// quarter turns are exact: sin(0 + 1 pi/2) is exactly 1, not cos of the double nearest pi/2.
+///
+/// Why not libm: std::sin and std::cos (fused into one sincos call) were two thirds of FK, for
+/// six arguments that are joint angles of a few radians. Here all lanes share one reduction and
+/// one polynomial pass. Why not SLEEF (libsleef-dev): its vector entry points are per instruction
+/// set (AVX2 needs a run-time dispatch of our own, the portable SSE2 one does two lanes per
+/// out-of-line call) and it pays for arguments up to 1e300, which joints never have.
+///
+/// Reduction: x = k pi/2 + r, |r| <= pi/4, with pi/2 split in three parts (Cody-Waite). Then the
+/// Taylor series of sin r to r^17 and of cos r to r^18: their next terms are below 1e-19 at pi/4.
+/// The quadrant (k + quarter_turns) mod 4 swaps and negates the two by bit operations, without
+/// branches.
+[[gnu::always_inline]] inline void sincos_lanes(const Lanes& x, const LaneBits& quarter_turns,
+                                                Lanes& sin_out, Lanes& cos_out) noexcept {
+  constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
+  constexpr double kHalfPi1 = 0x1.921fb54400000p+0;   // pi/2 to 33 bits
+  constexpr double kHalfPi2 = 0x1.0b4611a600000p-34;  // the next 33 bits
+  constexpr double kHalfPi3 = 0x1.3198a2e037073p-69;  // the rest
+  // Adding 1.5 * 2^52 rounds to an integer; its low mantissa bits are k mod 2^51.
+  constexpr double kRoundShift = 0x1.8p52;
+  const Lanes shifted = x * kTwoOverPi + kRoundShift;
+  const Lanes k = shifted - kRoundShift;
+  const Lanes r = ((x - k * kHalfPi1) - k * kHalfPi2) - k * kHalfPi3;
+  const Lanes r2 = r * r;
+
+  constexpr double kS1 = -1.0 / 6.0;
+  constexpr double kS2 = 1.0 / 120.0;
+  constexpr double kS3 = -1.0 / 5040.0;
+  constexpr double kS4 = 1.0 / 362880.0;
+  constexpr double kS5 = -1.0 / 39916800.0;
+  constexpr double kS6 = 1.0 / 6227020800.0;
+  constexpr double kS7 = -1.0 / 1307674368000.0;
+  constexpr double kS8 = 1.0 / 355687428096000.0;
+  constexpr double kC1 = -1.0 / 2.0;
+  constexpr double kC2 = 1.0 / 24.0;
+  constexpr double kC3 = -1.0 / 720.0;
+  constexpr double kC4 = 1.0 / 40320.0;
+  constexpr double kC5 = -1.0 / 3628800.0;
+  constexpr double kC6 = 1.0 / 479001600.0;
+  constexpr double kC7 = -1.0 / 87178291200.0;
+  constexpr double kC8 = 1.0 / 20922789888000.0;
+  constexpr double kC9 = -1.0 / 6402373705728000.0;
+  const Lanes sin_r =
+      r +
+      r * r2 *
+          (kS1 +
+           r2 * (kS2 + r2 * (kS3 + r2 * (kS4 + r2 * (kS5 + r2 * (kS6 + r2 * (kS7 + r2 * kS8)))))));
+  const Lanes cos_r =
+      1.0 +
+      r2 *
+          (kC1 +
+           r2 * (kC2 +
+                 r2 * (kC3 +
+                       r2 * (kC4 + r2 * (kC5 + r2 * (kC6 + r2 * (kC7 + r2 * (kC8 + r2 * kC9))))))));
+
+  // sin x = (s, c, -s, -c) and cos x = (c, -s, -c, s) for k mod 4 = 0, 1, 2, 3.
+  const LaneBits quadrant = __builtin_bit_cast(LaneBits, shifted) + quarter_turns;
+  const LaneBits swap = LaneBits{} - (quadrant & 1U);  // all ones where k is odd
+  const LaneBits s_bits = __builtin_bit_cast(LaneBits, sin_r);
+  const LaneBits c_bits = __builtin_bit_cast(LaneBits, cos_r);
+  const LaneBits sin_sign = (quadrant & 2U) << 62U;
+  const LaneBits cos_sign = ((quadrant + 1U) & 2U) << 62U;
+  cos_out = __builtin_bit_cast(Lanes, ((swap & s_bits) | (~swap & c_bits)) ^ cos_sign);
+  sin_out = __builtin_bit_cast(Lanes, ((swap & c_bits) | (~swap & s_bits)) ^ sin_sign);
+}
+
+/// sin and cos of q + offset for the six joints, offset = each row's theta offset. A whole
+/// number of quarter turns in the offset (the KR210's -pi/2 on joint 2) is added exactly, as
+/// sincos_exact does, so q = 0 still gives exact 0 and +-1 there. Joints beyond
+/// kBoundedTrigLimit (or not finite) take std::sin and std::cos.
+inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const JointVector& q,
+                          SinCos (&out)[kNumJoints]) noexcept {
+  constexpr double kTwoOverPi = 2.0 / kPi;
+  constexpr double kRoundShift = 0x1.8p52;
+  constexpr int kPadded = (kNumJoints + kLaneCount - 1) / kLaneCount * kLaneCount;
+  double s[kPadded];
+  double c[kPadded];
+  LaneBits bounded = ~LaneBits{};
+  for (int first = 0; first < kNumJoints; first += kLaneCount) {
+    Lanes angle{};
+    Lanes offset{};
+    for (int lane = 0; lane < kLaneCount && first + lane < kNumJoints; ++lane) {
+      angle[lane] = q[first + lane];
+      offset[lane] = rows[static_cast<std::size_t>(first + lane)].theta_offset_rad;
+    }
+    // offset = turns pi/2 + rest, rest exactly 0 when the offset is the double nearest a
+    // multiple of pi/2.
+    const Lanes shifted = offset * kTwoOverPi + kRoundShift;
+    const Lanes turns = shifted - kRoundShift;
+    const Lanes x = angle + (offset - turns * (kPi / 2.0));
+    const Lanes magnitude =
+        __builtin_bit_cast(Lanes, __builtin_bit_cast(LaneBits, x) & (~0ULL >> 1U));
+    bounded &= __builtin_bit_cast(LaneBits, magnitude <= kBoundedTrigLimit);
+    Lanes sin_x;
+    Lanes cos_x;
+    sincos_lanes(x, __builtin_bit_cast(LaneBits, shifted), sin_x, cos_x);
+    for (int lane = 0; lane < kLaneCount; ++lane) {
+      s[first + lane] = sin_x[lane];
+      c[first + lane] = cos_x[lane];
+    }
+  }
+  bool all_bounded = true;
+  for (int lane = 0; lane < kLaneCount; ++lane) {
+    all_bounded = all_bounded && bounded[lane] != 0U;
+  }
+  if (!all_bounded) {
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double theta = q[i] + rows[static_cast<std::size_t>(i)].theta_offset_rad;
+      s[i] = std::sin(theta);
+      c[i] = std::cos(theta);
+    }
+  }
+  for (int i = 0; i < kNumJoints; ++i) {
+    out[i] = {s[i], c[i]};
+  }
+}
+
+/// Lane by lane a < b (kLess), a <= b (kLessEqual) or a == b (kEqual), as a mask of all ones or
+/// all zeros per lane. Two lanes only, on purpose: without AVX, GCC turns a 4-lane comparison
+/// into four scalar ones, and splitting a Column into halves stalls on store forwarding in the
+/// AVX2 code.
+enum class Compare { kLess, kLessEqual, kEqual };
+
+template <Compare kHow>
+[[gnu::always_inline]] inline void compare(const Lanes& a, const Lanes& b, LaneBits& out) noexcept {
+  if constexpr (kHow == Compare::kLess) {
+    out = __builtin_bit_cast(LaneBits, a < b);
+  } else if constexpr (kHow == Compare::kLessEqual) {
+    out = __builtin_bit_cast(LaneBits, a <= b);
+  } else {
+    out = __builtin_bit_cast(LaneBits, a == b);
+  }
+}
+
+/// The mask of a comparison, as a value (for the places that combine masks).
+template <Compare kHow>
+[[gnu::always_inline]] inline LaneBits mask(const Lanes& a, const Lanes& b) noexcept {
+  LaneBits out;
+  compare<kHow>(a, b, out);
+  return out;
+}
+
+/// Lane by lane, out = `mask` (all ones or all zeros per lane) ? a : b.
+[[gnu::always_inline]] inline void select(const LaneBits& mask, const Lanes& a, const Lanes& b,
+                                          Lanes& out) noexcept {
+  out = __builtin_bit_cast(
+      Lanes, (mask & __builtin_bit_cast(LaneBits, a)) | (~mask & __builtin_bit_cast(LaneBits, b)));
+}
+
+/// atan2(y, x) lane by lane. Error about 2 ulp of the result (tests check it against std::atan2 in
+/// all four quadrants, on the axes and at the signed zeros). Why not libm: 20 atan2 calls were a
+/// third of the IK, each paying for the library call and its error handling.
+///
+/// t = min(|x|, |y|) / max(|x|, |y|) in [0, 1] is reduced to |u| <= tan(pi/16) by
+/// atan t = j pi/8 + atan u, u = (t - tan(j pi/8)) / (1 + t tan(j pi/8)), j = 0, 1 or 2, as one
+/// division of the un-divided numerator and denominator. Then the Taylor series of atan u to
+/// u^23 (next term below 6e-19), and the octant puts the result back: pi/2 - r where |y| > |x|,
+/// pi - r where x < 0 (or -0), and the sign of y.
+[[gnu::always_inline]] inline void atan2_lanes(const Lanes& y, const Lanes& x,
+                                               Lanes& out) noexcept {
+  using V = Lanes;
+  using Bits = LaneBits;
+  constexpr std::uint64_t kSignBit = 1ULL << 63U;
+  constexpr double kTanEighth = 0x1.a827999fcef32p-2;             // tan(pi/8)
+  constexpr double kTanSixteenth = 0.19891236737965800691;        // tan(pi/16), boundary j = 0 | 1
+  constexpr double kTanThreeSixteenths = 0.66817863791929891999;  // tan(3pi/16), j = 1 | 2
+  constexpr double kEighth = kPi / 8.0;
+  const Bits y_bits = __builtin_bit_cast(Bits, y);
+  const Bits x_bits = __builtin_bit_cast(Bits, x);
+  const V ay = __builtin_bit_cast(V, y_bits & ~kSignBit);
+  const V ax = __builtin_bit_cast(V, x_bits & ~kSignBit);
+  const Bits swap = mask<Compare::kLess>(ax, ay);
+  const V num = __builtin_bit_cast(
+      V, (swap & __builtin_bit_cast(Bits, ax)) | (~swap & __builtin_bit_cast(Bits, ay)));
+  V den = __builtin_bit_cast(
+      V, (swap & __builtin_bit_cast(Bits, ay)) | (~swap & __builtin_bit_cast(Bits, ax)));
+  // atan2(0, 0): u = 0 / 1 instead of 0 / 0.
+  den = __builtin_bit_cast(
+      V, __builtin_bit_cast(Bits, den) |
+             (mask<Compare::kEqual>(den, V{}) & __builtin_bit_cast(Bits, V{} + 1.0)));
+  const Bits one = mask<Compare::kLess>(kTanSixteenth * den, num);
+  const Bits two = mask<Compare::kLess>(kTanThreeSixteenths * den, num);
+  // tan(j pi/8) for j = 0, 1, 2 and j pi/8.
+  const V tan_j =
+      __builtin_bit_cast(V, (two & __builtin_bit_cast(Bits, V{} + 1.0)) |
+                                (one & ~two & __builtin_bit_cast(Bits, V{} + kTanEighth)));
+  const V base = __builtin_bit_cast(V, (two & __builtin_bit_cast(Bits, V{} + 2.0 * kEighth)) |
+                                           (one & ~two & __builtin_bit_cast(Bits, V{} + kEighth)));
+  const V u = (num - tan_j * den) / (den + tan_j * num);
+  const V u2 = u * u;
+  constexpr double kA1 = -1.0 / 3.0;
+  constexpr double kA2 = 1.0 / 5.0;
+  constexpr double kA3 = -1.0 / 7.0;
+  constexpr double kA4 = 1.0 / 9.0;
+  constexpr double kA5 = -1.0 / 11.0;
+  constexpr double kA6 = 1.0 / 13.0;
+  constexpr double kA7 = -1.0 / 15.0;
+  constexpr double kA8 = 1.0 / 17.0;
+  constexpr double kA9 = -1.0 / 19.0;
+  constexpr double kA10 = 1.0 / 21.0;
+  constexpr double kA11 = -1.0 / 23.0;
+  const V poly =
+      kA1 +
+      u2 * (kA2 +
+            u2 * (kA3 +
+                  u2 * (kA4 +
+                        u2 * (kA5 +
+                              u2 * (kA6 +
+                                    u2 * (kA7 +
+                                          u2 * (kA8 + u2 * (kA9 + u2 * (kA10 + u2 * kA11)))))))));
+  V r = base + (u + u * u2 * poly);
+  // |y| > |x|: the angle from the y axis was computed.
+  r = __builtin_bit_cast(V, (swap & __builtin_bit_cast(Bits, (kPi / 2.0) - r)) |
+                                (~swap & __builtin_bit_cast(Bits, r)));
+  // x negative, -0 included: mirrored about the y axis.
+  const Bits mirror = Bits{} - (x_bits >> 63U);
+  r = __builtin_bit_cast(
+      V, (mirror & __builtin_bit_cast(Bits, kPi - r)) | (~mirror & __builtin_bit_cast(Bits, r)));
+  out = __builtin_bit_cast(V, __builtin_bit_cast(Bits, r) | (y_bits & kSignBit));
+}
+
+/// atan2 of one pair through atan2_lanes, for the scalar places of the IK.
+[[nodiscard]] inline double atan2_fast(double y, double x) noexcept {
+  Lanes out;
+  atan2_lanes(Lanes{y, y}, Lanes{x, x}, out);
+  return out[0];
+}
+
+/// A frame while the chain product is built: the columns of its rotation and its origin, in
+/// the base frame.
+struct Frame {
+  Column x{1.0, 0.0, 0.0, 0.0};
+  Column y{0.0, 1.0, 0.0, 0.0};
+  Column z{0.0, 0.0, 1.0, 0.0};
+  Column p{0.0, 0.0, 0.0, 0.0};
+};
+
 /// t = t * Rx(alpha) * Tx(a) * Rz(theta) * Tz(d), the modified-DH step, with the sine and cosine
 /// of theta (= q + theta_offset) given. Written as column operations on t: a rotation about x or
 /// z mixes two columns, a translation along an axis adds that column. Factors that are the
-/// identity in the row (alpha = 0, a = 0, d = 0) are skipped; exact 0 and +-1 keep zeros exact.
-inline void apply_dh(Pose& t, const DhRow& row, SinCos theta) noexcept {
-  auto m = t.matrix().topRows<3>();
-  if (row.alpha_rad != 0.0) {
+/// identity in the row (alpha = 0, a = 0, d = 0, theta = 0) are skipped, and alpha = +-pi/2 (every
+/// twist of the KR210) is a swap of two columns. The tests on the model's values are the same on
+/// every call, so the branches predict perfectly.
+[[gnu::always_inline]] inline void apply_dh(Frame& t, const DhRow& row, SinCos theta) noexcept {
+  constexpr double kHalfPi = kPi / 2.0;
+  if (row.alpha_rad == kHalfPi) {
+    const Column y = t.y;
+    t.y = t.z;
+    t.z = -y;
+  } else if (row.alpha_rad == -kHalfPi) {
+    const Column y = t.y;
+    t.y = -t.z;
+    t.z = y;
+  } else if (row.alpha_rad != 0.0) {
     const auto [sa, ca] = sincos_exact(row.alpha_rad);
-    const Eigen::Vector3d y = m.col(1);
-    m.col(1) = ca * y + sa * m.col(2);
-    m.col(2) = ca * m.col(2) - sa * y;
+    const Column y = t.y;
+    t.y = ca * y + sa * t.z;
+    t.z = ca * t.z - sa * y;
   }
   if (row.a_m != 0.0) {
-    m.col(3) += row.a_m * m.col(0);
+    t.p += row.a_m * t.x;
   }
-  const Eigen::Vector3d x = m.col(0);
-  m.col(0) = theta.c * x + theta.s * m.col(1);
-  m.col(1) = theta.c * m.col(1) - theta.s * x;
+  if (theta.s != 0.0 || theta.c != 1.0) {
+    const Column x = t.x;
+    t.x = theta.c * x + theta.s * t.y;
+    t.y = theta.c * t.y - theta.s * x;
+  }
   if (row.d_m != 0.0) {
-    m.col(3) += row.d_m * m.col(2);
+    t.p += row.d_m * t.z;
+  }
+}
+
+/// apply_dh for a row whose twist is known at compile time, alpha = kQuarterTurns pi/2 with
+/// kQuarterTurns in {-1, 0, 1}: no tests on the twist, and a and d are added whatever their value
+/// (a multiply-add costs no more than the test for zero).
+template <int kQuarterTurns>
+[[gnu::always_inline]] inline void apply_dh_twist(Frame& t, const DhRow& row,
+                                                  SinCos theta) noexcept {
+  static_assert(kQuarterTurns >= -1 && kQuarterTurns <= 1);
+  if constexpr (kQuarterTurns == 1) {
+    const Column y = t.y;
+    t.y = t.z;
+    t.z = -y;
+  } else if constexpr (kQuarterTurns == -1) {
+    const Column y = t.y;
+    t.y = -t.z;
+    t.z = y;
+  }
+  t.p += row.a_m * t.x;
+  const Column x = t.x;
+  t.x = theta.c * x + theta.s * t.y;
+  t.y = theta.c * t.y - theta.s * x;
+  t.p += row.d_m * t.z;
+}
+
+/// True when the six joint rows have the KR210's twists exactly: 0, -pi/2, 0, -pi/2, pi/2, -pi/2
+/// (every ortho-parallel arm with this wrist). Then chain_kr210_twists applies.
+[[nodiscard]] inline bool has_kr210_twists(const std::array<DhRow, kNumJoints>& rows) noexcept {
+  constexpr double kHalfPi = kPi / 2.0;
+  return rows[0].alpha_rad == 0.0 && rows[1].alpha_rad == -kHalfPi && rows[2].alpha_rad == 0.0 &&
+         rows[3].alpha_rad == -kHalfPi && rows[4].alpha_rad == kHalfPi &&
+         rows[5].alpha_rad == -kHalfPi;
+}
+
+/// The six joint rows for has_kr210_twists tables, straight-line; `each(i, t)` sees frame i.
+template <typename EachFrame>
+[[gnu::always_inline]] inline void chain_kr210_twists(Frame& t,
+                                                      const std::array<DhRow, kNumJoints>& rows,
+                                                      const SinCos (&theta)[kNumJoints],
+                                                      EachFrame&& each) noexcept {
+  apply_dh_twist<0>(t, rows[0], theta[0]);
+  each(0, t);
+  apply_dh_twist<-1>(t, rows[1], theta[1]);
+  each(1, t);
+  apply_dh_twist<0>(t, rows[2], theta[2]);
+  each(2, t);
+  apply_dh_twist<-1>(t, rows[3], theta[3]);
+  each(3, t);
+  apply_dh_twist<1>(t, rows[4], theta[4]);
+  each(4, t);
+  apply_dh_twist<-1>(t, rows[5], theta[5]);
+  each(5, t);
+}
+
+/// The six joint rows of any table, then `each(i, t)` for frame i.
+template <typename EachFrame>
+[[gnu::always_inline]] inline void chain(Frame& t, const std::array<DhRow, kNumJoints>& rows,
+                                         const SinCos (&theta)[kNumJoints],
+                                         EachFrame&& each) noexcept {
+  if (has_kr210_twists(rows)) {
+    chain_kr210_twists(t, rows, theta, each);
+    return;
+  }
+  for (int i = 0; i < kNumJoints; ++i) {
+    apply_dh(t, rows[static_cast<std::size_t>(i)], theta[i]);
+    each(i, t);
   }
 }
 
 /// apply_dh for joint value q [rad].
-inline void apply_dh(Pose& t, const DhRow& row, double q_rad) noexcept {
+inline void apply_dh(Frame& t, const DhRow& row, double q_rad) noexcept {
   apply_dh(t, row, sincos_exact(q_rad + row.theta_offset_rad));
+}
+
+/// Writes frame `t`, its rotation times `r` (the DH-to-URDF correction, or nothing), as a Pose.
+inline void store(const Frame& t, Pose& out, const Eigen::Matrix3d* r = nullptr) noexcept {
+  Column column[3] = {t.x, t.y, t.z};
+  if (r != nullptr) {
+    const Eigen::Matrix3d& m = *r;
+    for (int j = 0; j < 3; ++j) {
+      column[j] = t.x * m(0, j) + t.y * m(1, j) + t.z * m(2, j);
+    }
+  }
+  auto& matrix = out.matrix();
+  for (int j = 0; j < 3; ++j) {
+    for (int i = 0; i < 3; ++i) {
+      matrix(i, j) = column[j][i];
+    }
+    matrix(3, j) = 0.0;
+  }
+  for (int i = 0; i < 3; ++i) {
+    matrix(i, 3) = t.p[i];
+  }
+  matrix(3, 3) = 1.0;
+}
+
+/// The rotation of frame `t`.
+[[nodiscard]] inline Eigen::Matrix3d rotation(const Frame& t) noexcept {
+  Eigen::Matrix3d out;
+  for (int i = 0; i < 3; ++i) {
+    out(i, 0) = t.x[i];
+    out(i, 1) = t.y[i];
+    out(i, 2) = t.z[i];
+  }
+  return out;
 }
 
 }  // namespace kr210::kinematics::detail

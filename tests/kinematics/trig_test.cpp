@@ -1,0 +1,138 @@
+// The kinematics' own sine and cosine (kinematics/src/trig.hpp) and the FK fast path built on
+// them, against std::sin/std::cos and a plain product of the DH row transforms.
+#include "trig.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace kr210::kinematics {
+namespace {
+
+// Bounded-argument sine and cosine are within 2 ulp of 1 (4.4e-16) of libm over the joint range
+// and far beyond it.
+TEST(Trig, SinCosAgreesWithLibmOverAWideRange) {
+  RobotModel model = kr210_defaults();
+  for (auto& row : model.joints) {
+    row.theta_offset_rad = 0.0;
+  }
+  double worst = 0.0;
+  double worst_at = 0.0;
+  for (double x = -50.0; x < 50.0; x += 0.000731) {
+    JointVector q;
+    q << x, -x, x * 0.5, x + 1e-3, x * 0.01, -x * 0.3;
+    detail::SinCos out[kNumJoints];
+    detail::sincos_joints(model.joints, q, out);
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double error =
+          std::max(std::abs(out[i].s - std::sin(q[i])), std::abs(out[i].c - std::cos(q[i])));
+      if (error > worst) {
+        worst = error;
+        worst_at = q[i];
+      }
+    }
+  }
+  EXPECT_LE(worst, 4.5e-16) << "at x = " << worst_at;
+}
+
+TEST(Trig, QuarterTurnOffsetsAreExactAndOthersAreAdded) {
+  RobotModel model = kr210_defaults();
+  model.joints[0].theta_offset_rad = kPi / 2.0;
+  model.joints[1].theta_offset_rad = -kPi / 2.0;
+  model.joints[2].theta_offset_rad = kPi;
+  model.joints[3].theta_offset_rad = 0.25;  // not a quarter turn
+  model.joints[4].theta_offset_rad = -kPi;
+  model.joints[5].theta_offset_rad = 0.0;
+  detail::SinCos out[kNumJoints];
+  detail::sincos_joints(model.joints, JointVector::Zero(), out);
+  EXPECT_EQ(out[0].s, 1.0);
+  EXPECT_EQ(out[0].c, 0.0);
+  EXPECT_EQ(out[1].s, -1.0);
+  EXPECT_EQ(out[1].c, 0.0);
+  EXPECT_EQ(out[2].s, 0.0);
+  EXPECT_EQ(out[2].c, -1.0);
+  EXPECT_NEAR(out[3].s, std::sin(0.25), 2e-16);
+  EXPECT_NEAR(out[3].c, std::cos(0.25), 2e-16);
+  EXPECT_EQ(out[4].c, -1.0);
+  EXPECT_EQ(out[5].s, 0.0);
+  EXPECT_EQ(out[5].c, 1.0);
+
+  const JointVector q = JointVector::Constant(0.7);
+  detail::sincos_joints(model.joints, q, out);
+  for (int i = 0; i < kNumJoints; ++i) {
+    const double theta = q[i] + model.joints[static_cast<std::size_t>(i)].theta_offset_rad;
+    EXPECT_NEAR(out[i].s, std::sin(theta), 4.5e-16) << "joint " << i;
+    EXPECT_NEAR(out[i].c, std::cos(theta), 4.5e-16) << "joint " << i;
+  }
+}
+
+// Beyond the bounded reduction, and for NaN, every joint takes libm's values.
+TEST(Trig, HugeAndNonFiniteAnglesFallBackToLibm) {
+  const RobotModel model = kr210_defaults();
+  JointVector q;
+  q << 0.3, 1e6, -2.0, 1e300, 0.1, 0.2;
+  detail::SinCos out[kNumJoints];
+  detail::sincos_joints(model.joints, q, out);
+  for (int i = 0; i < kNumJoints; ++i) {
+    const double theta = q[i] + model.joints[static_cast<std::size_t>(i)].theta_offset_rad;
+    EXPECT_EQ(out[i].s, std::sin(theta)) << "joint " << i;
+    EXPECT_EQ(out[i].c, std::cos(theta)) << "joint " << i;
+  }
+  q[2] = std::numeric_limits<double>::quiet_NaN();
+  detail::sincos_joints(model.joints, q, out);
+  EXPECT_TRUE(std::isnan(out[2].s));
+  EXPECT_TRUE(std::isnan(out[2].c));
+  EXPECT_EQ(out[0].s, std::sin(0.3));
+}
+
+// The product of dh_transform over the rows, the way the table is defined.
+Pose chain_product(const RobotModel& model, const JointVector& q) {
+  Pose t = Pose::Identity();
+  for (int i = 0; i < kNumJoints; ++i) {
+    t = t * dh_transform(model.joints[static_cast<std::size_t>(i)], q[i]);
+  }
+  t = t * dh_transform(model.tool, 0.0);
+  t.linear() = t.linear() * model.dh_to_urdf;
+  return t;
+}
+
+void expect_forward_is_the_chain_product(const RobotModel& model) {
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> angle(-2.0 * kPi, 2.0 * kPi);
+  for (int n = 0; n < 2000; ++n) {
+    JointVector q;
+    for (int i = 0; i < kNumJoints; ++i) {
+      q[i] = angle(rng);
+    }
+    const Pose fast = forward(model, q);
+    const Pose plain = chain_product(model, q);
+    ASSERT_LT((fast.matrix() - plain.matrix()).cwiseAbs().maxCoeff(), 1e-12) << q.transpose();
+    LinkFrames frames;
+    forward_all(model, q, frames);
+    ASSERT_LT((frames.frames[kNumJoints].matrix() - plain.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+  }
+}
+
+// The KR210's twists take the straight-line chain.
+TEST(Trig, ForwardIsTheProductOfTheDhRows) {
+  expect_forward_is_the_chain_product(kr210_defaults());
+}
+
+// Any other table takes the general chain: twists that are not right angles, a tool twist and
+// offset, a translation in every row.
+TEST(Trig, ForwardOfAnotherTableIsTheProductOfItsDhRows) {
+  RobotModel model = kr210_defaults();
+  model.joints[2].alpha_rad = 0.3;
+  model.joints[4].alpha_rad = -1.1;
+  model.joints[5].a_m = 0.02;
+  model.joints[4].d_m = 0.05;
+  model.joints[3].theta_offset_rad = 0.4;
+  model.tool = {0.2, 0.01, 0.303, 0.5};
+  expect_forward_is_the_chain_product(model);
+}
+
+}  // namespace
+}  // namespace kr210::kinematics
