@@ -99,10 +99,8 @@ void candidates(const JointVector& q, int first, const JointRange (&ranges)[kNum
 // Pushes every combination of the joints' in-limit values, or, when some joint has none, the
 // wrapped values flagged out of limits.
 void emit(const Candidates (&c)[kNumJoints], bool singular, IkResult& out) noexcept {
-  bool within = true;
-  for (int i = 0; i < kNumJoints; ++i) {
-    within = within && c[i].count > 0;
-  }
+  const bool within =
+      c[0].count * c[1].count * c[2].count * c[3].count * c[4].count * c[5].count > 0;
   if (!within) {
     if (out.count >= kMaxIkSolutions) {
       out.truncated = true;
@@ -128,8 +126,12 @@ void emit(const Candidates (&c)[kNumJoints], bool singular, IkResult& out) noexc
                 return;
               }
               IkSolution& s = out.solutions[static_cast<std::size_t>(out.count++)];
-              s.q << c[0].value[i0], c[1].value[i1], c[2].value[i2], c[3].value[i3], c[4].value[i4],
-                  c[5].value[i5];
+              s.q[0] = c[0].value[i0];
+              s.q[1] = c[1].value[i1];
+              s.q[2] = c[2].value[i2];
+              s.q[3] = c[3].value[i3];
+              s.q[4] = c[4].value[i4];
+              s.q[5] = c[5].value[i5];
               s.within_limits = true;
               s.singular = singular;
             }
@@ -156,9 +158,20 @@ KR210_KINEMATICS_HOT IkStatus inverse(const RobotModel& model, const Pose& targe
 
   // Gripper pose in DH terms, then the wrist centre: origin of frame 6 (= frames 4 and 5).
   const Eigen::Matrix3d r_dh = target.linear() * model.dh_to_urdf.transpose();
-  const Pose tool = dh_transform(model.tool, 0.0);
-  const Eigen::Matrix3d r06 = r_dh * tool.linear().transpose();
-  const Eigen::Vector3d wc = target.translation() - r06 * tool.translation();
+  // The tool row of an OPW table is Rz(theta_offset) Tz(c4) (alpha = a = 0, checked above): its
+  // origin lies on z of frame 6, and without an offset frame 6 has the gripper's rotation.
+  Eigen::Matrix3d r06 = r_dh;
+  if (model.tool.theta_offset_rad != 0.0) {
+    const auto [s, c] = detail::sincos_exact(model.tool.theta_offset_rad);
+    Eigen::Matrix3d rz_transposed;
+    // clang-format off
+    rz_transposed << c,   s,   0.0,
+                     -s,  c,   0.0,
+                     0.0, 0.0, 1.0;
+    // clang-format on
+    r06 = r_dh * rz_transposed;
+  }
+  const Eigen::Vector3d wc = target.translation() - p.c4_m * r06.col(2);
 
   // Arm plane: wc = Rz(theta1) * (r, b, .) with r = +-sqrt(x^2 + y^2 - b^2).
   const double rho2 = wc.x() * wc.x() + wc.y() * wc.y();

@@ -3,6 +3,7 @@
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace kr210::kinematics {
 
@@ -42,20 +43,24 @@ std::optional<OpwParameters> opw_parameters(const RobotModel& model) noexcept {
   constexpr double kTolerance = 1e-12;
   constexpr double kHalfPi = kPi / 2.0;
   constexpr double kAlpha[kNumJoints] = {0.0, -kHalfPi, 0.0, -kHalfPi, kHalfPi, -kHalfPi};
+  // Called on every IK, so the tests are cheap: a NaN or infinity fails `near` by itself (every
+  // comparison with NaN is false, inf - expected is inf), and `finite` is one comparison.
   const auto near = [](double value, double expected) {
-    return std::isfinite(value) && std::abs(value - expected) <= kTolerance;
+    return std::abs(value - expected) <= kTolerance;
+  };
+  const auto finite = [](double value) {
+    return std::abs(value) <= std::numeric_limits<double>::max();
   };
   const auto& j = model.joints;
+  bool ok = true;
   for (std::size_t i = 0; i < j.size(); ++i) {
-    if (!near(j[i].alpha_rad, kAlpha[i]) || !std::isfinite(j[i].a_m) || !std::isfinite(j[i].d_m) ||
-        !std::isfinite(j[i].theta_offset_rad)) {
-      return std::nullopt;
-    }
+    ok = ok && near(j[i].alpha_rad, kAlpha[i]) && finite(j[i].a_m) && finite(j[i].d_m) &&
+         finite(j[i].theta_offset_rad);
   }
-  if (!near(j[0].a_m, 0.0) || !near(j[4].a_m, 0.0) || !near(j[5].a_m, 0.0) ||
-      !near(j[4].d_m, 0.0) || !near(j[5].d_m, 0.0) || !near(model.tool.alpha_rad, 0.0) ||
-      !near(model.tool.a_m, 0.0) || !std::isfinite(model.tool.d_m) ||
-      !std::isfinite(model.tool.theta_offset_rad)) {
+  ok = ok && near(j[0].a_m, 0.0) && near(j[4].a_m, 0.0) && near(j[5].a_m, 0.0) &&
+       near(j[4].d_m, 0.0) && near(j[5].d_m, 0.0) && near(model.tool.alpha_rad, 0.0) &&
+       near(model.tool.a_m, 0.0) && finite(model.tool.d_m) && finite(model.tool.theta_offset_rad);
+  if (!ok) {
     return std::nullopt;
   }
   OpwParameters p;
