@@ -88,6 +88,44 @@ TEST(Trig, HugeAndNonFiniteAnglesFallBackToLibm) {
   EXPECT_EQ(out[0].s, std::sin(0.3));
 }
 
+// The IK's atan2 is within 2 ulp of pi (4.5e-16) of libm in all four quadrants, near the axes
+// and the diagonals (the reduction's interval boundaries), and at the signed zeros exactly.
+TEST(Trig, Atan2AgreesWithLibm) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> coordinate(-3.0, 3.0);
+  std::uniform_real_distribution<double> angle(-kPi, kPi);
+  double worst = 0.0;
+  for (int n = 0; n < 200000; ++n) {
+    double y = coordinate(rng);
+    double x = coordinate(rng);
+    if (n % 3 == 0) {  // on a ray, including tan(pi/16) and tan(3pi/16) boundaries
+      const double a = angle(rng);
+      const double r = std::abs(coordinate(rng)) + 1e-3;
+      y = r * std::sin(a);
+      x = r * std::cos(a);
+    }
+    if (n % 7 == 0) {
+      y *= 1e-9;  // near the x axis
+    }
+    if (n % 11 == 0) {
+      x *= 1e-9;  // near the y axis
+    }
+    const double r = detail::atan2_fast(y, x);
+    worst = std::max(worst, std::abs(r - std::atan2(y, x)));
+  }
+  EXPECT_LE(worst, 4.5e-16);
+  const double zero = 0.0;
+  for (const double y : {zero, -zero, 1.0, -1.0}) {
+    for (const double x : {zero, -zero, 1.0, -1.0}) {
+      EXPECT_EQ(detail::atan2_fast(y, x), std::atan2(y, x)) << "atan2(" << y << ", " << x << ")";
+      EXPECT_EQ(std::signbit(detail::atan2_fast(y, x)), std::signbit(std::atan2(y, x)));
+    }
+  }
+  const double tiny = std::numeric_limits<double>::denorm_min();
+  EXPECT_EQ(detail::atan2_fast(tiny, 1.0), std::atan2(tiny, 1.0));
+  EXPECT_EQ(detail::atan2_fast(1.0, -tiny), std::atan2(1.0, -tiny));
+}
+
 // The product of dh_transform over the rows, the way the table is defined.
 Pose chain_product(const RobotModel& model, const JointVector& q) {
   Pose t = Pose::Identity();
