@@ -69,6 +69,26 @@ void BM_SimPhysicsStep(benchmark::State& state) {
 }
 BENCHMARK(BM_SimPhysicsStep);
 
+// The same step with no cylinder in the world: only the arm's eight driven joints (six hinges,
+// two finger sliders, 48 solver rows) and nothing to collide. It is the floor of every physics
+// step at the configured solver iterations (issue 5): no pick-and-place runs faster than
+// max_x_realtime_cpu (sim seconds per CPU second), whatever the controller and collision cost.
+void BM_SimPhysicsStepArmOnly(benchmark::State& state) {
+  kr210::sim::SimBackend sim(robot(), scene(), kr210::sim::SimOptions{});
+  if (!sim.configure().ok || !sim.activate().ok) {
+    state.SkipWithError("sim set-up failed");
+    return;
+  }
+  sim.step(200);
+  const double cpu_start = thread_cpu_s();
+  for (auto _ : state) {
+    sim.step(1);
+  }
+  const double sim_s = static_cast<double>(state.iterations()) * scene().physics.step_s;
+  state.counters["max_x_realtime_cpu"] = sim_s / (thread_cpu_s() - cpu_start);
+}
+BENCHMARK(BM_SimPhysicsStepArmOnly);
+
 // One whole pick-and-place per iteration, target index from the argument (1-based).
 void BM_SimPickPlaceStepped(benchmark::State& state) {
   const auto& target =
