@@ -184,36 +184,13 @@ inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const Joint
   }
 }
 
-/// Lane by lane a < b (kLess), a <= b (kLessEqual) or a == b (kEqual), as a mask of all ones or
-/// all zeros per lane. Two lanes only, on purpose: without AVX, GCC turns a 4-lane comparison
-/// into four scalar ones, and splitting a Column into halves stalls on store forwarding in the
-/// AVX2 code.
-enum class Compare { kLess, kLessEqual, kEqual };
-
-template <Compare kHow>
-[[gnu::always_inline]] inline void compare(const Lanes& a, const Lanes& b, LaneBits& out) noexcept {
-  if constexpr (kHow == Compare::kLess) {
-    out = __builtin_bit_cast(LaneBits, a < b);
-  } else if constexpr (kHow == Compare::kLessEqual) {
-    out = __builtin_bit_cast(LaneBits, a <= b);
-  } else {
-    out = __builtin_bit_cast(LaneBits, a == b);
-  }
+/// Lane by lane a < b and a == b, as masks of all ones or all zeros per lane. Two lanes only, on
+/// purpose: without AVX, GCC turns a 4-lane comparison into four scalar ones.
+[[gnu::always_inline]] inline LaneBits less_mask(const Lanes& a, const Lanes& b) noexcept {
+  return __builtin_bit_cast(LaneBits, a < b);
 }
-
-/// The mask of a comparison, as a value (for the places that combine masks).
-template <Compare kHow>
-[[gnu::always_inline]] inline LaneBits mask(const Lanes& a, const Lanes& b) noexcept {
-  LaneBits out;
-  compare<kHow>(a, b, out);
-  return out;
-}
-
-/// Lane by lane, out = `mask` (all ones or all zeros per lane) ? a : b.
-[[gnu::always_inline]] inline void select(const LaneBits& mask, const Lanes& a, const Lanes& b,
-                                          Lanes& out) noexcept {
-  out = __builtin_bit_cast(
-      Lanes, (mask & __builtin_bit_cast(LaneBits, a)) | (~mask & __builtin_bit_cast(LaneBits, b)));
+[[gnu::always_inline]] inline LaneBits equal_mask(const Lanes& a, const Lanes& b) noexcept {
+  return __builtin_bit_cast(LaneBits, a == b);
 }
 
 /// atan2(y, x) lane by lane. Error about 2 ulp of the result (tests check it against std::atan2 in
@@ -238,17 +215,16 @@ template <Compare kHow>
   const Bits x_bits = __builtin_bit_cast(Bits, x);
   const V ay = __builtin_bit_cast(V, y_bits & ~kSignBit);
   const V ax = __builtin_bit_cast(V, x_bits & ~kSignBit);
-  const Bits swap = mask<Compare::kLess>(ax, ay);
+  const Bits swap = less_mask(ax, ay);
   const V num = __builtin_bit_cast(
       V, (swap & __builtin_bit_cast(Bits, ax)) | (~swap & __builtin_bit_cast(Bits, ay)));
   V den = __builtin_bit_cast(
       V, (swap & __builtin_bit_cast(Bits, ay)) | (~swap & __builtin_bit_cast(Bits, ax)));
   // atan2(0, 0): u = 0 / 1 instead of 0 / 0.
-  den = __builtin_bit_cast(
-      V, __builtin_bit_cast(Bits, den) |
-             (mask<Compare::kEqual>(den, V{}) & __builtin_bit_cast(Bits, V{} + 1.0)));
-  const Bits one = mask<Compare::kLess>(kTanSixteenth * den, num);
-  const Bits two = mask<Compare::kLess>(kTanThreeSixteenths * den, num);
+  den = __builtin_bit_cast(V, __builtin_bit_cast(Bits, den) |
+                                  (equal_mask(den, V{}) & __builtin_bit_cast(Bits, V{} + 1.0)));
+  const Bits one = less_mask(kTanSixteenth * den, num);
+  const Bits two = less_mask(kTanThreeSixteenths * den, num);
   // tan(j pi/8) for j = 0, 1, 2 and j pi/8.
   const V tan_j =
       __builtin_bit_cast(V, (two & __builtin_bit_cast(Bits, V{} + 1.0)) |
@@ -431,17 +407,6 @@ inline void store(const Frame& t, Pose& out, const Eigen::Matrix3d* r = nullptr)
     matrix(i, 3) = t.p[i];
   }
   matrix(3, 3) = 1.0;
-}
-
-/// The rotation of frame `t`.
-[[nodiscard]] inline Eigen::Matrix3d rotation(const Frame& t) noexcept {
-  Eigen::Matrix3d out;
-  for (int i = 0; i < 3; ++i) {
-    out(i, 0) = t.x[i];
-    out(i, 1) = t.y[i];
-    out(i, 2) = t.z[i];
-  }
-  return out;
 }
 
 }  // namespace kr210::kinematics::detail

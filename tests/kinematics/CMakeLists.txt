@@ -6,7 +6,4 @@ endif()
 # trig_test.cpp reaches into the module's private trig.hpp.
 if(TARGET kinematics_tests)
   target_include_directories(kinematics_tests PRIVATE ${PROJECT_SOURCE_DIR}/kinematics/src)
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-    target_compile_options(kinematics_tests PRIVATE -Wno-psabi)  # see kinematics/CMakeLists.txt
-  endif()
 endif()
