@@ -1,18 +1,18 @@
 #pragma once
-// Private to kr210::kinematics: sine and cosine that are exact at the DH table's right angles,
-// and the one place the modified-DH transform is written.
+// Private to kr210::kinematics: sine, cosine and atan2 on SIMD lanes for FK and IK, sine and
+// cosine that are exact at the DH table's right angles, and the one place the modified-DH
+// transform is written.
 
 #include "kr210/kinematics/model.hpp"
 
 #include <Eigen/Core>
 
-#include <bit>
 #include <cmath>
 #include <cstdint>
 
-/// For the hot entry points (FK): everything they call inlined into straight-line code, and with
-/// GCC on x86-64 a second copy compiled for x86-64-v3 (AVX2), chosen at load time by the CPU
-/// (glibc's ifunc, as libm does for its own FMA variants). Clang cannot combine the two
+/// For the hot entry points (FK and IK): everything they call inlined into straight-line code,
+/// and with GCC on x86-64 a second copy compiled for x86-64-v3 (AVX2), chosen at load time by the
+/// CPU (glibc's ifunc, as libm does for its own FMA variants). Clang cannot combine the two
 /// attributes; its builds (the fuzzers) take the portable code only, and so does a build with
 /// KR210_TARGET_CLONES off (the sanitizer preset, so that CI runs both).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
