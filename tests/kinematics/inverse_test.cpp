@@ -73,7 +73,11 @@ SingularityDistance singularity_distance(const RobotModel& model, const JointVec
   LinkFrames frames;
   forward_all(model, q, frames);
   const Eigen::Vector3d wc = frames.frames[5].translation();
-  return {std::abs(std::sin(theta5)), std::abs(std::sin(theta3 + phi)), wc.head<2>().norm()};
+  // Shoulder: the wrist centre's distance r from the arm plane through the base axis, r^2 =
+  // x^2 + y^2 - b^2 (for b = 0, its distance from the axis).
+  const double r2 = wc.head<2>().squaredNorm() - p.b_m * p.b_m;
+  return {std::abs(std::sin(theta5)), std::abs(std::sin(theta3 + phi)),
+          std::sqrt(std::max(r2, 0.0))};
 }
 
 TEST(Inverse, RoundTripOverRandomConfigurations) {
@@ -132,6 +136,51 @@ TEST(Inverse, RoundTripOverRandomConfigurations) {
   RecordProperty("worst_rotation_rad", std::to_string(worst_rotation));
   RecordProperty("worst_joint_rad", std::to_string(worst_joint));
   RecordProperty("max_solutions", max_count);
+}
+
+// Another arm of the same (OPW) structure: a lateral offset b, offsets on joints 1, 3 and 6, a
+// tool with its own rotation about z, other lengths. Paths the KR210 never takes (b != 0, the tool
+// offset, theta1 from atan2(b, r)) are in the round trip too.
+TEST(Inverse, RoundTripOnAnotherOrthoParallelArm) {
+  RobotModel model = kr210_defaults();
+  model.joints[0].theta_offset_rad = 0.2;
+  model.joints[1].d_m = 0.12;  // b
+  model.joints[1].a_m = 0.3;
+  model.joints[2].a_m = 1.1;
+  model.joints[2].theta_offset_rad = -0.1;
+  model.joints[3].a_m = -0.2;
+  model.joints[3].d_m = 1.2;
+  model.joints[5].theta_offset_rad = 0.7;
+  model.tool.theta_offset_rad = -0.4;
+  model.tool.d_m = 0.25;
+  ASSERT_TRUE(opw_parameters(model).has_value());
+  std::mt19937_64 rng(7);
+  IkResult result;
+  int checked = 0;
+  for (int n = 0; n < 20'000; ++n) {
+    const JointVector q = random_in_limits(model, rng);
+    const Pose target = forward(model, q);
+    ASSERT_EQ(inverse(model, target, JointVector::Zero(), result), IkStatus::ok) << q.transpose();
+    double nearest = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < result.count; ++i) {
+      const IkSolution& s = result.solutions[static_cast<std::size_t>(i)];
+      const Pose reached = forward(model, s.q);
+      if (!s.singular) {
+        ASSERT_LT(position_error(reached, target), 1e-9)
+            << q.transpose() << " / " << s.q.transpose();
+        ASSERT_LT(rotation_error(reached.linear(), target.linear()), 1e-9) << q.transpose();
+      }
+      nearest = std::min(nearest, (s.q - q).cwiseAbs().maxCoeff());
+    }
+    const SingularityDistance d = singularity_distance(model, q);
+    if (d.wrist_rad > 10.0 * model.wrist_singularity_rad &&
+        d.elbow_rad > 10.0 * model.elbow_singularity_rad &&
+        d.shoulder_m > 10.0 * model.shoulder_singularity_m) {
+      ASSERT_LT(nearest, 1e-9) << "configuration not among the solutions: " << q.transpose();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 20'000 * 95 / 100);
 }
 
 // kr210.md "Test vectors" (IK_debug.py of the seed project): q recorded rounded to 0.01 rad.
