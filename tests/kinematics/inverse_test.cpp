@@ -54,8 +54,10 @@ inline Pose pose_from(const Eigen::Vector3d& position, double qx, double qy, dou
 // 6 minutes there on a 2 GHz machine, 20,000 take about a minute. The full million runs in the
 // default (optimised) build.
 constexpr int kRoundTrips = 20'000;
+constexpr int kOtherArmRoundTrips = 2'000;
 #else
 constexpr int kRoundTrips = 1'000'000;
+constexpr int kOtherArmRoundTrips = 20'000;
 #endif
 
 // Distance of a configuration from the three singularities, in the units of the thresholds.
@@ -157,7 +159,7 @@ TEST(Inverse, RoundTripOnAnotherOrthoParallelArm) {
   std::mt19937_64 rng(7);
   IkResult result;
   int checked = 0;
-  for (int n = 0; n < 20'000; ++n) {
+  for (int n = 0; n < kOtherArmRoundTrips; ++n) {
     const JointVector q = random_in_limits(model, rng);
     const Pose target = forward(model, q);
     ASSERT_EQ(inverse(model, target, JointVector::Zero(), result), IkStatus::ok) << q.transpose();
@@ -180,7 +182,7 @@ TEST(Inverse, RoundTripOnAnotherOrthoParallelArm) {
       ++checked;
     }
   }
-  EXPECT_GT(checked, 20'000 * 95 / 100);
+  EXPECT_GT(checked, kOtherArmRoundTrips * 95 / 100);
 }
 
 // kr210.md "Test vectors" (IK_debug.py of the seed project): q recorded rounded to 0.01 rad.
