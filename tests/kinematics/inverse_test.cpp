@@ -82,6 +82,15 @@ SingularityDistance singularity_distance(const RobotModel& model, const JointVec
           std::sqrt(std::max(r2, 0.0))};
 }
 
+// More than ten thresholds from every singularity: there the configuration itself must be among
+// the solutions (closer, the IK snaps to the seed on purpose).
+bool far_from_singularities(const RobotModel& model, const JointVector& q) {
+  const SingularityDistance d = singularity_distance(model, q);
+  return d.wrist_rad > 10.0 * model.wrist_singularity_rad &&
+         d.elbow_rad > 10.0 * model.elbow_singularity_rad &&
+         d.shoulder_m > 10.0 * model.shoulder_singularity_m;
+}
+
 TEST(Inverse, RoundTripOverRandomConfigurations) {
   const RobotModel model = kr210_defaults();
   std::mt19937_64 rng(20261212);
@@ -123,10 +132,7 @@ TEST(Inverse, RoundTripOverRandomConfigurations) {
       }
       nearest = std::min(nearest, (s.q - q).cwiseAbs().maxCoeff());
     }
-    const SingularityDistance d = singularity_distance(model, q);
-    if (d.wrist_rad > 10.0 * model.wrist_singularity_rad &&
-        d.elbow_rad > 10.0 * model.elbow_singularity_rad &&
-        d.shoulder_m > 10.0 * model.shoulder_singularity_m) {
+    if (far_from_singularities(model, q)) {
       ASSERT_LT(nearest, 1e-9) << "configuration not among the solutions: " << q.transpose();
       worst_joint = std::max(worst_joint, nearest);
       ++checked_membership;
@@ -174,10 +180,7 @@ TEST(Inverse, RoundTripOnAnotherOrthoParallelArm) {
       }
       nearest = std::min(nearest, (s.q - q).cwiseAbs().maxCoeff());
     }
-    const SingularityDistance d = singularity_distance(model, q);
-    if (d.wrist_rad > 10.0 * model.wrist_singularity_rad &&
-        d.elbow_rad > 10.0 * model.elbow_singularity_rad &&
-        d.shoulder_m > 10.0 * model.shoulder_singularity_m) {
+    if (far_from_singularities(model, q)) {
       ASSERT_LT(nearest, 1e-9) << "configuration not among the solutions: " << q.transpose();
       ++checked;
     }
