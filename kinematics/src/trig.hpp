@@ -10,6 +10,10 @@
 #include <cmath>
 #include <cstdint>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 /// For the hot entry points (FK and IK): everything they call inlined into straight-line code,
 /// and with GCC on x86-64 a second copy compiled for x86-64-v3 (AVX2), chosen at load time by the
 /// CPU (glibc's ifunc, as libm does for its own FMA variants). Clang cannot combine the two
@@ -20,6 +24,13 @@
 #define KR210_KINEMATICS_HOT [[gnu::flatten, gnu::target_clones("arch=x86-64-v3", "default")]]
 #else
 #define KR210_KINEMATICS_HOT [[gnu::flatten]]
+#endif
+
+// Functions here that take or return a Quad by value are always inlined into one clone; none is
+// ever called across the boundary between code compiled with and without AVX, which is what
+// GCC's warning about the 32-byte vector ABI is for.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 
 namespace kr210::kinematics::detail {
@@ -56,10 +67,16 @@ inline constexpr int kLaneCount = 2;
 using Lanes = double __attribute__((vector_size(kLaneCount * sizeof(double))));
 using LaneBits = std::uint64_t __attribute__((vector_size(kLaneCount * sizeof(double))));
 
-/// One column of a frame: x, y, z and a zero. Four lanes: one AVX register in the AVX2 clone of
-/// FK, two SSE2 registers otherwise, and no odd third element to shuffle either way. Only ever
-/// passed by reference: by value, its ABI differs with and without AVX.
-using Column = double __attribute__((vector_size(4 * sizeof(double))));
+/// Four doubles: one AVX register in the AVX2 clones, two SSE2 registers otherwise. The IK runs
+/// its four arm branches (shoulder front/back x elbow up/down) in the four lanes, and a frame
+/// column is x, y, z and a zero. Only ever passed by reference or inlined: by value, its ABI
+/// differs with and without AVX.
+using Quad = double __attribute__((vector_size(4 * sizeof(double))));
+using QuadBits = std::uint64_t __attribute__((vector_size(4 * sizeof(double))));
+/// Four 32-bit integers, the lanes of a Quad converted.
+using Int4 = std::int32_t __attribute__((vector_size(4 * sizeof(std::int32_t))));
+/// One column of a frame (x, y, z, 0), in the base frame.
+using Column = Quad;
 
 /// Largest |x| [rad] the bounded reduction in sincos_lanes is accurate for: k = round(x 2/pi)
 /// stays below 2^20, so k * kHalfPi1 (33 significant bits) is exact.
@@ -184,13 +201,64 @@ inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const Joint
   }
 }
 
-/// Lane by lane a < b and a == b, as masks of all ones or all zeros per lane. Two lanes only, on
-/// purpose: without AVX, GCC turns a 4-lane comparison into four scalar ones.
-[[gnu::always_inline]] inline LaneBits less_mask(const Lanes& a, const Lanes& b) noexcept {
-  return __builtin_bit_cast(LaneBits, a < b);
+/// The integer lanes of a double vector type.
+template <typename V>
+struct BitsOf;
+template <>
+struct BitsOf<Lanes> {
+  using type = LaneBits;
+};
+template <>
+struct BitsOf<Quad> {
+  using type = QuadBits;
+};
+template <typename V>
+using Bits = typename BitsOf<V>::type;
+
+/// Lane by lane a < b and a == b for lanes that are not NaN, as masks of all ones or all zeros
+/// per lane. Two lanes compare directly. Four take the sign of a - b (+ 0, which turns the -0 of
+/// -0 - +0 into +0) spread over the lane: without AVX, GCC turns a 4-lane comparison into four
+/// scalar ones and a trip through memory, while this is two instructions per pair of lanes there
+/// and two in the AVX2 clone.
+template <typename V>
+[[gnu::always_inline]] inline Bits<V> less_mask(const V& a, const V& b) noexcept {
+  if constexpr (sizeof(V) == sizeof(Lanes)) {
+    return __builtin_bit_cast(Bits<V>, a < b);
+  } else {
+    return Bits<V>{} - (__builtin_bit_cast(Bits<V>, (a - b) + 0.0) >> 63U);
+  }
 }
-[[gnu::always_inline]] inline LaneBits equal_mask(const Lanes& a, const Lanes& b) noexcept {
-  return __builtin_bit_cast(LaneBits, a == b);
+template <typename V>
+[[gnu::always_inline]] inline Bits<V> equal_mask(const V& a, const V& b) noexcept {
+  if constexpr (sizeof(V) == sizeof(Lanes)) {
+    return __builtin_bit_cast(Bits<V>, a == b);
+  } else {
+    return ~(less_mask(a, b) | less_mask(b, a));
+  }
+}
+
+/// Lane by lane: `if_set` where `mask` is all ones, `if_clear` where it is zero.
+template <typename V>
+[[gnu::always_inline]] inline V select(const Bits<V>& mask, const V& if_set,
+                                       const V& if_clear) noexcept {
+  return __builtin_bit_cast(V, (mask & __builtin_bit_cast(Bits<V>, if_set)) |
+                                   (~mask & __builtin_bit_cast(Bits<V>, if_clear)));
+}
+
+/// Square roots lane by lane. std::sqrt on a lane is a scalar instruction plus a test for the
+/// library call that sets errno on a negative argument; SSE2 does two lanes per instruction.
+[[gnu::always_inline]] inline void sqrt_lanes(const Quad& x, Quad& out) noexcept {
+#if defined(__SSE2__)
+  const __m128d low = _mm_sqrt_pd(__builtin_bit_cast(__m128d, __builtin_shufflevector(x, x, 0, 1)));
+  const __m128d high =
+      _mm_sqrt_pd(__builtin_bit_cast(__m128d, __builtin_shufflevector(x, x, 2, 3)));
+  out = __builtin_shufflevector(__builtin_bit_cast(Lanes, low), __builtin_bit_cast(Lanes, high), 0,
+                                1, 2, 3);
+#else
+  for (int lane = 0; lane < 4; ++lane) {
+    out[lane] = std::sqrt(x[lane]);
+  }
+#endif
 }
 
 /// atan2(y, x) lane by lane. Error about 2 ulp of the result (tests check it against std::atan2 in
@@ -202,35 +270,28 @@ inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const Joint
 /// division of the un-divided numerator and denominator. Then the Taylor series of atan u to
 /// u^23 (next term below 6e-19), and the octant puts the result back: pi/2 - r where |y| > |x|,
 /// pi - r where x < 0 (or -0), and the sign of y.
-[[gnu::always_inline]] inline void atan2_lanes(const Lanes& y, const Lanes& x,
-                                               Lanes& out) noexcept {
-  using V = Lanes;
-  using Bits = LaneBits;
+template <typename V>
+[[gnu::always_inline]] inline void atan2_lanes(const V& y, const V& x, V& out) noexcept {
+  using B = Bits<V>;
   constexpr std::uint64_t kSignBit = 1ULL << 63U;
   constexpr double kTanEighth = 0x1.a827999fcef32p-2;             // tan(pi/8)
   constexpr double kTanSixteenth = 0.19891236737965800691;        // tan(pi/16), boundary j = 0 | 1
   constexpr double kTanThreeSixteenths = 0.66817863791929891999;  // tan(3pi/16), j = 1 | 2
   constexpr double kEighth = kPi / 8.0;
-  const Bits y_bits = __builtin_bit_cast(Bits, y);
-  const Bits x_bits = __builtin_bit_cast(Bits, x);
+  const B y_bits = __builtin_bit_cast(B, y);
+  const B x_bits = __builtin_bit_cast(B, x);
   const V ay = __builtin_bit_cast(V, y_bits & ~kSignBit);
   const V ax = __builtin_bit_cast(V, x_bits & ~kSignBit);
-  const Bits swap = less_mask(ax, ay);
-  const V num = __builtin_bit_cast(
-      V, (swap & __builtin_bit_cast(Bits, ax)) | (~swap & __builtin_bit_cast(Bits, ay)));
-  V den = __builtin_bit_cast(
-      V, (swap & __builtin_bit_cast(Bits, ay)) | (~swap & __builtin_bit_cast(Bits, ax)));
+  const B swap = less_mask(ax, ay);
+  const V num = select(swap, ax, ay);
+  V den = select(swap, ay, ax);
   // atan2(0, 0): u = 0 / 1 instead of 0 / 0.
-  den = __builtin_bit_cast(V, __builtin_bit_cast(Bits, den) |
-                                  (equal_mask(den, V{}) & __builtin_bit_cast(Bits, V{} + 1.0)));
-  const Bits one = less_mask(kTanSixteenth * den, num);
-  const Bits two = less_mask(kTanThreeSixteenths * den, num);
+  den = select(equal_mask(den, V{}), V{} + 1.0, den);
+  const B one = less_mask(kTanSixteenth * den, num);
+  const B two = less_mask(kTanThreeSixteenths * den, num);
   // tan(j pi/8) for j = 0, 1, 2 and j pi/8.
-  const V tan_j =
-      __builtin_bit_cast(V, (two & __builtin_bit_cast(Bits, V{} + 1.0)) |
-                                (one & ~two & __builtin_bit_cast(Bits, V{} + kTanEighth)));
-  const V base = __builtin_bit_cast(V, (two & __builtin_bit_cast(Bits, V{} + 2.0 * kEighth)) |
-                                           (one & ~two & __builtin_bit_cast(Bits, V{} + kEighth)));
+  const V tan_j = select(two, V{} + 1.0, select(one, V{} + kTanEighth, V{}));
+  const V base = select(two, V{} + 2.0 * kEighth, select(one, V{} + kEighth, V{}));
   const V u = (num - tan_j * den) / (den + tan_j * num);
   const V u2 = u * u;
   constexpr double kA1 = -1.0 / 3.0;
@@ -255,13 +316,11 @@ inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const Joint
                                           u2 * (kA8 + u2 * (kA9 + u2 * (kA10 + u2 * kA11)))))))));
   V r = base + (u + u * u2 * poly);
   // |y| > |x|: the angle from the y axis was computed.
-  r = __builtin_bit_cast(V, (swap & __builtin_bit_cast(Bits, (kPi / 2.0) - r)) |
-                                (~swap & __builtin_bit_cast(Bits, r)));
+  r = select(swap, (kPi / 2.0) - r, r);
   // x negative, -0 included: mirrored about the y axis.
-  const Bits mirror = Bits{} - (x_bits >> 63U);
-  r = __builtin_bit_cast(
-      V, (mirror & __builtin_bit_cast(Bits, kPi - r)) | (~mirror & __builtin_bit_cast(Bits, r)));
-  out = __builtin_bit_cast(V, __builtin_bit_cast(Bits, r) | (y_bits & kSignBit));
+  const B mirror = B{} - (x_bits >> 63U);
+  r = select(mirror, kPi - r, r);
+  out = __builtin_bit_cast(V, __builtin_bit_cast(B, r) | (y_bits & kSignBit));
 }
 
 /// atan2 of one pair through atan2_lanes, for the scalar places of the IK.

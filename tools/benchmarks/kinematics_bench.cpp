@@ -1,7 +1,9 @@
 // Kinematics speed: FK, IK with every solution (limit checks and 2pi copies included), IK plus
 // nearest-solution selection, Jacobian. Goals on the 2-core machine: FK <= 100 ns, IK all
 // solutions <= 1 us median. Inputs cycle through 1024 seeded random in-limit configurations so
-// the branch predictor does not learn one pose.
+// the branch predictor does not learn one pose. The IK benchmarks solve with one
+// InverseKinematics kept across calls, as the controller does; BM_KinematicsIkAllFromModel is
+// the free function, which sets one up from the model on every call.
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <benchmark/benchmark.h>
@@ -72,6 +74,20 @@ BENCHMARK(BM_KinematicsFkAllFrames);
 
 void BM_KinematicsIkAll(benchmark::State& state) {
   const auto& ps = poses();
+  const InverseKinematics ik(model());
+  IkResult result;
+  const JointVector seed = JointVector::Zero();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    IkStatus s = ik.solve(ps[i++ % kSamples], seed, result);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(result);
+  }
+}
+BENCHMARK(BM_KinematicsIkAll);
+
+void BM_KinematicsIkAllFromModel(benchmark::State& state) {
+  const auto& ps = poses();
   IkResult result;
   const JointVector seed = JointVector::Zero();
   std::size_t i = 0;
@@ -81,17 +97,18 @@ void BM_KinematicsIkAll(benchmark::State& state) {
     benchmark::DoNotOptimize(result);
   }
 }
-BENCHMARK(BM_KinematicsIkAll);
+BENCHMARK(BM_KinematicsIkAllFromModel);
 
 void BM_KinematicsIkSelect(benchmark::State& state) {
   const auto& ps = poses();
   const auto& qs = configurations();
+  const InverseKinematics ik(model());
   IkResult result;
   std::size_t i = 0;
   for (auto _ : state) {
     const std::size_t k = i++ % kSamples;
     // Seed: the configuration that made the pose, as in tracking a path.
-    IkStatus s = inverse(model(), ps[k], qs[k], result);
+    IkStatus s = ik.solve(ps[k], qs[k], result);
     auto best = select_nearest(model(), result, qs[k]);
     benchmark::DoNotOptimize(s);
     benchmark::DoNotOptimize(best);

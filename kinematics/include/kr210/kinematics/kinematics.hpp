@@ -46,6 +46,38 @@ struct IkResult {
   bool truncated = false;
 };
 
+/// The inverse kinematics of one robot, with everything `inverse` derives from the model (the OPW
+/// parameters, the rotation from the target to frame 6, the limits) worked out once: a
+/// controller that solves every cycle pays for the solve only. It keeps copies, not a reference
+/// to the model. solve() is const, noexcept and allocates nothing; one solver may serve several
+/// threads.
+class InverseKinematics {
+ public:
+  explicit InverseKinematics(const RobotModel& model) noexcept;
+
+  /// False when the model is not an arm the closed form solves (see opw_parameters); solve()
+  /// then returns invalid_input.
+  [[nodiscard]] bool solvable() const noexcept { return solvable_; }
+
+  /// The solutions of `target`, as `inverse` below describes them.
+  [[nodiscard]] IkStatus solve(const Pose& target, const JointVector& seed,
+                               IkResult& out) const noexcept;
+
+ private:
+  bool solvable_ = false;
+  OpwParameters opw_{};
+  /// R06 = R_target * target_to_frame6_: undoes the DH-to-URDF rotation and the tool's rotation.
+  Eigen::Matrix3d target_to_frame6_ = Eigen::Matrix3d::Identity();
+  JointVector theta_offset_rad_ = JointVector::Zero();
+  JointVector lower_rad_ = JointVector::Zero();
+  JointVector upper_rad_ = JointVector::Zero();
+  double forearm_m_ = 0.0;  ///< |(a2, c3)|, joint 3 to the wrist centre
+  double phi_rad_ = 0.0;    ///< angle of the forearm against the DH x axis of frame 3
+  double wrist_singularity_rad_ = 0.0;
+  double shoulder_singularity_m_ = 0.0;
+  double elbow_singularity_rad_ = 0.0;
+};
+
 /// Every candidate solution of `target` (closed form, wrist-centre decoupling): shoulder front and
 /// back, elbow up and down, wrist and flipped wrist (q4 + pi, -q5, q6 + pi), each with every
 /// combination of in-limit +-2pi copies of its joints (within_limits = true), or, if some joint
@@ -67,6 +99,9 @@ struct IkResult {
 /// invalid_input (non-finite target or seed, a rotation that is not orthonormal and right-handed
 /// to 1e-6, or a model the closed form cannot solve: see opw_parameters). Never writes NaN: the
 /// last two give count 0.
+///
+/// Each call sets up an InverseKinematics for `model` first; code that solves for one model many
+/// times keeps one instead.
 [[nodiscard]] IkStatus inverse(const RobotModel& model, const Pose& target, const JointVector& seed,
                                IkResult& out) noexcept;
 
