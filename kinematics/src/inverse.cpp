@@ -209,9 +209,12 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   const double cos_phi = -p.a2_m / k;
   const double sin_phi = p.c3_m / k;
   const double height = p.c1_m - wc.z();
+  // Law of cosines; the constant denominator as a factor, so the data waits for a multiply and
+  // not a division.
+  const double elbow_cos_scale = 1.0 / (2.0 * p.c2_m * k);
   const auto elbow_cos = [&](double in_plane) {
     const double reach = in_plane - p.a1_m;
-    return (reach * reach + height * height - p.c2_m * p.c2_m - k * k) / (2.0 * p.c2_m * k);
+    return (reach * reach + height * height - p.c2_m * p.c2_m - k * k) * elbow_cos_scale;
   };
 
   // Per shoulder: the arm plane's signed radius, theta1 and its sine and cosine, the elbow.
@@ -259,6 +262,14 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   detail::atan2_lanes(detail::Lanes{sin_elbow[0], sin_elbow[1]},
                       detail::Lanes{cos_elbow[0], cos_elbow[1]}, elbow_angle);
 
+  // Squared distance from joint 2 to the wrist centre in each arm plane. Zero only if c2 = k and
+  // the wrist centre sits on the joint 2 axis: that branch is dropped.
+  double span2[2];
+  for (int shoulder = 0; shoulder < 2; ++shoulder) {
+    const double reach = radial[shoulder] - p.a1_m;
+    span2[shoulder] = reach * reach + height * height;
+  }
+
   // The four arm branches, lane 2 shoulder + elbow; the second elbow has the negative sine.
   const Quad radial_q{radial[0], radial[0], radial[1], radial[1]};
   const Quad cos_e{cos_elbow[0], cos_elbow[0], cos_elbow[1], cos_elbow[1]};
@@ -274,13 +285,13 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   const Quad x2 = reach * u + height * w;
   Quad theta2;
   detail::atan2_lanes(y2, x2, theta2);
-  Quad n2;
-  detail::sqrt_lanes(x2 * x2 + y2 * y2, n2);
-  // n2 = 0 (wrist centre on the joint_2 axis, only possible if c2 = k): the branch is dropped;
-  // divide by 1 in its lane meanwhile.
-  const Quad n2_safe = detail::select(detail::less_mask(Quad{}, n2), n2, Quad{} + 1.0);
-  const Quad s2 = y2 / n2_safe;
-  const Quad c2 = x2 / n2_safe;
+  // |(x2, y2)| = |(reach, height)| |(u, w)|, and both are the distance from joint 2 to the wrist
+  // centre: the norm is span2, without a square root. (At the boundary, where cos_elbow was
+  // clamped by up to kReachTolerance, it is off by as much; those solutions are singular.)
+  const double divisor[2] = {span2[0] > 0.0 ? span2[0] : 1.0, span2[1] > 0.0 ? span2[1] : 1.0};
+  const Quad norm2{divisor[0], divisor[0], divisor[1], divisor[1]};
+  const Quad s2 = y2 / norm2;
+  const Quad c2 = x2 / norm2;
   // theta3 = elbow angle - phi; its sine and cosine by the difference formulas.
   const Quad theta3 =
       Quad{elbow_angle[0], -elbow_angle[0], elbow_angle[1], -elbow_angle[1]} - phi_rad_;
@@ -357,7 +368,7 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
     const int elbows = sin_elbow[shoulder] > 0.0 ? 2 : 1;
     for (int elbow = 0; elbow < elbows; ++elbow) {
       const int lane = 2 * shoulder + elbow;
-      if (!(n2[lane] > 0.0)) {
+      if (!(span2[shoulder] > 0.0)) {
         continue;
       }
       const bool flips = wrist_singular[lane] == 0U;

@@ -305,15 +305,19 @@ template <typename V>
   constexpr double kA9 = -1.0 / 19.0;
   constexpr double kA10 = 1.0 / 21.0;
   constexpr double kA11 = -1.0 / 23.0;
-  const V poly =
-      kA1 +
-      u2 * (kA2 +
-            u2 * (kA3 +
-                  u2 * (kA4 +
-                        u2 * (kA5 +
-                              u2 * (kA6 +
-                                    u2 * (kA7 +
-                                          u2 * (kA8 + u2 * (kA9 + u2 * (kA10 + u2 * kA11)))))))));
+  // Estrin's scheme: pairs, then pairs of pairs, with u^4 and u^8 alongside: four multiply-adds
+  // deep instead of Horner's ten, for the same terms.
+  const V u4 = u2 * u2;
+  const V u8 = u4 * u4;
+  const V p12 = kA1 + u2 * kA2;
+  const V p34 = kA3 + u2 * kA4;
+  const V p56 = kA5 + u2 * kA6;
+  const V p78 = kA7 + u2 * kA8;
+  const V p910 = kA9 + u2 * kA10;
+  const V p1_4 = p12 + u4 * p34;
+  const V p5_8 = p56 + u4 * p78;
+  const V p9_11 = p910 + u4 * kA11;
+  const V poly = (p1_4 + u8 * p5_8) + (u8 * u8) * p9_11;
   V r = base + (u + u * u2 * poly);
   // |y| > |x|: the angle from the y axis was computed.
   r = select(swap, (kPi / 2.0) - r, r);
