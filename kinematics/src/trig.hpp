@@ -60,9 +60,7 @@ struct SinCos {
 }
 
 /// Two doubles in one SIMD register (GCC/Clang vector extension: SSE2 on every x86-64, NEON on
-/// AArch64), and the same bits as integers. Two, not four: six joints are three pairs, and in
-/// the AVX2 clone of FK (forward.cpp) three 128-bit passes took fewer instructions than two
-/// 256-bit ones with two lanes wasted.
+/// AArch64), and the same bits as integers.
 inline constexpr int kLaneCount = 2;
 using Lanes = double __attribute__((vector_size(kLaneCount * sizeof(double))));
 using LaneBits = std::uint64_t __attribute__((vector_size(kLaneCount * sizeof(double))));
@@ -78,11 +76,25 @@ using Int4 = std::int32_t __attribute__((vector_size(4 * sizeof(std::int32_t))))
 /// One column of a frame (x, y, z, 0), in the base frame.
 using Column = Quad;
 
+/// The integer lanes of a double vector type.
+template <typename V>
+struct BitsOf;
+template <>
+struct BitsOf<Lanes> {
+  using type = LaneBits;
+};
+template <>
+struct BitsOf<Quad> {
+  using type = QuadBits;
+};
+template <typename V>
+using Bits = typename BitsOf<V>::type;
+
 /// Largest |x| [rad] the bounded reduction in sincos_lanes is accurate for: k = round(x 2/pi)
 /// stays below 2^20, so k * kHalfPi1 (33 significant bits) is exact.
 inline constexpr double kBoundedTrigLimit = 1e5;
 
-/// sin and cos of kLaneCount angles x + quarter_turns pi/2 at once, each |x| <=
+/// sin and cos of V's lanes (Lanes or Quad) of angles x + quarter_turns pi/2 at once, each |x| <=
 /// kBoundedTrigLimit. Error about 1 ulp (tests check it against std::sin and std::cos). The
 /// quarter turns are exact: sin(0 + 1 pi/2) is exactly 1, not cos of the double nearest pi/2.
 ///
@@ -96,18 +108,20 @@ inline constexpr double kBoundedTrigLimit = 1e5;
 /// Taylor series of sin r to r^17 and of cos r to r^18: their next terms are below 1e-19 at pi/4.
 /// The quadrant (k + quarter_turns) mod 4 swaps and negates the two by bit operations, without
 /// branches.
-[[gnu::always_inline]] inline void sincos_lanes(const Lanes& x, const LaneBits& quarter_turns,
-                                                Lanes& sin_out, Lanes& cos_out) noexcept {
+template <typename V>
+[[gnu::always_inline]] inline void sincos_lanes(const V& x, const Bits<V>& quarter_turns,
+                                                V& sin_out, V& cos_out) noexcept {
+  using B = Bits<V>;
   constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
   constexpr double kHalfPi1 = 0x1.921fb54400000p+0;   // pi/2 to 33 bits
   constexpr double kHalfPi2 = 0x1.0b4611a600000p-34;  // the next 33 bits
   constexpr double kHalfPi3 = 0x1.3198a2e037073p-69;  // the rest
   // Adding 1.5 * 2^52 rounds to an integer; its low mantissa bits are k mod 2^51.
   constexpr double kRoundShift = 0x1.8p52;
-  const Lanes shifted = x * kTwoOverPi + kRoundShift;
-  const Lanes k = shifted - kRoundShift;
-  const Lanes r = ((x - k * kHalfPi1) - k * kHalfPi2) - k * kHalfPi3;
-  const Lanes r2 = r * r;
+  const V shifted = x * kTwoOverPi + kRoundShift;
+  const V k = shifted - kRoundShift;
+  const V r = ((x - k * kHalfPi1) - k * kHalfPi2) - k * kHalfPi3;
+  const V r2 = r * r;
 
   constexpr double kS1 = -1.0 / 6.0;
   constexpr double kS2 = 1.0 / 120.0;
@@ -126,70 +140,81 @@ inline constexpr double kBoundedTrigLimit = 1e5;
   constexpr double kC7 = -1.0 / 87178291200.0;
   constexpr double kC8 = 1.0 / 20922789888000.0;
   constexpr double kC9 = -1.0 / 6402373705728000.0;
-  const Lanes sin_r =
-      r +
-      r * r2 *
-          (kS1 +
-           r2 * (kS2 + r2 * (kS3 + r2 * (kS4 + r2 * (kS5 + r2 * (kS6 + r2 * (kS7 + r2 * kS8)))))));
-  const Lanes cos_r =
-      1.0 +
-      r2 *
-          (kC1 +
-           r2 * (kC2 +
-                 r2 * (kC3 +
-                       r2 * (kC4 + r2 * (kC5 + r2 * (kC6 + r2 * (kC7 + r2 * (kC8 + r2 * kC9))))))));
+  // Estrin's scheme (pairs of terms, then pairs of pairs, with r^4 and r^8 alongside): the
+  // polynomials are three and four multiply-adds deep instead of Horner's seven and eight.
+  const V r4 = r2 * r2;
+  const V r8 = r4 * r4;
+  const V sin_poly =
+      ((kS1 + r2 * kS2) + r4 * (kS3 + r2 * kS4)) + r8 * ((kS5 + r2 * kS6) + r4 * (kS7 + r2 * kS8));
+  const V cos_poly = ((kC1 + r2 * kC2) + r4 * (kC3 + r2 * kC4)) +
+                     r8 * (((kC5 + r2 * kC6) + r4 * (kC7 + r2 * kC8)) + r8 * kC9);
+  const V sin_r = r + r * r2 * sin_poly;
+  const V cos_r = 1.0 + r2 * cos_poly;
 
   // sin x = (s, c, -s, -c) and cos x = (c, -s, -c, s) for k mod 4 = 0, 1, 2, 3.
-  const LaneBits quadrant = __builtin_bit_cast(LaneBits, shifted) + quarter_turns;
-  const LaneBits swap = LaneBits{} - (quadrant & 1U);  // all ones where k is odd
-  const LaneBits s_bits = __builtin_bit_cast(LaneBits, sin_r);
-  const LaneBits c_bits = __builtin_bit_cast(LaneBits, cos_r);
-  const LaneBits sin_sign = (quadrant & 2U) << 62U;
-  const LaneBits cos_sign = ((quadrant + 1U) & 2U) << 62U;
-  cos_out = __builtin_bit_cast(Lanes, ((swap & s_bits) | (~swap & c_bits)) ^ cos_sign);
-  sin_out = __builtin_bit_cast(Lanes, ((swap & c_bits) | (~swap & s_bits)) ^ sin_sign);
+  const B quadrant = __builtin_bit_cast(B, shifted) + quarter_turns;
+  const B swap = B{} - (quadrant & 1U);  // all ones where k is odd
+  const B s_bits = __builtin_bit_cast(B, sin_r);
+  const B c_bits = __builtin_bit_cast(B, cos_r);
+  const B sin_sign = (quadrant & 2U) << 62U;
+  const B cos_sign = ((quadrant + 1U) & 2U) << 62U;
+  cos_out = __builtin_bit_cast(V, ((swap & s_bits) | (~swap & c_bits)) ^ cos_sign);
+  sin_out = __builtin_bit_cast(V, ((swap & c_bits) | (~swap & s_bits)) ^ sin_sign);
+}
+
+/// sincos_joints for the joints first .. first + lanes - 1 of V's lanes; `bounded` is cleared
+/// for a lane beyond kBoundedTrigLimit or not finite.
+template <typename V>
+[[gnu::always_inline]] inline void sincos_joint_lanes(const std::array<DhRow, kNumJoints>& rows,
+                                                      const JointVector& q, int first, double* s,
+                                                      double* c, bool& bounded) noexcept {
+  using B = Bits<V>;
+  constexpr int kLanes = sizeof(V) / sizeof(double);
+  constexpr double kTwoOverPi = 2.0 / kPi;
+  constexpr double kRoundShift = 0x1.8p52;
+  V angle;
+  V offset;
+  for (int lane = 0; lane < kLanes; ++lane) {
+    angle[lane] = q[first + lane];
+    offset[lane] = rows[static_cast<std::size_t>(first + lane)].theta_offset_rad;
+  }
+  // offset = turns pi/2 + rest, rest exactly 0 when the offset is the double nearest a multiple
+  // of pi/2.
+  const V shifted = offset * kTwoOverPi + kRoundShift;
+  const V turns = shifted - kRoundShift;
+  const V x = angle + (offset - turns * (kPi / 2.0));
+  // |x| <= the limit as integers: for doubles without their sign the bits are in the order of
+  // the values, and NaN and infinity come after every finite one. Both are below 2^63, so the
+  // difference's sign says which is larger.
+  const B magnitude = __builtin_bit_cast(B, x) & (~0ULL >> 1U);
+  const B too_large = (__builtin_bit_cast(B, V{} + kBoundedTrigLimit) - magnitude) >> 63U;
+  for (int lane = 0; lane < kLanes; ++lane) {
+    bounded = bounded && too_large[lane] == 0U;
+  }
+  V sin_x;
+  V cos_x;
+  sincos_lanes(x, __builtin_bit_cast(B, shifted), sin_x, cos_x);
+  for (int lane = 0; lane < kLanes; ++lane) {
+    s[first + lane] = sin_x[lane];
+    c[first + lane] = cos_x[lane];
+  }
 }
 
 /// sin and cos of q + offset for the six joints, offset = each row's theta offset. A whole
 /// number of quarter turns in the offset (the KR210's -pi/2 on joint 2) is added exactly, as
 /// sincos_exact does, so q = 0 still gives exact 0 and +-1 there. Joints beyond
-/// kBoundedTrigLimit (or not finite) take std::sin and std::cos.
+/// kBoundedTrigLimit (or not finite) take std::sin and std::cos. Six joints are one pass of four
+/// lanes and one of two: in the AVX2 clone one 256-bit and one 128-bit pass, without AVX three
+/// SSE2 passes either way.
 inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const JointVector& q,
                           SinCos (&out)[kNumJoints]) noexcept {
-  constexpr double kTwoOverPi = 2.0 / kPi;
-  constexpr double kRoundShift = 0x1.8p52;
-  constexpr int kPadded = (kNumJoints + kLaneCount - 1) / kLaneCount * kLaneCount;
-  double s[kPadded];
-  double c[kPadded];
-  LaneBits bounded = ~LaneBits{};
-  for (int first = 0; first < kNumJoints; first += kLaneCount) {
-    Lanes angle{};
-    Lanes offset{};
-    for (int lane = 0; lane < kLaneCount && first + lane < kNumJoints; ++lane) {
-      angle[lane] = q[first + lane];
-      offset[lane] = rows[static_cast<std::size_t>(first + lane)].theta_offset_rad;
-    }
-    // offset = turns pi/2 + rest, rest exactly 0 when the offset is the double nearest a
-    // multiple of pi/2.
-    const Lanes shifted = offset * kTwoOverPi + kRoundShift;
-    const Lanes turns = shifted - kRoundShift;
-    const Lanes x = angle + (offset - turns * (kPi / 2.0));
-    const Lanes magnitude =
-        __builtin_bit_cast(Lanes, __builtin_bit_cast(LaneBits, x) & (~0ULL >> 1U));
-    bounded &= __builtin_bit_cast(LaneBits, magnitude <= kBoundedTrigLimit);
-    Lanes sin_x;
-    Lanes cos_x;
-    sincos_lanes(x, __builtin_bit_cast(LaneBits, shifted), sin_x, cos_x);
-    for (int lane = 0; lane < kLaneCount; ++lane) {
-      s[first + lane] = sin_x[lane];
-      c[first + lane] = cos_x[lane];
-    }
-  }
-  bool all_bounded = true;
-  for (int lane = 0; lane < kLaneCount; ++lane) {
-    all_bounded = all_bounded && bounded[lane] != 0U;
-  }
-  if (!all_bounded) {
+  static_assert(kNumJoints == 6);
+  double s[kNumJoints];
+  double c[kNumJoints];
+  bool bounded = true;
+  sincos_joint_lanes<Quad>(rows, q, 0, s, c, bounded);
+  sincos_joint_lanes<Lanes>(rows, q, 4, s, c, bounded);
+  if (!bounded) {
     for (int i = 0; i < kNumJoints; ++i) {
       const double theta = q[i] + rows[static_cast<std::size_t>(i)].theta_offset_rad;
       s[i] = std::sin(theta);
@@ -200,20 +225,6 @@ inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const Joint
     out[i] = {s[i], c[i]};
   }
 }
-
-/// The integer lanes of a double vector type.
-template <typename V>
-struct BitsOf;
-template <>
-struct BitsOf<Lanes> {
-  using type = LaneBits;
-};
-template <>
-struct BitsOf<Quad> {
-  using type = QuadBits;
-};
-template <typename V>
-using Bits = typename BitsOf<V>::type;
 
 /// Lane by lane a < b and a == b for lanes that are not NaN, as masks of all ones or all zeros
 /// per lane. Two lanes compare directly. Four take the sign of a - b (+ 0, which turns the -0 of
