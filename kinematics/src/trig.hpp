@@ -162,12 +162,12 @@ template <typename V>
   sin_out = __builtin_bit_cast(V, ((swap & c_bits) | (~swap & s_bits)) ^ sin_sign);
 }
 
-/// sincos_joints for the joints first .. first + lanes - 1 of V's lanes; `bounded` is cleared
-/// for a lane beyond kBoundedTrigLimit or not finite.
+/// sincos_joints for the joints first .. first + lanes - 1 of V's lanes. Returns the lanes that
+/// are beyond kBoundedTrigLimit or not finite, as 1 in their bit 0.
 template <typename V>
-[[gnu::always_inline]] inline void sincos_joint_lanes(const std::array<DhRow, kNumJoints>& rows,
-                                                      const JointVector& q, int first, double* s,
-                                                      double* c, bool& bounded) noexcept {
+[[gnu::always_inline]] inline Bits<V> sincos_joint_lanes(const std::array<DhRow, kNumJoints>& rows,
+                                                         const JointVector& q, int first,
+                                                         SinCos* out) noexcept {
   using B = Bits<V>;
   constexpr int kLanes = sizeof(V) / sizeof(double);
   constexpr double kTwoOverPi = 2.0 / kPi;
@@ -183,21 +183,17 @@ template <typename V>
   const V shifted = offset * kTwoOverPi + kRoundShift;
   const V turns = shifted - kRoundShift;
   const V x = angle + (offset - turns * (kPi / 2.0));
-  // |x| <= the limit as integers: for doubles without their sign the bits are in the order of
-  // the values, and NaN and infinity come after every finite one. Both are below 2^63, so the
-  // difference's sign says which is larger.
-  const B magnitude = __builtin_bit_cast(B, x) & (~0ULL >> 1U);
-  const B too_large = (__builtin_bit_cast(B, V{} + kBoundedTrigLimit) - magnitude) >> 63U;
-  for (int lane = 0; lane < kLanes; ++lane) {
-    bounded = bounded && too_large[lane] == 0U;
-  }
   V sin_x;
   V cos_x;
   sincos_lanes(x, __builtin_bit_cast(B, shifted), sin_x, cos_x);
   for (int lane = 0; lane < kLanes; ++lane) {
-    s[first + lane] = sin_x[lane];
-    c[first + lane] = cos_x[lane];
+    out[first + lane] = {sin_x[lane], cos_x[lane]};
   }
+  // |x| > the limit as integers: for doubles without their sign the bits are in the order of
+  // the values, and NaN and infinity come after every finite one. Both are below 2^63, so the
+  // difference's sign says which is larger.
+  const B magnitude = __builtin_bit_cast(B, x) & (~0ULL >> 1U);
+  return (__builtin_bit_cast(B, V{} + kBoundedTrigLimit) - magnitude) >> 63U;
 }
 
 /// sin and cos of q + offset for the six joints, offset = each row's theta offset. A whole
@@ -209,20 +205,15 @@ template <typename V>
 inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const JointVector& q,
                           SinCos (&out)[kNumJoints]) noexcept {
   static_assert(kNumJoints == 6);
-  double s[kNumJoints];
-  double c[kNumJoints];
-  bool bounded = true;
-  sincos_joint_lanes<Quad>(rows, q, 0, s, c, bounded);
-  sincos_joint_lanes<Lanes>(rows, q, 4, s, c, bounded);
-  if (!bounded) {
+  const QuadBits first_four = sincos_joint_lanes<Quad>(rows, q, 0, out);
+  const LaneBits last_two = sincos_joint_lanes<Lanes>(rows, q, 4, out);
+  const LaneBits unbounded = __builtin_shufflevector(first_four, first_four, 0, 1) |
+                             __builtin_shufflevector(first_four, first_four, 2, 3) | last_two;
+  if ((unbounded[0] | unbounded[1]) != 0U) {
     for (int i = 0; i < kNumJoints; ++i) {
       const double theta = q[i] + rows[static_cast<std::size_t>(i)].theta_offset_rad;
-      s[i] = std::sin(theta);
-      c[i] = std::cos(theta);
+      out[i] = {std::sin(theta), std::cos(theta)};
     }
-  }
-  for (int i = 0; i < kNumJoints; ++i) {
-    out[i] = {s[i], c[i]};
   }
 }
 
