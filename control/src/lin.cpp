@@ -62,12 +62,13 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
   pass.table.resize(n + 1);
   pass.table[0].q = start_q;
   kinematics::IkResult ik;
+  const kinematics::InverseKinematics solver(model);  // one per pass: the model's part done once
   const JointLimits& lim = model.limits;
   for (std::size_t k = 1; k <= n; ++k) {
     const double u = profile.sample(static_cast<double>(k) * period_s).p;
     const Pose pose = path.at(u);
     const JointVector& seed = pass.table[k - 1].q;
-    const kinematics::IkStatus status = kinematics::inverse(model, pose, seed, ik);
+    const kinematics::IkStatus status = solver.solve(pose, seed, ik);
     const Eigen::Vector3d x = pose.translation();
     if (status != kinematics::IkStatus::ok || ik.count == 0) {
       pass.status = PlanStatus::unreachable;

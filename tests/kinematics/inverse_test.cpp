@@ -428,6 +428,87 @@ TEST(Inverse, InvalidInputGivesNoSolutionAndNoNan) {
   EXPECT_EQ(result.count, 0);
 }
 
+// The solver works from its own copy of what it needs: a model changed (or gone) after it was
+// set up does not change its answers, and one set up from a model the closed form cannot solve
+// refuses every target.
+TEST(Inverse, SolverKeepsItsModelAndRefusesAnUnsolvableOne) {
+  RobotModel model = kr210_defaults();
+  const JointVector q = (JointVector() << 0.5, 0.3, -0.2, 0.8, -0.6, 1.2).finished();
+  const Pose target = forward(model, q);
+  const InverseKinematics solver(model);
+  ASSERT_TRUE(solver.solvable());
+  IkResult before;
+  ASSERT_EQ(solver.solve(target, q, before), IkStatus::ok);
+  model.joints[2].a_m = 2.0;
+  model.limits.upper_rad.setZero();
+  IkResult after;
+  ASSERT_EQ(solver.solve(target, q, after), IkStatus::ok);
+  ASSERT_EQ(after.count, before.count);
+  for (int i = 0; i < before.count; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    EXPECT_EQ(after.solutions[k].q, before.solutions[k].q);
+    EXPECT_EQ(after.solutions[k].within_limits, before.solutions[k].within_limits);
+  }
+
+  RobotModel bent = kr210_defaults();
+  bent.joints[4].a_m = 0.1;
+  const InverseKinematics refused(bent);
+  EXPECT_FALSE(refused.solvable());
+  IkResult result;
+  result.count = 5;
+  EXPECT_EQ(refused.solve(target, q, result), IkStatus::invalid_input);
+  EXPECT_EQ(result.count, 0);
+}
+
+// Every in-limit 2pi copy is there: for each solution within limits, replacing any one joint by
+// its value +-2pi that is also within limits gives another returned solution. And no solution
+// within limits appears twice.
+TEST(Inverse, EveryInLimitTwoPiCopyIsReturnedOnce) {
+  const RobotModel model = kr210_defaults();
+  const InverseKinematics solver(model);
+  std::mt19937_64 rng(31);
+  IkResult result;
+  constexpr double kTwoPi = 2.0 * kPi;
+  const auto find = [&result](const JointVector& q) {
+    int found = 0;
+    for (int i = 0; i < result.count; ++i) {
+      const IkSolution& s = result.solutions[static_cast<std::size_t>(i)];
+      found += s.within_limits && (s.q - q).cwiseAbs().maxCoeff() < 1e-9 ? 1 : 0;
+    }
+    return found;
+  };
+  int copies = 0;
+  for (int n = 0; n < 20'000; ++n) {
+    // Near +-180 deg on joint 1 half of the time, where its copy is within limits too.
+    JointVector q = random_in_limits(model, rng);
+    if (n % 2 == 0) {
+      q[0] = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) > 0.0 ? 3.1 : -3.1;
+    }
+    ASSERT_EQ(solver.solve(forward(model, q), JointVector::Zero(), result), IkStatus::ok);
+    ASSERT_FALSE(result.truncated);
+    for (int i = 0; i < result.count; ++i) {
+      const IkSolution& s = result.solutions[static_cast<std::size_t>(i)];
+      if (!s.within_limits) {
+        continue;
+      }
+      ASSERT_EQ(find(s.q), 1) << "solution " << s.q.transpose() << " of " << q.transpose();
+      for (int j = 0; j < kNumJoints; ++j) {
+        for (const double turn : {-kTwoPi, kTwoPi}) {
+          JointVector copy = s.q;
+          copy[j] += turn;
+          if (copy[j] >= model.limits.lower_rad[j] && copy[j] <= model.limits.upper_rad[j]) {
+            ASSERT_EQ(find(copy), 1)
+                << "copy of joint " << j + 1 << " missing: " << s.q.transpose();
+            ++copies;
+          }
+        }
+      }
+    }
+  }
+  // Joints 4 and 6 (+-350 deg) have a copy for most values, joint 1 near +-180 deg.
+  EXPECT_GT(copies, 20'000);
+}
+
 TEST(Inverse, SelectNearestPicksTheWeightedNearestWithinLimits) {
   RobotModel model = kr210_defaults();
   const JointVector q = (JointVector() << 0.5, 0.3, -0.2, 0.8, -0.6, 1.2).finished();

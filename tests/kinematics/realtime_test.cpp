@@ -16,6 +16,9 @@ static_assert(noexcept(forward_all(std::declval<const RobotModel&>(),
                                    std::declval<LinkFrames&>())));
 static_assert(noexcept(inverse(std::declval<const RobotModel&>(), std::declval<const Pose&>(),
                                std::declval<const JointVector&>(), std::declval<IkResult&>())));
+static_assert(noexcept(std::declval<const InverseKinematics&>().solve(
+    std::declval<const Pose&>(), std::declval<const JointVector&>(), std::declval<IkResult&>())));
+static_assert(noexcept(InverseKinematics(std::declval<const RobotModel&>())));
 static_assert(noexcept(select_nearest(std::declval<const RobotModel&>(),
                                       std::declval<const IkResult&>(),
                                       std::declval<const JointVector&>())));
@@ -26,6 +29,7 @@ TEST(KinematicsRealtime, NothingAllocates) {
   const RobotModel model = kr210_defaults();
   IkResult result;
   LinkFrames frames;
+  const InverseKinematics solver(model);
   const JointVector q = (JointVector() << 0.3, 0.2, -0.4, 1.1, 0.7, -0.6).finished();
   Pose unreachable = Pose::Identity();
   unreachable.translation() << 9.0, 0.0, 0.0;
@@ -40,11 +44,14 @@ TEST(KinematicsRealtime, NothingAllocates) {
         found += select_nearest(model, result, q).has_value() ? 1 : 0;
       }
       (void)inverse(model, unreachable, q, result);
+      if (solver.solve(pose, q, result) == IkStatus::ok) {
+        found += select_nearest(model, result, q).has_value() ? 1 : 0;
+      }
       sink += jacobian(model, q)(0, 0) + manipulability(model, q);
     }
     EXPECT_EQ(guard.allocations(), 0u);
   }
-  EXPECT_EQ(found, 100);
+  EXPECT_EQ(found, 200);
   EXPECT_TRUE(std::isfinite(sink));
 }
 

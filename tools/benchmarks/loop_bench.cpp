@@ -30,7 +30,8 @@ kr210::config::RobotConfig robot() {
 // The IK workload of `kr210ctl jitter`: a target circling around a fixed pose.
 class MovingTargetIk final : public kc::CycleHook {
  public:
-  explicit MovingTargetIk(const kr210::kinematics::RobotModel& model) : model_(model) {
+  explicit MovingTargetIk(const kr210::kinematics::RobotModel& model)
+      : model_(model), solver_(model) {
     JointVector q;
     q << 0.3, 0.2, -0.3, 0.4, 0.6, 0.2;
     centre_ = kr210::kinematics::forward(model_, q);
@@ -39,14 +40,14 @@ class MovingTargetIk final : public kc::CycleHook {
     kr210::kinematics::Pose target = centre_;
     target.translation() +=
         Eigen::Vector3d(0.05 * std::cos(2 * M_PI * t_s), 0.05 * std::sin(2 * M_PI * t_s), 0.0);
-    if (kr210::kinematics::inverse(model_, target, sp.q, result_) ==
-        kr210::kinematics::IkStatus::ok) {
+    if (solver_.solve(target, sp.q, result_) == kr210::kinematics::IkStatus::ok) {
       benchmark::DoNotOptimize(kr210::kinematics::select_nearest(model_, result_, sp.q));
     }
   }
 
  private:
   const kr210::kinematics::RobotModel& model_;
+  const kr210::kinematics::InverseKinematics solver_;
   kr210::kinematics::Pose centre_;
   kr210::kinematics::IkResult result_{};
 };

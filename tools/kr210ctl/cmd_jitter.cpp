@@ -44,7 +44,7 @@ struct JitterOptions {
 /// The per-cycle workload: IK of a target circling (r = 5 cm, 1 Hz) around a fixed pose.
 class MovingTargetIk final : public control::CycleHook {
  public:
-  explicit MovingTargetIk(const kinematics::RobotModel& model) : model_(model) {
+  explicit MovingTargetIk(const kinematics::RobotModel& model) : model_(model), solver_(model) {
     kinematics::JointVector q;
     q << 0.3, 0.2, -0.3, 0.4, 0.6, 0.2;
     centre_ = kinematics::forward(model_, q);
@@ -54,7 +54,7 @@ class MovingTargetIk final : public control::CycleHook {
     kinematics::Pose target = centre_;
     const double angle = 2.0 * M_PI * t_s;
     target.translation() += Eigen::Vector3d(0.05 * std::cos(angle), 0.05 * std::sin(angle), 0.0);
-    if (kinematics::inverse(model_, target, setpoint.q, result_) == kinematics::IkStatus::ok &&
+    if (solver_.solve(target, setpoint.q, result_) == kinematics::IkStatus::ok &&
         kinematics::select_nearest(model_, result_, setpoint.q).has_value()) {
       solved_.fetch_add(1, std::memory_order_relaxed);
     }
@@ -63,6 +63,7 @@ class MovingTargetIk final : public control::CycleHook {
 
  private:
   const kinematics::RobotModel& model_;
+  const kinematics::InverseKinematics solver_;
   kinematics::Pose centre_;
   kinematics::IkResult result_{};
   std::atomic<std::uint64_t> solved_{0};
