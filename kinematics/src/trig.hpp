@@ -28,8 +28,8 @@
 
 // Functions here that take or return a Quad by value are always inlined into one clone; none is
 // ever called across the boundary between code compiled with and without AVX, which is what
-// GCC's warning about the 32-byte vector ABI is for.
-#if defined(__GNUC__) && !defined(__clang__)
+// GCC's and Clang's warning about the 32-byte vector ABI is for.
+#if defined(__GNUC__)
 #pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 

@@ -101,7 +101,7 @@ std::vector<std::vector<double>> read_csv(const std::string& path) {
   return rows;
 }
 
-constexpr std::size_t kColPhase = 2, kColSafety = 3, kColQdCmd = 10, kColCount = 52;
+constexpr std::size_t kColPhase = 2, kColSafety = 3, kColCount = 52;
 
 struct Rig {
   explicit Rig(const std::string& telemetry = "") : config(stepped_config(telemetry)) {}
