@@ -55,9 +55,11 @@ inline Pose pose_from(const Eigen::Vector3d& position, double qx, double qy, dou
 // default (optimised) build.
 constexpr int kRoundTrips = 20'000;
 constexpr int kOtherArmRoundTrips = 2'000;
+constexpr int kCopyChecks = 1'000;
 #else
 constexpr int kRoundTrips = 1'000'000;
 constexpr int kOtherArmRoundTrips = 20'000;
+constexpr int kCopyChecks = 20'000;
 #endif
 
 // Distance of a configuration from the three singularities, in the units of the thresholds.
@@ -478,7 +480,7 @@ TEST(Inverse, EveryInLimitTwoPiCopyIsReturnedOnce) {
     return found;
   };
   int copies = 0;
-  for (int n = 0; n < 20'000; ++n) {
+  for (int n = 0; n < kCopyChecks; ++n) {
     // Near +-180 deg on joint 1 half of the time, where its copy is within limits too.
     JointVector q = random_in_limits(model, rng);
     if (n % 2 == 0) {
@@ -506,7 +508,7 @@ TEST(Inverse, EveryInLimitTwoPiCopyIsReturnedOnce) {
     }
   }
   // Joints 4 and 6 (+-350 deg) have a copy for most values, joint 1 near +-180 deg.
-  EXPECT_GT(copies, 20'000);
+  EXPECT_GT(copies, kCopyChecks);
 }
 
 TEST(Inverse, SelectNearestPicksTheWeightedNearestWithinLimits) {
