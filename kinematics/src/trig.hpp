@@ -7,8 +7,11 @@
 
 #include <Eigen/Core>
 
+#include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <iterator>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -90,6 +93,29 @@ struct BitsOf<Quad> {
 template <typename V>
 using Bits = typename BitsOf<V>::type;
 
+/// c[0] + c[1] z + ... + c[N - 1] z^(N - 1) lane by lane, by Estrin's scheme: the lower and the
+/// upper half (the largest power of two of terms below, the rest above) side by side, joined by
+/// one multiply-add with z to that power. Its depth grows with log2 N, Horner's with N: the
+/// polynomials of the sine, cosine and atan here are 3 to 4 multiply-adds deep instead of 7 to 10.
+/// (The powers of z the halves share are one product each after the compiler's common
+/// subexpressions.)
+template <std::size_t N, typename V>
+[[gnu::always_inline]] inline V polynomial(const V& z, const double* c) noexcept {
+  static_assert(N >= 1);
+  if constexpr (N == 1) {
+    return V{} + c[0];
+  } else if constexpr (N == 2) {
+    return c[0] + z * c[1];
+  } else {
+    constexpr std::size_t kLow = std::bit_floor(N - 1);
+    V power = z;
+    for (std::size_t p = 1; p < kLow; p *= 2) {
+      power = power * power;
+    }
+    return polynomial<kLow>(z, c) + power * polynomial<N - kLow>(z, c + kLow);
+  }
+}
+
 /// Largest |x| [rad] the bounded reduction in sincos_lanes is accurate for: k = round(x 2/pi)
 /// stays below 2^20, so k * kHalfPi1 (33 significant bits) is exact.
 inline constexpr double kBoundedTrigLimit = 1e5;
@@ -123,31 +149,21 @@ template <typename V>
   const V r = ((x - k * kHalfPi1) - k * kHalfPi2) - k * kHalfPi3;
   const V r2 = r * r;
 
-  constexpr double kS1 = -1.0 / 6.0;
-  constexpr double kS2 = 1.0 / 120.0;
-  constexpr double kS3 = -1.0 / 5040.0;
-  constexpr double kS4 = 1.0 / 362880.0;
-  constexpr double kS5 = -1.0 / 39916800.0;
-  constexpr double kS6 = 1.0 / 6227020800.0;
-  constexpr double kS7 = -1.0 / 1307674368000.0;
-  constexpr double kS8 = 1.0 / 355687428096000.0;
-  constexpr double kC1 = -1.0 / 2.0;
-  constexpr double kC2 = 1.0 / 24.0;
-  constexpr double kC3 = -1.0 / 720.0;
-  constexpr double kC4 = 1.0 / 40320.0;
-  constexpr double kC5 = -1.0 / 3628800.0;
-  constexpr double kC6 = 1.0 / 479001600.0;
-  constexpr double kC7 = -1.0 / 87178291200.0;
-  constexpr double kC8 = 1.0 / 20922789888000.0;
-  constexpr double kC9 = -1.0 / 6402373705728000.0;
-  // Estrin's scheme (pairs of terms, then pairs of pairs, with r^4 and r^8 alongside): the
-  // polynomials are three and four multiply-adds deep instead of Horner's seven and eight.
-  const V r4 = r2 * r2;
-  const V r8 = r4 * r4;
-  const V sin_poly =
-      ((kS1 + r2 * kS2) + r4 * (kS3 + r2 * kS4)) + r8 * ((kS5 + r2 * kS6) + r4 * (kS7 + r2 * kS8));
-  const V cos_poly = ((kC1 + r2 * kC2) + r4 * (kC3 + r2 * kC4)) +
-                     r8 * (((kC5 + r2 * kC6) + r4 * (kC7 + r2 * kC8)) + r8 * kC9);
+  // Taylor coefficients: sin r = r + r^3 (S0 + S1 r^2 + ...), cos r = 1 + r^2 (C0 + C1 r^2 + ...).
+  constexpr double kSin[] = {
+      -1.0 / 6.0,        1.0 / 120.0,        -1.0 / 5040.0,          1.0 / 362880.0,
+      -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0, 1.0 / 355687428096000.0};
+  constexpr double kCos[] = {-1.0 / 2.0,
+                             1.0 / 24.0,
+                             -1.0 / 720.0,
+                             1.0 / 40320.0,
+                             -1.0 / 3628800.0,
+                             1.0 / 479001600.0,
+                             -1.0 / 87178291200.0,
+                             1.0 / 20922789888000.0,
+                             -1.0 / 6402373705728000.0};
+  const V sin_poly = polynomial<std::size(kSin)>(r2, kSin);
+  const V cos_poly = polynomial<std::size(kCos)>(r2, kCos);
   const V sin_r = r + r * r2 * sin_poly;
   const V cos_r = 1.0 + r2 * cos_poly;
 
@@ -296,30 +312,11 @@ template <typename V>
   const V base = select(two, V{} + 2.0 * kEighth, select(one, V{} + kEighth, V{}));
   const V u = (num - tan_j * den) / (den + tan_j * num);
   const V u2 = u * u;
-  constexpr double kA1 = -1.0 / 3.0;
-  constexpr double kA2 = 1.0 / 5.0;
-  constexpr double kA3 = -1.0 / 7.0;
-  constexpr double kA4 = 1.0 / 9.0;
-  constexpr double kA5 = -1.0 / 11.0;
-  constexpr double kA6 = 1.0 / 13.0;
-  constexpr double kA7 = -1.0 / 15.0;
-  constexpr double kA8 = 1.0 / 17.0;
-  constexpr double kA9 = -1.0 / 19.0;
-  constexpr double kA10 = 1.0 / 21.0;
-  constexpr double kA11 = -1.0 / 23.0;
-  // Estrin's scheme: pairs, then pairs of pairs, with u^4 and u^8 alongside: four multiply-adds
-  // deep instead of Horner's ten, for the same terms.
-  const V u4 = u2 * u2;
-  const V u8 = u4 * u4;
-  const V p12 = kA1 + u2 * kA2;
-  const V p34 = kA3 + u2 * kA4;
-  const V p56 = kA5 + u2 * kA6;
-  const V p78 = kA7 + u2 * kA8;
-  const V p910 = kA9 + u2 * kA10;
-  const V p1_4 = p12 + u4 * p34;
-  const V p5_8 = p56 + u4 * p78;
-  const V p9_11 = p910 + u4 * kA11;
-  const V poly = (p1_4 + u8 * p5_8) + (u8 * u8) * p9_11;
+  // Taylor coefficients: atan u = u + u^3 (A0 + A1 u^2 + ...).
+  constexpr double kAtan[] = {-1.0 / 3.0,  1.0 / 5.0,  -1.0 / 7.0,  1.0 / 9.0,
+                              -1.0 / 11.0, 1.0 / 13.0, -1.0 / 15.0, 1.0 / 17.0,
+                              -1.0 / 19.0, 1.0 / 21.0, -1.0 / 23.0};
+  const V poly = polynomial<std::size(kAtan)>(u2, kAtan);
   V r = base + (u + u * u2 * poly);
   // |y| > |x|: the angle from the y axis was computed.
   r = select(swap, (kPi / 2.0) - r, r);
