@@ -209,16 +209,22 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   const double cos_phi = -p.a2_m / k;
   const double sin_phi = p.c3_m / k;
   const double height = p.c1_m - wc.z();
+  // Squared distance from joint 2 to the wrist centre, for the wrist centre at `in_plane` from
+  // the base axis in the arm plane.
+  const auto span2_at = [&](double in_plane) {
+    const double reach = in_plane - p.a1_m;
+    return reach * reach + height * height;
+  };
   // Law of cosines; the constant denominator as a factor, so the data waits for a multiply and
   // not a division.
   const double elbow_cos_scale = 1.0 / (2.0 * p.c2_m * k);
-  const auto elbow_cos = [&](double in_plane) {
-    const double reach = in_plane - p.a1_m;
-    return (reach * reach + height * height - p.c2_m * p.c2_m - k * k) * elbow_cos_scale;
+  const auto elbow_cos = [&](double span2) {
+    return (span2 - p.c2_m * p.c2_m - k * k) * elbow_cos_scale;
   };
 
   // Per shoulder: the arm plane's signed radius, theta1 and its sine and cosine, the elbow.
   double radial[2];
+  double span2[2];
   double theta1[2];
   double cos_elbow[2];
   double sin_elbow[2];
@@ -227,7 +233,8 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   for (int shoulder = 0; shoulder < 2; ++shoulder) {
     radial[shoulder] = shoulder == 0 ? r : -r;
     theta1[shoulder] = azimuth - offset_angle[shoulder];
-    double d = elbow_cos(radial[shoulder]);
+    span2[shoulder] = span2_at(radial[shoulder]);
+    double d = elbow_cos(span2[shoulder]);
     bool theta1_from_seed = false;
     if (shoulder_singular) {
       // q1 is free: keep the seed's and project the wrist centre into that arm plane, unless the
@@ -235,11 +242,13 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
       const double seed_theta1 = seed[0] + offset[0] + (shoulder == 0 ? 0.0 : kPi);
       const auto [s1, c1] = detail::sincos_exact(seed_theta1);
       const double projected = wc.x() * c1 + wc.y() * s1;
-      const double d_projected = elbow_cos(projected);
+      const double span2_projected = span2_at(projected);
+      const double d_projected = elbow_cos(span2_projected);
       if (std::abs(d_projected) <= 1.0 + kReachTolerance) {
         theta1[shoulder] = seed_theta1;
         theta1_from_seed = true;
         radial[shoulder] = projected;
+        span2[shoulder] = span2_projected;
         d = d_projected;
       }
     }
@@ -262,14 +271,6 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   detail::atan2_lanes(detail::Lanes{sin_elbow[0], sin_elbow[1]},
                       detail::Lanes{cos_elbow[0], cos_elbow[1]}, elbow_angle);
 
-  // Squared distance from joint 2 to the wrist centre in each arm plane. Zero only if c2 = k and
-  // the wrist centre sits on the joint 2 axis: that branch is dropped.
-  double span2[2];
-  for (int shoulder = 0; shoulder < 2; ++shoulder) {
-    const double reach = radial[shoulder] - p.a1_m;
-    span2[shoulder] = reach * reach + height * height;
-  }
-
   // The four arm branches, lane 2 shoulder + elbow; the second elbow has the negative sine.
   const Quad radial_q{radial[0], radial[0], radial[1], radial[1]};
   const Quad cos_e{cos_elbow[0], cos_elbow[0], cos_elbow[1], cos_elbow[1]};
@@ -288,6 +289,8 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
   // |(x2, y2)| = |(reach, height)| |(u, w)|, and both are the distance from joint 2 to the wrist
   // centre: the norm is span2, without a square root. (At the boundary, where cos_elbow was
   // clamped by up to kReachTolerance, it is off by as much; those solutions are singular.)
+  // span2 is zero only if c2 = k and the wrist centre sits on the joint 2 axis: that shoulder's
+  // branches are dropped.
   const double divisor[2] = {span2[0] > 0.0 ? span2[0] : 1.0, span2[1] > 0.0 ? span2[1] : 1.0};
   const Quad norm2{divisor[0], divisor[0], divisor[1], divisor[1]};
   const Quad s2 = y2 / norm2;
@@ -360,7 +363,7 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
 
   // Shoulder, elbow, flip: the order of the solutions.
   for (int shoulder = 0; shoulder < 2; ++shoulder) {
-    if (!reachable[shoulder]) {
+    if (!reachable[shoulder] || !(span2[shoulder] > 0.0)) {
       continue;
     }
     const bool elbow_singular = elbow_angle[shoulder] <= elbow_singularity_rad_ ||
@@ -368,9 +371,6 @@ KR210_KINEMATICS_HOT IkStatus InverseKinematics::solve(const Pose& target, const
     const int elbows = sin_elbow[shoulder] > 0.0 ? 2 : 1;
     for (int elbow = 0; elbow < elbows; ++elbow) {
       const int lane = 2 * shoulder + elbow;
-      if (!(span2[shoulder] > 0.0)) {
-        continue;
-      }
       const bool flips = wrist_singular[lane] == 0U;
       const bool singular = shoulder_singular || elbow_singular || !flips ||
                             kPi - beta[lane] < wrist_singularity_rad_;
