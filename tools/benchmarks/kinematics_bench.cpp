@@ -8,6 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -16,6 +17,13 @@ namespace {
 using namespace kr210::kinematics;
 
 constexpr std::size_t kSamples = 1024;
+
+// Besides Google Benchmark's mean, median and stddev over the repetitions: the fastest one. On a
+// shared VM whose speed swings within seconds, it is the closest to the code's own cost; the
+// goals are for the median.
+double fastest(const std::vector<double>& repetitions) {
+  return *std::min_element(repetitions.begin(), repetitions.end());
+}
 
 const RobotModel& model() {
   static const RobotModel m = kr210_defaults();
@@ -59,7 +67,7 @@ void BM_KinematicsFk(benchmark::State& state) {
     benchmark::DoNotOptimize(p);
   }
 }
-BENCHMARK(BM_KinematicsFk);
+BENCHMARK(BM_KinematicsFk)->ComputeStatistics("min", fastest);
 
 void BM_KinematicsFkAllFrames(benchmark::State& state) {
   const auto& qs = configurations();
@@ -70,7 +78,7 @@ void BM_KinematicsFkAllFrames(benchmark::State& state) {
     benchmark::DoNotOptimize(frames);
   }
 }
-BENCHMARK(BM_KinematicsFkAllFrames);
+BENCHMARK(BM_KinematicsFkAllFrames)->ComputeStatistics("min", fastest);
 
 void BM_KinematicsIkAll(benchmark::State& state) {
   const auto& ps = poses();
@@ -84,7 +92,7 @@ void BM_KinematicsIkAll(benchmark::State& state) {
     benchmark::DoNotOptimize(result);
   }
 }
-BENCHMARK(BM_KinematicsIkAll);
+BENCHMARK(BM_KinematicsIkAll)->ComputeStatistics("min", fastest);
 
 void BM_KinematicsIkAllFromModel(benchmark::State& state) {
   const auto& ps = poses();
@@ -97,7 +105,7 @@ void BM_KinematicsIkAllFromModel(benchmark::State& state) {
     benchmark::DoNotOptimize(result);
   }
 }
-BENCHMARK(BM_KinematicsIkAllFromModel);
+BENCHMARK(BM_KinematicsIkAllFromModel)->ComputeStatistics("min", fastest);
 
 void BM_KinematicsIkSelect(benchmark::State& state) {
   const auto& ps = poses();
@@ -114,7 +122,7 @@ void BM_KinematicsIkSelect(benchmark::State& state) {
     benchmark::DoNotOptimize(best);
   }
 }
-BENCHMARK(BM_KinematicsIkSelect);
+BENCHMARK(BM_KinematicsIkSelect)->ComputeStatistics("min", fastest);
 
 void BM_KinematicsJacobian(benchmark::State& state) {
   const auto& qs = configurations();
@@ -124,6 +132,6 @@ void BM_KinematicsJacobian(benchmark::State& state) {
     benchmark::DoNotOptimize(j);
   }
 }
-BENCHMARK(BM_KinematicsJacobian);
+BENCHMARK(BM_KinematicsJacobian)->ComputeStatistics("min", fastest);
 
 }  // namespace
