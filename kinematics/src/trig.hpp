@@ -93,6 +93,14 @@ struct BitsOf<Quad> {
 template <typename V>
 using Bits = typename BitsOf<V>::type;
 
+/// Lane by lane: `if_set` where `mask` is all ones, `if_clear` where it is zero.
+template <typename V>
+[[gnu::always_inline]] inline V select(const Bits<V>& mask, const V& if_set,
+                                       const V& if_clear) noexcept {
+  return __builtin_bit_cast(V, (mask & __builtin_bit_cast(Bits<V>, if_set)) |
+                                   (~mask & __builtin_bit_cast(Bits<V>, if_clear)));
+}
+
 /// c[0] + c[1] z + ... + c[N - 1] z^(N - 1) lane by lane, by Estrin's scheme: the lower and the
 /// upper half (the largest power of two of terms below, the rest above) side by side, joined by
 /// one multiply-add with z to that power. Its depth grows with log2 N, Horner's with N: the
@@ -170,12 +178,10 @@ template <typename V>
   // sin x = (s, c, -s, -c) and cos x = (c, -s, -c, s) for k mod 4 = 0, 1, 2, 3.
   const B quadrant = __builtin_bit_cast(B, shifted) + quarter_turns;
   const B swap = B{} - (quadrant & 1U);  // all ones where k is odd
-  const B s_bits = __builtin_bit_cast(B, sin_r);
-  const B c_bits = __builtin_bit_cast(B, cos_r);
   const B sin_sign = (quadrant & 2U) << 62U;
   const B cos_sign = ((quadrant + 1U) & 2U) << 62U;
-  cos_out = __builtin_bit_cast(V, ((swap & s_bits) | (~swap & c_bits)) ^ cos_sign);
-  sin_out = __builtin_bit_cast(V, ((swap & c_bits) | (~swap & s_bits)) ^ sin_sign);
+  cos_out = __builtin_bit_cast(V, __builtin_bit_cast(B, select(swap, sin_r, cos_r)) ^ cos_sign);
+  sin_out = __builtin_bit_cast(V, __builtin_bit_cast(B, select(swap, cos_r, sin_r)) ^ sin_sign);
 }
 
 /// sincos_joints for the joints first .. first + lanes - 1 of V's lanes. Returns the lanes that
@@ -253,14 +259,6 @@ template <typename V>
   } else {
     return ~(less_mask(a, b) | less_mask(b, a));
   }
-}
-
-/// Lane by lane: `if_set` where `mask` is all ones, `if_clear` where it is zero.
-template <typename V>
-[[gnu::always_inline]] inline V select(const Bits<V>& mask, const V& if_set,
-                                       const V& if_clear) noexcept {
-  return __builtin_bit_cast(V, (mask & __builtin_bit_cast(Bits<V>, if_set)) |
-                                   (~mask & __builtin_bit_cast(Bits<V>, if_clear)));
 }
 
 /// Square roots lane by lane. std::sqrt on a lane is a scalar instruction plus a test for the
