@@ -385,7 +385,11 @@ class Controller::Impl {
     const hal::Duration time{time_ns};
     const hal::Duration period{dt_ns};
     t_s_ = static_cast<double>(time_ns) * 1e-9;
-    const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+    // The interpolation clock: one period per cycle that runs. A period the loop missed delays
+    // the motion by that period instead of making the command jump ahead, as the clock of a CNC
+    // interpolator does; in stepped mode it equals the loop time.
+    motion_s_ = static_cast<double>(static_cast<std::int64_t>(cycle_) * period_ns_) * 1e-9;
+    const double motion_dt_s = static_cast<double>(period_ns_) * 1e-9;
 
     // 1. Feedback.
     const hal::ReturnType read = hw_.read(time, period);
@@ -419,7 +423,7 @@ class Controller::Impl {
 
     // 5. The command.
     if (!fault_.latched()) {
-      const Violation v = safety_.check_command(setpoint, last_, cycle_ == 0 ? 0.0 : dt_s);
+      const Violation v = safety_.check_command(setpoint, last_, cycle_ == 0 ? 0.0 : motion_dt_s);
       if (!v.ok()) {
         latch(v, nullptr);
         setpoint = sample_motion(nullptr);  // the stop (or hold) replaces the bad command
@@ -437,7 +441,7 @@ class Controller::Impl {
     }
     const JointState previous = last_;
     last_ = setpoint;
-    last_time_s_ = t_s_;
+    last_motion_s_ = motion_s_;
 
     // 7. Accounting.
     const std::int64_t end_ns = monotonic_now_ns();
@@ -534,10 +538,10 @@ class Controller::Impl {
     in_use_id_.store(c.id, std::memory_order_release);
     consumed_id_.store(c.id, std::memory_order_release);
     motion_id_ = c.id;
-    motion_start_s_ = t_s_;
+    motion_start_s_ = motion_s_;
     if (c.sequence != nullptr) {
       motion_ = MotionMode::sequence;
-      runner_.start(*c.sequence, t_s_);
+      runner_.start(*c.sequence, motion_s_);
     } else {
       motion_ = MotionMode::trajectory;
       trajectory_ = c.trajectory;
@@ -556,7 +560,7 @@ class Controller::Impl {
       const PlanStatus planned = plan_stop(robot_.model.limits, last_, stop_);
       if (planned == PlanStatus::ok || planned == PlanStatus::out_of_limits) {
         motion_ = MotionMode::stopping;
-        stop_start_s_ = last_time_s_;
+        stop_start_s_ = last_motion_s_;
         return;
       }
     }
@@ -584,7 +588,7 @@ class Controller::Impl {
         setpoint = hold_;
         break;
       case MotionMode::stopping: {
-        const double t = t_s_ - stop_start_s_;
+        const double t = motion_s_ - stop_start_s_;
         stop_.sample(t, setpoint);
         if (t >= stop_.duration_s()) {
           motion_ = MotionMode::idle;
@@ -595,7 +599,7 @@ class Controller::Impl {
         break;
       }
       case MotionMode::trajectory: {
-        const double t = t_s_ - motion_start_s_;
+        const double t = motion_s_ - motion_start_s_;
         trajectory_->sample(t, setpoint);
         if (t >= trajectory_->duration_s()) {
           finish_motion(true);
@@ -604,7 +608,7 @@ class Controller::Impl {
       }
       case MotionMode::sequence: {
         const hal::GripperState gripper = hw_.gripper_state();
-        const RunnerStatus status = runner_.update(t_s_, gripper, setpoint, gripper_cmd_);
+        const RunnerStatus status = runner_.update(motion_s_, gripper, setpoint, gripper_cmd_);
         if (status == RunnerStatus::step_finished) {
           Event e = make_event(EventKind::step_finished);
           e.step = runner_.current_step() - 1;
@@ -829,9 +833,10 @@ class Controller::Impl {
 
   // Control-thread side.
   std::uint64_t cycle_ = 0;
-  double t_s_ = 0.0;
-  JointState last_{};         // the last command written
-  double last_time_s_ = 0.0;  // loop time of last_
+  double t_s_ = 0.0;            // loop time: the deadline of this cycle
+  double motion_s_ = 0.0;       // interpolation clock: cycles run x period
+  JointState last_{};           // the last command written
+  double last_motion_s_ = 0.0;  // interpolation clock of last_
   JointState hold_{};
   JointVector measured_q_ = JointVector::Zero();
   hal::GripperCommand gripper_cmd_{};

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -184,6 +185,83 @@ TEST(ControllerTiming, InjectedOverrunsAreCountedAndSkippedNotCaughtUp) {
     }
   }
   EXPECT_GE(overrun_rows + 1, stats.overruns);
+  std::remove(rig.config.telemetry.path.c_str());
+}
+
+// A late cycle must not make the command jump: the interpolation clock advances one period per
+// cycle that runs, so missed periods delay the motion (the drives see a continuous stream of
+// targets) instead of skipping a stretch of it.
+TEST(ControllerTiming, MissedPeriodsDelayTheMotionInsteadOfMakingTheCommandJump) {
+  constexpr double kPeriod = 2e-3;
+  TimingRig rig(1.0 / kPeriod, "kr210_timing_interpolation.csv");
+  rig.start();
+  JointState start;
+  start.q = JointVector::Zero();
+  JointVector goal;
+  goal << 0.5, 0.3, -0.3, 0.5, 0.4, 0.5;
+  Trajectory plan;
+  ASSERT_EQ(plan_ptp(rig.robot.model.limits, start, goal, 1.0, plan), PlanStatus::ok);
+  ASSERT_GT(plan.duration_s(), 0.4);
+  std::this_thread::sleep_for(20ms);
+  const SubmitResult submitted = rig.controller.submit(plan);
+  ASSERT_TRUE(submitted.ok()) << submitted.error;
+  std::this_thread::sleep_for(std::chrono::duration<double>(0.3 * plan.duration_s()));
+  rig.hw.inject_read_delay(5ms);  // each cycle now misses at least two periods
+  std::this_thread::sleep_for(60ms);
+  rig.hw.inject_read_delay(0ms);
+  const auto until = std::chrono::steady_clock::now() + 10s;
+  while (std::chrono::steady_clock::now() < until) {
+    const ControllerStatus s = rig.controller.status();
+    if (s.at_rest() && s.last_finished_id == submitted.id) {
+      break;
+    }
+    std::this_thread::sleep_for(5ms);
+  }
+  rig.controller.shutdown();
+  ASSERT_FALSE(rig.controller.status().fault.latched())
+      << rig.controller.status().fault.message.data();
+
+  constexpr std::size_t kColCycle = 1, kColQ = 4, kColQd = 10, kColQdd = 16;
+  const auto rows = rig.rows();
+  const auto moving = [&](std::size_t i) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (rows[i][kColQd + j] != 0.0) {
+        return true;
+      }
+    }
+    return false;
+  };
+  std::size_t first = rows.size();
+  std::size_t last = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (moving(i)) {
+      first = std::min(first, i);
+      last = i;
+    }
+  }
+  ASSERT_LT(first, last);
+  std::uint64_t skipped = 0;
+  for (std::size_t i = first; i < last; ++i) {
+    const double dt = rows[i + 1][kColT] - rows[i][kColT];
+    skipped += static_cast<std::uint64_t>(std::llround(dt / kPeriod)) - 1;
+    // From one cycle to the next the command moves by at most one period of the plan, however
+    // late the second cycle ran (1e-8: the CSV's 9 digits).
+    for (int j = 0; j < kNumJoints; ++j) {
+      const double step = std::abs(rows[i + 1][kColQ + j] - rows[i][kColQ + j]);
+      const double qd = std::max(std::abs(rows[i][kColQd + j]), std::abs(rows[i + 1][kColQd + j]));
+      const double qdd =
+          std::max(std::abs(rows[i][kColQdd + j]), std::abs(rows[i + 1][kColQdd + j]));
+      ASSERT_LE(step, qd * kPeriod + qdd * kPeriod * kPeriod + 1e-8)
+          << "row " << i << " joint " << j << ", " << dt / kPeriod << " periods apart";
+    }
+  }
+  EXPECT_GE(skipped, 10u) << "the injected delay fell outside the motion";
+  // The motion ran for its planned duration on the interpolation clock (cycles run), and the
+  // missed periods made it that much longer on the wall clock.
+  const double cycles_run = rows[last][kColCycle] - rows[first][kColCycle];
+  EXPECT_NEAR(cycles_run * kPeriod, plan.duration_s(), 2 * kPeriod);
+  EXPECT_NEAR(rows[last][kColT] - rows[first][kColT],
+              plan.duration_s() + static_cast<double>(skipped) * kPeriod, 2 * kPeriod);
   std::remove(rig.config.telemetry.path.c_str());
 }
 
