@@ -15,6 +15,8 @@ option(KR210_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 # emulator's executable (their code is in the libraries the tests cover).
 option(KR210_BUILD_BENCHMARKS "Build kr210_bench (Google Benchmark)" ON)
 option(KR210_BUILD_EMULATOR_TOOL "Build kr210-drives, the drive emulator executable" ON)
+option(KR210_FULL_TEST_DEBUG_INFO
+       "Full debug info (-g) for the test executables of a RelWithDebInfo build (default: -g1)" OFF)
 option(KR210_TARGET_CLONES
        "FK also as an x86-64-v3 (AVX2) copy chosen at load time (GCC, x86-64); OFF: portable code only"
        ON)

@@ -32,6 +32,17 @@ function(kr210_add_module)
   add_library(kr210::${ARG_NAME} ALIAS kr210_${ARG_NAME})
 endfunction()
 
+# kr210_test_debug_info(<target>)
+# Optimised builds with debug info give test executables line tables only (-g1): enough for
+# backtraces and for gdb to name the failing line, and it halves their compile time (full DWARF
+# for GoogleTest and Eigen costs as much as the code itself). The libraries and tools keep -g;
+# KR210_FULL_TEST_DEBUG_INFO=ON, or the Debug `asan` preset, gives the tests full debug info.
+function(kr210_test_debug_info target)
+  if(CMAKE_BUILD_TYPE STREQUAL "RelWithDebInfo" AND NOT KR210_FULL_TEST_DEBUG_INFO)
+    target_compile_options(${target} PRIVATE -g1)
+  endif()
+endfunction()
+
 # kr210_add_test(NAME <exe> SOURCES ... LIBS ...)
 # One GoogleTest executable per module. Each test case becomes a CTest test. Its label comes from
 # the suite name: suites ending in Timing get `timing`, in Sim `sim`, in Vcan `vcan`, the rest `unit`.
@@ -45,6 +56,7 @@ function(kr210_add_test)
   # Unoptimised sanitizer build: GoogleTest and Eigen are parsed once per test executable, not once
   # per test file (a minute of its build). Not at -O2: GCC 12 then reports a false -Warray-bounds
   # in std::string (forming offset out of the bounds of an inlined temporary).
+  kr210_test_debug_info(${ARG_NAME})
   if(KR210_SANITIZE)
     target_precompile_headers(${ARG_NAME} PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
   endif()

@@ -5,9 +5,16 @@ target_include_directories(kr210_synthetic_telemetry PUBLIC ${CMAKE_CURRENT_SOUR
 target_link_libraries(kr210_synthetic_telemetry PUBLIC kr210::config kr210::kinematics kr210::control
                                                 PRIVATE kr210_warnings kr210_sanitizers)
 
-add_executable(kr210_synth_telemetry synth_telemetry_main.cpp)
-target_link_libraries(kr210_synth_telemetry PRIVATE kr210_synthetic_telemetry CLI11::CLI11
-                                                    kr210_warnings kr210_sanitizers)
+kr210_test_debug_info(kr210_synthetic_telemetry)
+
+# The command-line front end is for tools/browser-test, which uses the default build; the
+# sanitizer build leaves it out (its code is the library above, which plot_tests cover).
+if(NOT KR210_SANITIZE)
+  add_executable(kr210_synth_telemetry synth_telemetry_main.cpp)
+  target_link_libraries(kr210_synth_telemetry PRIVATE kr210_synthetic_telemetry CLI11::CLI11
+                                                      kr210_warnings)
+  kr210_test_debug_info(kr210_synth_telemetry)
+endif()
 
 # Every tests/plot/*_test.cpp is part of the one test executable. The tests run kr210ctl itself.
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
