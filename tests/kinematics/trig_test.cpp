@@ -151,6 +151,14 @@ void expect_forward_is_the_chain_product(const RobotModel& model) {
     LinkFrames frames;
     forward_all(model, q, frames);
     ASSERT_LT((frames.frames[kNumJoints].matrix() - plain.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    // Every link frame is the product of the rows up to it.
+    Pose t = Pose::Identity();
+    for (int i = 0; i < kNumJoints; ++i) {
+      t = t * dh_transform(model.joints[static_cast<std::size_t>(i)], q[i]);
+      const std::size_t f = static_cast<std::size_t>(i);
+      ASSERT_LT((frames.frames[f].matrix() - t.matrix()).cwiseAbs().maxCoeff(), 1e-12)
+          << "frame " << i + 1;
+    }
   }
 }
 
@@ -170,6 +178,33 @@ TEST(Trig, ForwardOfAnotherTableIsTheProductOfItsDhRows) {
   model.joints[3].theta_offset_rad = 0.4;
   model.tool = {0.2, 0.01, 0.303, 0.5};
   expect_forward_is_the_chain_product(model);
+}
+
+// The KR210's twists with a DH-to-URDF rotation that is not made of right angles.
+TEST(Trig, ForwardWithAnyUrdfRotationIsTheProductOfTheDhRows) {
+  RobotModel model = kr210_defaults();
+  model.dh_to_urdf = rotation_from_rpy(0.1, -0.2, 0.3);
+  expect_forward_is_the_chain_product(model);
+}
+
+// Right-angle tool twists and corrections other than the KR210's: each permutes and negates
+// frame 6's axes in its own way (the exact 0 and 1 entries of sincos_exact at work).
+TEST(Trig, ForwardWithOtherRightAngleRotationsIsTheProductOfTheDhRows) {
+  constexpr double kHalfPi = kPi / 2.0;
+  for (const double tool_twist : {kHalfPi, -kHalfPi, kPi}) {
+    for (const double tool_theta : {0.0, kHalfPi, -kHalfPi, kPi}) {
+      for (const Eigen::Vector3d& rpy :
+           {Eigen::Vector3d(0.0, 0.0, 0.0), Eigen::Vector3d(kHalfPi, 0.0, kPi),
+            Eigen::Vector3d(-kHalfPi, kHalfPi, 0.0), Eigen::Vector3d(kPi, -kHalfPi, kHalfPi)}) {
+        RobotModel model = kr210_defaults();
+        model.tool = {tool_twist, 0.02, 0.303, tool_theta};
+        model.dh_to_urdf = rotation_from_rpy(rpy.x(), rpy.y(), rpy.z());
+        SCOPED_TRACE(::testing::Message() << "tool twist " << tool_twist << ", tool theta "
+                                          << tool_theta << ", rpy " << rpy.transpose());
+        expect_forward_is_the_chain_product(model);
+      }
+    }
+  }
 }
 
 }  // namespace
