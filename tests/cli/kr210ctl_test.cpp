@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <regex>
 #include <string>
 
@@ -103,6 +104,36 @@ TEST(Kr210ctlCli, BadConfigFileExitsTwoNamingFileKeyAndLine) {
   EXPECT_NE(r.out.find("robot_unknown_key.yaml:"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("unknown key"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("terminate called"), std::string::npos) << r.out;  // no crash or trace
+}
+
+// --can-config is read before the bus is opened, so a bad file is reported the same way on a
+// machine without CAN. Both commands that drive a backend take it.
+TEST(Kr210ctlCli, BadCanConfigFileExitsTwoNamingTheFile) {
+  const std::string file =
+      std::string(KR210_SOURCE_DIR) + "/tests/config/data/can_unknown_key.yaml";
+  for (const std::string command : {"run --backend can --repeat 1 --can-config ",
+                                    "pick-place --backend can --clock realtime "
+                                    "--target 1 --can-config "}) {
+    const Result r = run(command + file);
+    EXPECT_EQ(r.status, 2) << command << r.out;
+    EXPECT_NE(r.out.find("can_unknown_key.yaml:"), std::string::npos) << command << r.out;
+    EXPECT_NE(r.out.find("unknown key"), std::string::npos) << command << r.out;
+    EXPECT_EQ(r.out.find("terminate called"), std::string::npos) << command << r.out;
+  }
+  const Result missing = run("run --backend can --repeat 1 --can-config /nonexistent/can.yaml");
+  EXPECT_EQ(missing.status, 2) << missing.out;
+  EXPECT_NE(missing.out.find("/nonexistent/can.yaml"), std::string::npos) << missing.out;
+
+  // Without the option the environment's file is read; with it, the option wins.
+  ASSERT_EQ(setenv("KR210_CAN_CONFIG", file.c_str(), 1), 0);
+  const Result from_env = run("run --backend can --repeat 1");
+  const Result option_wins = run("run --backend can --repeat 1 --can-config /nonexistent/b.yaml");
+  unsetenv("KR210_CAN_CONFIG");
+  EXPECT_EQ(from_env.status, 2) << from_env.out;
+  EXPECT_NE(from_env.out.find("can_unknown_key.yaml:"), std::string::npos) << from_env.out;
+  EXPECT_EQ(option_wins.status, 2) << option_wins.out;
+  EXPECT_NE(option_wins.out.find("/nonexistent/b.yaml"), std::string::npos) << option_wins.out;
+  EXPECT_EQ(option_wins.out.find("can_unknown_key.yaml"), std::string::npos) << option_wins.out;
 }
 
 }  // namespace

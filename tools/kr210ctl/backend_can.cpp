@@ -1,6 +1,6 @@
 // The "can" backend: six CiA 402 drives on a SocketCAN bus (can_backend/can_hardware.hpp),
-// configured from config/can.yaml (or the command's can_path; the environment variable
-// KR210_CAN_CONFIG overrides both, e.g. for the vcan guest's generous timeouts).
+// configured from the command's --can-config file, else the file the environment variable
+// KR210_CAN_CONFIG names, else config/can.yaml.
 // Options: can_interface = NAME (overrides `interface:`), can_gripper = none | ideal (the drive bus
 // has no gripper: `none` reports every gripper command done at once and never holding; `ideal`
 // stands in an ideal gripper, for sequences that need grasp feedback).
@@ -21,10 +21,13 @@ const BackendRegistrar backend_can_registrar("can", [](const BackendContext& con
         "can: the drives on the bus run in real time; the stepped clock runs cycles faster than "
         "they answer. Use the realtime clock with --backend can.");
   }
-  std::string path =
-      context.can_path.empty() ? config::default_can_config_path() : context.can_path;
-  if (const char* env = std::getenv("KR210_CAN_CONFIG"); env != nullptr && *env != '\0') {
+  std::string path = context.can_path;
+  if (const char* env = std::getenv("KR210_CAN_CONFIG");
+      path.empty() && env != nullptr && *env != '\0') {
     path = env;
+  }
+  if (path.empty()) {
+    path = config::default_can_config_path();
   }
   config::CanConfig bus = config::load_can_config(path);
   if (const auto it = context.options.find("can_interface"); it != context.options.end()) {

@@ -26,6 +26,14 @@ inline CLI::Option* add_robot_config(CLI::App& app, std::string& path) {
   return app.add_option("--config", path, "robot file")->capture_default_str();
 }
 
+/// --can-config FILE: the drive bus file of --backend can. Left empty, the backend takes
+/// $KR210_CAN_CONFIG, else config/can.yaml.
+inline CLI::Option* add_can_config(CLI::App& app, std::string& path) {
+  return app.add_option("--can-config", path,
+                        "bus file for --backend can (default: $KR210_CAN_CONFIG, else "
+                        "config/can.yaml)");
+}
+
 /// Numbers [rad, or deg with `degrees`] as radians; non-finite values are a UsageError naming
 /// `what`.
 inline std::vector<double> radians_from(const std::vector<double>& values, bool degrees,

@@ -54,6 +54,7 @@ struct PickPlaceCli {
   std::string scene_path = config::default_scene_path();
   std::string robot_path;
   std::string controller_path = config::default_controller_path();
+  std::string can_path;  // empty: $KR210_CAN_CONFIG, else config/can.yaml
 };
 
 /// Takes the cylinder out of the simulated world at a given loop time (the slip test). Runs on the
@@ -195,7 +196,7 @@ int run(const PickPlaceCli& opt) {
     BackendContext context;
     context.robot = &robot;
     context.scene_path = opt.scene_path;
-    context.can_path = config::default_can_config_path();
+    context.can_path = opt.can_path;
     context.clock = realtime ? ClockMode::realtime : ClockMode::stepped;
     context.period_s = cfg.period_s();
     std::ostringstream xyz;
@@ -346,6 +347,7 @@ const Registrar cmd_pick_place_registrar(
       app.add_option("--config", opt->robot_path, "robot file (default config/kr210.yaml)");
       app.add_option("--controller", opt->controller_path, "controller file")
           ->capture_default_str();
+      add_can_config(app, opt->can_path);
       return [opt] { return run(*opt); };
     });
 

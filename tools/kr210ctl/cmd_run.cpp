@@ -32,6 +32,7 @@ namespace {
 struct RunOptions {
   std::string backend;  // empty: from the controller file
   std::string controller_path;
+  std::string can_path;  // empty: $KR210_CAN_CONFIG, else config/can.yaml
   std::string robot_path;
   std::vector<double> target = {30, 10, -20, 45, 30, 60};
   bool degrees = true;
@@ -63,7 +64,7 @@ int run_run(const RunOptions& opt) {
   context.clock = opt.stepped ? ClockMode::stepped : ClockMode::realtime;
   context.period_s = cfg.period_s();
   context.scene_path = config::default_scene_path();
-  context.can_path = config::default_can_config_path();
+  context.can_path = opt.can_path;
   auto hw = make_backend(cfg.backend, context);
 
   control::Controller controller(robot, cfg, *hw);
@@ -168,6 +169,7 @@ const Registrar cmd_run_registrar(
       app.add_option("--controller", opt->controller_path, "controller file")
           ->capture_default_str();
       add_robot_config(app, opt->robot_path);
+      add_can_config(app, opt->can_path);
       app.add_option("--target", opt->target, "six joint values (deg, or rad with --rad)")
           ->expected(6)
           ->capture_default_str();

@@ -1,0 +1,44 @@
+# Test data: config/can.yaml with one key misspelt (sdo_timeout for sdo_timeout_ms).
+# Drive bus: CANopen CiA 402 over SocketCAN, six drives in cyclic synchronous position mode (CSP).
+# Every key is required (fd_data_bitrate only with fd: true); an unknown key, a wrong type or an
+# out-of-range value is an error naming file:line:col. `kr210ctl busload` checks that the cycle
+# below fits the bus.
+interface: vcan0
+rate_hz: 250                 # SYNC + PDO cycle [Hz]; 250 Hz = 4 ms, as KUKA RSI
+bitrate: 1000000             # nominal bit rate [bit/s]
+fd: false                    # true: CAN FD frames with bit-rate switch
+fd_data_bitrate: 5000000     # data phase bit rate with fd [bit/s]
+heartbeat_producer_ms: 100   # written to each drive's 0x1017
+heartbeat_consumer_ms: 300   # master: a drive silent this long is lost
+tpdo_timeout_cycles: 3       # master: no TPDO for this many cycles is a fault
+sdo_timeout: 20              # one SDO request to its response (ros2_canopen default)
+transition_timeout_ms: 5000  # longest stay in one CiA 402 state while commanded (ros2_canopen: 5 s)
+
+pdo:                         # the same mapping on every drive; transmission type 1 = every SYNC
+  rpdo:                      # master -> drive, COB-ID 0x200 + node
+    - number: 1
+      transmission_type: 1
+      entries:
+        - {index: 0x6040, sub: 0, bits: 16}   # controlword
+        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]
+  tpdo:                      # drive -> master, COB-ID 0x180 / 0x280 + node
+    - number: 1
+      transmission_type: 1
+      entries:
+        - {index: 0x6041, sub: 0, bits: 16}   # statusword
+        - {index: 0x6064, sub: 0, bits: 32}   # position actual [counts]
+    - number: 2
+      transmission_type: 1
+      entries:
+        - {index: 0x606C, sub: 0, bits: 32}   # velocity actual [counts/s]
+
+# Joint angle [rad] = direction * 2 pi * (counts - zero_offset_counts)
+#                     / (counts_per_motor_turn * gear_ratio)
+# 20-bit encoders; +-350 deg at gear 101 is 1.03e8 counts, well inside int32.
+nodes:
+  - {joint: 1, node_id: 1, counts_per_motor_turn: 1048576, gear_ratio: 160.0, direction: 1, zero_offset_counts: 0}
+  - {joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, direction: 1, zero_offset_counts: 0}
+  - {joint: 3, node_id: 3, counts_per_motor_turn: 1048576, gear_ratio: 147.0, direction: 1, zero_offset_counts: 0}
+  - {joint: 4, node_id: 4, counts_per_motor_turn: 1048576, gear_ratio: 101.0, direction: -1, zero_offset_counts: 0}
+  - {joint: 5, node_id: 5, counts_per_motor_turn: 1048576, gear_ratio: 101.0, direction: 1, zero_offset_counts: 0}
+  - {joint: 6, node_id: 6, counts_per_motor_turn: 1048576, gear_ratio: 72.0, direction: -1, zero_offset_counts: 0}
