@@ -574,12 +574,14 @@ TEST(CanHardwareVcan, SustainedRate) {
   }
 }
 
-/// Counts what crosses the bus by CANopen class, as candump would show it.
+/// Counts what crosses the bus by CANopen class, as candump would show it; with `fd` it also
+/// receives CAN FD frames and counts those as "FD <class>".
 class BusSniffer {
  public:
-  explicit BusSniffer(const std::string& interface) {
+  explicit BusSniffer(const std::string& interface, bool fd = false) {
     SocketCanOptions o;
     o.interface = interface;
+    o.fd = fd;
     auto opened = SocketCan::open(o);
     if (!opened) {
       throw std::runtime_error(opened.error);
@@ -592,7 +594,7 @@ class BusSniffer {
         (void)bus_->wait_readable(5ms);
         while (bus_->receive(f, stamp) == RxResult::frame) {
           std::lock_guard lock(mutex_);
-          ++counts_[name(f)];
+          ++counts_[is_fd(f) ? "FD " + name(f) : name(f)];
         }
       }
     });
@@ -636,6 +638,54 @@ class BusSniffer {
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
+
+// fd: true end to end: each drive's feedback comes in one 12-byte CAN FD TPDO (statusword,
+// position, velocity, error code: more than a classical frame holds), and the motion is tracked
+// as on the classical bus.
+TEST(CanHardwareVcan, CanFdPdosLongerThanEightBytesCarryTheFeedback) {
+  config::CanConfig c = test_config();
+  c.fd = true;
+  c.tpdo.resize(1);
+  c.tpdo[0].entries = {{cia402::kObjStatusword, 0, 16},
+                       {cia402::kObjPositionActual, 0, 32},
+                       {cia402::kObjVelocityActual, 0, 32},
+                       {cia402::kObjErrorCode, 0, 16}};
+  ASSERT_EQ(c.tpdo[0].byte_length(), 12u);
+  EmulatedDrives drives(c);
+  BusSniffer sniffer(c.interface, true);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  const hal::JointVector start = hw.state().position_rad;
+  double worst = 0.0;
+  double fastest = 0.0;
+  // 2 s of a smooth 0.2 rad move on every joint (peak 0.31 rad/s), then 0.4 s of hold.
+  const LoopResult r = run_loop(hw, 600, [&](int i, hal::Duration, hal::HardwareInterface& h) {
+    const double shape = 0.5 - 0.5 * std::cos(M_PI * std::min(1.0, i / 500.0));
+    for (int j = 0; j < 6; ++j) {
+      h.command().position_rad[j] = start[j] + 0.2 * shape * (j % 2 == 0 ? 1 : -1);
+      if (i > 10) {
+        worst = std::max(worst, std::abs(h.state().position_rad[j] - h.command().position_rad[j]));
+        fastest = std::max(fastest, std::abs(h.state().velocity_rad_s[j]));
+      }
+    }
+  });
+  ASSERT_EQ(r.error_cycle, -1) << r.error;
+  EXPECT_LT(worst, 0.02);
+  EXPECT_GT(fastest, 0.1) << "the velocity actual of the FD TPDO did not arrive";
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_NEAR(hw.state().position_rad[j], start[j] + 0.2 * (j % 2 == 0 ? 1 : -1), 1e-4);
+  }
+  EXPECT_EQ(hw.stats().malformed, 0u);
+  const hal::Status d = hw.deactivate();
+  EXPECT_TRUE(d.ok) << d.message;
+  const auto counts = sniffer.counts();
+  const auto count = [&](const char* kind) {
+    const auto it = counts.find(kind);
+    return it == counts.end() ? std::uint64_t{0} : it->second;
+  };
+  EXPECT_GE(count("FD TPDO"), 6u * 500u);
+  EXPECT_EQ(count("TPDO"), 0u) << "a classical TPDO on a bus configured for CAN FD";
+}
 
 TEST(PickPlaceVcan, WholePickAndPlaceOnTheDriveBusTracksTheCommands) {
   const config::RobotConfig robot = config::load_robot(config::default_robot_path());
