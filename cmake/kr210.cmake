@@ -53,10 +53,10 @@ function(kr210_add_test)
                                             Eigen3::Eigen kr210_warnings kr210_sanitizers)
   target_compile_definitions(${ARG_NAME} PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  KR210_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  kr210_test_debug_info(${ARG_NAME})
   # Unoptimised sanitizer build: GoogleTest and Eigen are parsed once per test executable, not once
   # per test file (a minute of its build). Not at -O2: GCC 12 then reports a false -Warray-bounds
   # in std::string (forming offset out of the bounds of an inlined temporary).
-  kr210_test_debug_info(${ARG_NAME})
   if(KR210_SANITIZE)
     target_precompile_headers(${ARG_NAME} PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
   endif()

@@ -574,6 +574,12 @@ TEST(CanHardwareVcan, SustainedRate) {
   }
 }
 
+/// Frames of one kind in a BusSniffer::counts() snapshot (0 when none crossed the bus).
+std::uint64_t frames_of(const std::map<std::string, std::uint64_t>& counts, const char* kind) {
+  const auto it = counts.find(kind);
+  return it == counts.end() ? std::uint64_t{0} : it->second;
+}
+
 /// Counts what crosses the bus by CANopen class, as candump would show it; with `fd` it also
 /// receives CAN FD frames and counts those as "FD <class>".
 class BusSniffer {
@@ -679,10 +685,7 @@ TEST(CanHardwareVcan, CanFdPdosLongerThanEightBytesCarryTheFeedback) {
   const hal::Status d = hw.deactivate();
   EXPECT_TRUE(d.ok) << d.message;
   const auto counts = sniffer.counts();
-  const auto count = [&](const char* kind) {
-    const auto it = counts.find(kind);
-    return it == counts.end() ? std::uint64_t{0} : it->second;
-  };
+  const auto count = [&counts](const char* kind) { return frames_of(counts, kind); };
   EXPECT_GE(count("FD TPDO"), 6u * 500u);
   EXPECT_EQ(count("TPDO"), 0u) << "a classical TPDO on a bus configured for CAN FD";
 }
@@ -748,10 +751,7 @@ TEST(PickPlaceVcan, WholePickAndPlaceOnTheDriveBusTracksTheCommands) {
   for (const auto& [kind, n] : counts) {
     std::printf("  bus: %-12s %llu frames\n", kind.c_str(), static_cast<unsigned long long>(n));
   }
-  auto count = [&](const char* kind) {
-    const auto it = counts.find(kind);
-    return it == counts.end() ? std::uint64_t{0} : it->second;
-  };
+  const auto count = [&counts](const char* kind) { return frames_of(counts, kind); };
   EXPECT_GE(count("NMT"), 7u);  // pre-operational, six starts, pre-operational at the end
   EXPECT_GE(count("SDO request"), 6u * 20u);
   EXPECT_GE(count("SDO response"), 6u * 20u);
