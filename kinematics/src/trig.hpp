@@ -104,7 +104,7 @@ template <typename V>
 /// c[0] + c[1] z + ... + c[N - 1] z^(N - 1) lane by lane, by Estrin's scheme: the lower and the
 /// upper half (the largest power of two of terms below, the rest above) side by side, joined by
 /// one multiply-add with z to that power. Its depth grows with log2 N, Horner's with N: the
-/// polynomials of the sine, cosine and atan here are 3 to 4 multiply-adds deep instead of 7 to 10.
+/// polynomials of the sine, cosine and atan here are 3 to 4 multiply-adds deep instead of 5 to 10.
 /// (The powers of z the halves share are one product each after the compiler's common
 /// subexpressions.)
 template <std::size_t N, typename V>
@@ -138,38 +138,36 @@ inline constexpr double kBoundedTrigLimit = 1e5;
 /// set (AVX2 needs a run-time dispatch of our own, the portable SSE2 one does two lanes per
 /// out-of-line call) and it pays for arguments up to 1e300, which joints never have.
 ///
-/// Reduction: x = k pi/2 + r, |r| <= pi/4, with pi/2 split in three parts (Cody-Waite). Then the
-/// Taylor series of sin r to r^17 and of cos r to r^18: their next terms are below 1e-19 at pi/4.
-/// The quadrant (k + quarter_turns) mod 4 swaps and negates the two by bit operations, without
-/// branches.
+/// Reduction: x = k pi/2 + r, |r| <= pi/4, with pi/2 split in two parts (Cody-Waite): k times the
+/// first, 33 bits, is exact; the rounded second leaves an absolute error in r below |k| 2^-87,
+/// 1e-21 at the limit and 1e-25 for joint angles (a third part bought nothing at the 1e-16 the
+/// results are held to, and cost one multiply-add on the way to every sine). Then
+/// polynomials of r^2 for sin r (to r^13) and cos r (to r^14), fitted on |r| <= pi/4 by
+/// tools/trig-coefficients: their errors are 1.4e-17 and 4e-19, under the rounding of the
+/// evaluation (Taylor series need r^17 and r^18 for the same, three multiply-adds more, one
+/// level deeper). The quadrant (k + quarter_turns) mod 4 swaps and negates the two by bit
+/// operations, without branches.
 template <typename V>
 [[gnu::always_inline]] inline void sincos_lanes(const V& x, const Bits<V>& quarter_turns,
                                                 V& sin_out, V& cos_out) noexcept {
   using B = Bits<V>;
   constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
   constexpr double kHalfPi1 = 0x1.921fb54400000p+0;   // pi/2 to 33 bits
-  constexpr double kHalfPi2 = 0x1.0b4611a600000p-34;  // the next 33 bits
-  constexpr double kHalfPi3 = 0x1.3198a2e037073p-69;  // the rest
+  constexpr double kHalfPi2 = 0x1.0b4611a626331p-34;  // pi/2 - kHalfPi1, rounded
   // Adding 1.5 * 2^52 rounds to an integer; its low mantissa bits are k mod 2^51.
   constexpr double kRoundShift = 0x1.8p52;
   const V shifted = x * kTwoOverPi + kRoundShift;
   const V k = shifted - kRoundShift;
-  const V r = ((x - k * kHalfPi1) - k * kHalfPi2) - k * kHalfPi3;
+  const V r = (x - k * kHalfPi1) - k * kHalfPi2;
   const V r2 = r * r;
 
-  // Taylor coefficients: sin r = r + r^3 (S0 + S1 r^2 + ...), cos r = 1 + r^2 (C0 + C1 r^2 + ...).
-  constexpr double kSin[] = {
-      -1.0 / 6.0,        1.0 / 120.0,        -1.0 / 5040.0,          1.0 / 362880.0,
-      -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0, 1.0 / 355687428096000.0};
-  constexpr double kCos[] = {-1.0 / 2.0,
-                             1.0 / 24.0,
-                             -1.0 / 720.0,
-                             1.0 / 40320.0,
-                             -1.0 / 3628800.0,
-                             1.0 / 479001600.0,
-                             -1.0 / 87178291200.0,
-                             1.0 / 20922789888000.0,
-                             -1.0 / 6402373705728000.0};
+  // sin r = r + r^3 (S0 + S1 r^2 + ...), cos r = 1 + r^2 (C0 + C1 r^2 + ...); near Taylor's
+  // 1/3!, 1/5!, ... and 1/2!, 1/4!, ..., the last ones adjusted for the interval.
+  constexpr double kSin[] = {-0x1.5555555555555p-3, 0x1.1111111110bb2p-7,   -0x1.a01a019e83aaep-13,
+                             0x1.71de37968a100p-19, -0x1.ae600b02b6262p-26, 0x1.5e0b19f8b1451p-33};
+  constexpr double kCos[] = {-0x1.0000000000000p-1, 0x1.5555555555551p-5,   -0x1.6c16c16c15d79p-10,
+                             0x1.a01a019de131fp-16, -0x1.27e4f8e4a2e74p-22, 0x1.1eea7f259b344p-29,
+                             -0x1.8ff9d439a204ap-37};
   const V sin_poly = polynomial<std::size(kSin)>(r2, kSin);
   const V cos_poly = polynomial<std::size(kCos)>(r2, kCos);
   const V sin_r = r + r * r2 * sin_poly;
@@ -184,58 +182,87 @@ template <typename V>
   sin_out = __builtin_bit_cast(V, __builtin_bit_cast(B, select(swap, cos_r, sin_r)) ^ sin_sign);
 }
 
-/// sincos_joints for the joints first .. first + lanes - 1 of V's lanes. Returns the lanes that
-/// are beyond kBoundedTrigLimit or not finite, as 1 in their bit 0.
+/// Six angles [rad] as one pass of four lanes and one of two: in the AVX2 clones one 256-bit and
+/// one 128-bit pass, without AVX three SSE2 passes either way.
+struct SixLanes {
+  Quad first;  ///< angles 0 to 3
+  Lanes last;  ///< angles 4 and 5
+};
+
+/// True when any bit of any lane of `first` or `last` is set.
+[[gnu::always_inline]] inline bool any_bit(const QuadBits& first, const LaneBits& last) noexcept {
+  const LaneBits folded = __builtin_shufflevector(first, first, 0, 1) |
+                          __builtin_shufflevector(first, first, 2, 3) | last;
+  return (folded[0] | folded[1]) != 0U;
+}
+
+/// The lanes of `x` that are beyond kBoundedTrigLimit or not finite, as 1 in their bit 0. |x| >
+/// the limit as integers: for doubles without their sign the bits are in the order of the
+/// values, and NaN and infinity come after every finite one. Both are below 2^63, so the
+/// difference's sign says which is larger.
 template <typename V>
-[[gnu::always_inline]] inline Bits<V> sincos_joint_lanes(const std::array<DhRow, kNumJoints>& rows,
-                                                         const JointVector& q, int first,
-                                                         SinCos* out) noexcept {
+[[gnu::always_inline]] inline Bits<V> unbounded_lanes(const V& x) noexcept {
   using B = Bits<V>;
-  constexpr int kLanes = sizeof(V) / sizeof(double);
-  constexpr double kTwoOverPi = 2.0 / kPi;
-  constexpr double kRoundShift = 0x1.8p52;
-  V angle;
-  V offset;
-  for (int lane = 0; lane < kLanes; ++lane) {
-    angle[lane] = q[first + lane];
-    offset[lane] = rows[static_cast<std::size_t>(first + lane)].theta_offset_rad;
-  }
-  // offset = turns pi/2 + rest, rest exactly 0 when the offset is the double nearest a multiple
-  // of pi/2.
-  const V shifted = offset * kTwoOverPi + kRoundShift;
-  const V turns = shifted - kRoundShift;
-  const V x = angle + (offset - turns * (kPi / 2.0));
-  V sin_x;
-  V cos_x;
-  sincos_lanes(x, __builtin_bit_cast(B, shifted), sin_x, cos_x);
-  for (int lane = 0; lane < kLanes; ++lane) {
-    out[first + lane] = {sin_x[lane], cos_x[lane]};
-  }
-  // |x| > the limit as integers: for doubles without their sign the bits are in the order of
-  // the values, and NaN and infinity come after every finite one. Both are below 2^63, so the
-  // difference's sign says which is larger.
   const B magnitude = __builtin_bit_cast(B, x) & (~0ULL >> 1U);
   return (__builtin_bit_cast(B, V{} + kBoundedTrigLimit) - magnitude) >> 63U;
 }
 
-/// sin and cos of q + offset for the six joints, offset = each row's theta offset. A whole
-/// number of quarter turns in the offset (the KR210's -pi/2 on joint 2) is added exactly, as
-/// sincos_exact does, so q = 0 still gives exact 0 and +-1 there. Joints beyond
-/// kBoundedTrigLimit (or not finite) take std::sin and std::cos. Six joints are one pass of four
-/// lanes and one of two: in the AVX2 clone one 256-bit and one 128-bit pass, without AVX three
-/// SSE2 passes either way.
+/// sin and cos of angle + offset, lane by lane. Returns false, with the outputs not set, when
+/// any angle + offset is beyond kBoundedTrigLimit or not finite.
+///
+/// A whole number of quarter turns in an offset (the KR210's -pi/2 on joint 2) is added exactly,
+/// as sincos_exact does, so angle = 0 still gives exact 0 and +-1 there. The offsets are a
+/// model's, the same on every call: when all of them are whole quarter turns (all of the
+/// KR210's are), the angles go straight into the reduction instead of waiting for the offsets'
+/// split, and the branch that says so predicts.
+[[gnu::always_inline]] inline bool sincos_six(const SixLanes& angle, const SixLanes& offset,
+                                              SixLanes& sin_out, SixLanes& cos_out) noexcept {
+  constexpr double kTwoOverPi = 2.0 / kPi;
+  constexpr double kRoundShift = 0x1.8p52;
+  constexpr std::uint64_t kMagnitude = ~0ULL >> 1U;
+  // offset = turns pi/2 + rest, rest exactly 0 when the offset is the double nearest a multiple
+  // of pi/2.
+  const Quad first_shifted = offset.first * kTwoOverPi + kRoundShift;
+  const Lanes last_shifted = offset.last * kTwoOverPi + kRoundShift;
+  const Quad first_rest = offset.first - (first_shifted - kRoundShift) * (kPi / 2.0);
+  const Lanes last_rest = offset.last - (last_shifted - kRoundShift) * (kPi / 2.0);
+  SixLanes x = angle;
+  if (any_bit(__builtin_bit_cast(QuadBits, first_rest) & kMagnitude,
+              __builtin_bit_cast(LaneBits, last_rest) & kMagnitude)) {
+    x.first += first_rest;
+    x.last += last_rest;
+  }
+  if (any_bit(unbounded_lanes(x.first), unbounded_lanes(x.last))) {
+    return false;
+  }
+  sincos_lanes(x.first, __builtin_bit_cast(QuadBits, first_shifted), sin_out.first, cos_out.first);
+  sincos_lanes(x.last, __builtin_bit_cast(LaneBits, last_shifted), sin_out.last, cos_out.last);
+  return true;
+}
+
+/// sin and cos of q + offset for the six joints, offset = each row's theta offset, by
+/// sincos_six. Joints beyond kBoundedTrigLimit (or not finite) take std::sin and std::cos.
 inline void sincos_joints(const std::array<DhRow, kNumJoints>& rows, const JointVector& q,
                           SinCos (&out)[kNumJoints]) noexcept {
   static_assert(kNumJoints == 6);
-  const QuadBits first_four = sincos_joint_lanes<Quad>(rows, q, 0, out);
-  const LaneBits last_two = sincos_joint_lanes<Lanes>(rows, q, 4, out);
-  const LaneBits unbounded = __builtin_shufflevector(first_four, first_four, 0, 1) |
-                             __builtin_shufflevector(first_four, first_four, 2, 3) | last_two;
-  if ((unbounded[0] | unbounded[1]) != 0U) {
-    for (int i = 0; i < kNumJoints; ++i) {
-      const double theta = q[i] + rows[static_cast<std::size_t>(i)].theta_offset_rad;
-      out[i] = {std::sin(theta), std::cos(theta)};
+  const SixLanes angle{Quad{q[0], q[1], q[2], q[3]}, Lanes{q[4], q[5]}};
+  const SixLanes offset{Quad{rows[0].theta_offset_rad, rows[1].theta_offset_rad,
+                             rows[2].theta_offset_rad, rows[3].theta_offset_rad},
+                        Lanes{rows[4].theta_offset_rad, rows[5].theta_offset_rad}};
+  SixLanes sin_x;
+  SixLanes cos_x;
+  if (sincos_six(angle, offset, sin_x, cos_x)) {
+    for (int i = 0; i < 4; ++i) {
+      out[i] = {sin_x.first[i], cos_x.first[i]};
     }
+    for (int i = 0; i < 2; ++i) {
+      out[4 + i] = {sin_x.last[i], cos_x.last[i]};
+    }
+    return;
+  }
+  for (int i = 0; i < kNumJoints; ++i) {
+    const double theta = q[i] + rows[static_cast<std::size_t>(i)].theta_offset_rad;
+    out[i] = {std::sin(theta), std::cos(theta)};
   }
 }
 
