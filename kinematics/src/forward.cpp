@@ -3,6 +3,7 @@
 #include "trig.hpp"
 
 #include <cmath>
+#include <cstring>
 
 namespace kr210::kinematics {
 
@@ -16,15 +17,97 @@ Pose dh_transform(const DhRow& row, double q_rad) noexcept {
   return out;
 }
 
-// Flattened: GCC at -O2 kept the small helpers out of line (calls, spills).
-KR210_KINEMATICS_HOT Pose forward(const RobotModel& model, const JointVector& q) noexcept {
+namespace {
+
+/// True when closed_form_gripper applies: the KR210's twists (has_kr210_twists) and a tool row
+/// that only translates (alpha = theta = 0), whatever the lengths and joint offsets.
+[[gnu::always_inline]] inline bool has_closed_form(const RobotModel& model) noexcept {
+  return detail::has_kr210_twists(model.joints) && model.tool.alpha_rad == 0.0 &&
+         model.tool.theta_offset_rad == 0.0;
+}
+
+/// The gripper pose of a has_closed_form model, written to `out`. Returns false, with `out`
+/// untouched, when a joint is beyond the bounded trig or not finite (chain() takes those).
+///
+/// The same product as chain() and the tool row, in fewer dependent steps (row i: ai, di):
+/// - Joints 2 and 3 turn about parallel axes, so frame 3's rotation depends on their sum only,
+///   and c23, s23 come from a trig lane of their own: x3 = (c1 c23, s1 c23, -s23),
+///   y3 = (-c1 s23, -s1 s23, -c23), z3 = (-s1, c1, 0), origin
+///   (a0 + c1 u - s1 w, s1 u + c1 w, d0 - a2 s2) with u = a1 + a2 c2, w = d1 + d2.
+/// - Joints 4 and 5 are two chain steps.
+/// - Joint 6 (twist -pi/2), the tool row and the DH-to-URDF rotation C are one step: column j of
+///   the gripper's rotation is x5 (c6 C0j - s6 C1j) - z5 (s6 C0j + c6 C1j) + y5 C2j, its origin
+///   p5 + (a5 + at c6) x5 - at s6 z5 + (d5 + dt) y5. Those factors need joint 6 only and are
+///   ready long before frame 5.
+/// Frame 3 comes four steps sooner than in the chain, and the URDF rotation costs no step of
+/// its own: 30 % less time per call (see the closing note of issue 2).
+[[gnu::always_inline]] inline bool closed_form_gripper(const RobotModel& model,
+                                                       const JointVector& q, Pose& out) noexcept {
+  using detail::Column;
+  using detail::Lanes;
+  using detail::Quad;
+  const auto& rows = model.joints;
+  const detail::SixLanes angle{Quad{q[0], q[1], q[1] + q[2], q[3]}, Lanes{q[4], q[5]}};
+  const detail::SixLanes offset{
+      Quad{rows[0].theta_offset_rad, rows[1].theta_offset_rad,
+           rows[1].theta_offset_rad + rows[2].theta_offset_rad, rows[3].theta_offset_rad},
+      Lanes{rows[4].theta_offset_rad, rows[5].theta_offset_rad}};
+  detail::SixLanes s;
+  detail::SixLanes c;
+  if (!detail::sincos_six(angle, offset, s, c)) {
+    return false;
+  }
+  const double c1 = c.first[0];
+  const double s1 = s.first[0];
+  const double c23 = c.first[2];
+  const double s23 = s.first[2];
+  const double u = rows[1].a_m + rows[2].a_m * c.first[1];
+  const double w = rows[1].d_m + rows[2].d_m;
+  detail::Frame t{Column{c1 * c23, s1 * c23, -s23, 0.0}, Column{-c1 * s23, -s1 * s23, -c23, 0.0},
+                  Column{-s1, c1, 0.0, 0.0},
+                  Column{rows[0].a_m + c1 * u - s1 * w, s1 * u + c1 * w,
+                         rows[0].d_m - rows[2].a_m * s.first[1], 0.0}};
+  detail::apply_dh_twist<-1>(t, rows[3], {s.first[3], c.first[3]});
+  detail::apply_dh_twist<1>(t, rows[4], {s.last[0], c.last[0]});
+  const double c6 = c.last[1];
+  const double s6 = s.last[1];
+  const Eigen::Matrix3d& m = model.dh_to_urdf;
+  double* matrix = out.matrix().data();
+  for (int j = 0; j < 3; ++j) {
+    Column column =
+        t.x * (c6 * m(0, j) - s6 * m(1, j)) - t.z * (s6 * m(0, j) + c6 * m(1, j)) + t.y * m(2, j);
+    column[3] = 0.0;
+    std::memcpy(matrix + 4 * j, &column, sizeof column);
+  }
+  Column p = t.p + (rows[5].a_m + model.tool.a_m * c6) * t.x - (model.tool.a_m * s6) * t.z +
+             (rows[5].d_m + model.tool.d_m) * t.y;
+  p[3] = 1.0;
+  std::memcpy(matrix + 12, &p, sizeof p);
+  return true;
+}
+
+/// forward() by the chain product, for every other table and for joints beyond the bounded
+/// trig. Out of line: inlined, its registers and constants were set up on every call of the
+/// common case too.
+[[gnu::noinline]] KR210_KINEMATICS_HOT void forward_chain(const RobotModel& model,
+                                                          const JointVector& q,
+                                                          Pose& out) noexcept {
   detail::SinCos theta[kNumJoints];
   detail::sincos_joints(model.joints, q, theta);
   detail::Frame t;
   detail::chain(t, model.joints, theta, [](int, const detail::Frame&) {});
   detail::apply_dh(t, model.tool, 0.0);
-  Pose out;
   detail::store(t, out, &model.dh_to_urdf);
+}
+
+}  // namespace
+
+// Flattened: GCC at -O2 kept the small helpers out of line (calls, spills).
+KR210_KINEMATICS_HOT Pose forward(const RobotModel& model, const JointVector& q) noexcept {
+  Pose out;
+  if (!has_closed_form(model) || !closed_form_gripper(model, q, out)) {
+    forward_chain(model, q, out);
+  }
   return out;
 }
 

@@ -162,9 +162,48 @@ void expect_forward_is_the_chain_product(const RobotModel& model) {
   }
 }
 
-// The KR210's twists take the straight-line chain.
+// The KR210 itself: forward() takes the closed form, forward_all() the straight-line chain.
 TEST(Trig, ForwardIsTheProductOfTheDhRows) {
   expect_forward_is_the_chain_product(kr210_defaults());
+}
+
+// The KR210's twists take the closed form whatever the lengths and offsets: here a length along
+// x and along z in every row, offsets that are not quarter turns (joints 2 and 3 share a trig
+// lane there, with the sum of their offsets) and a tool that also moves along x.
+TEST(Trig, ForwardOfKr210TwistsWithOtherLengthsAndOffsetsIsTheProductOfTheDhRows) {
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> length(-0.4, 0.4);
+  std::uniform_real_distribution<double> offset(-1.0, 1.0);
+  for (int n = 0; n < 5; ++n) {
+    RobotModel model = kr210_defaults();
+    for (auto& row : model.joints) {
+      row.a_m += length(rng);
+      row.d_m += length(rng);
+      row.theta_offset_rad += offset(rng);
+    }
+    model.tool.a_m = length(rng);
+    model.tool.d_m += length(rng);
+    SCOPED_TRACE(::testing::Message() << "model " << n);
+    expect_forward_is_the_chain_product(model);
+  }
+}
+
+// A joint beyond the bounded trig takes libm's sine and cosine through the chain, in every
+// lane; a joint that is not a number gives a rotation that is not one either.
+TEST(Trig, ForwardOfJointsBeyondTheBoundedTrigIsTheProductOfTheDhRows) {
+  const RobotModel model = kr210_defaults();
+  JointVector q;
+  q << 0.3, -0.2, 0.4, 0.1, 0.5, -0.6;
+  for (int i = 0; i < kNumJoints; ++i) {
+    JointVector far = q;
+    far[i] = 2e5 + i;
+    const Pose fast = forward(model, far);
+    const Pose plain = chain_product(model, far);
+    EXPECT_LT((fast.matrix() - plain.matrix()).cwiseAbs().maxCoeff(), 1e-12) << "joint " << i;
+    JointVector nan = q;
+    nan[i] = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_TRUE(forward(model, nan).linear().hasNaN()) << "joint " << i;
+  }
 }
 
 // Any other table takes the general chain: twists that are not right angles, a tool twist and
