@@ -73,16 +73,20 @@ namespace {
   const double s6 = s.last[1];
   const Eigen::Matrix3d& m = model.dh_to_urdf;
   double* matrix = out.matrix().data();
+  // Each column whole, its last lane the bottom row's 0 or 1 by a blend (setting the lane alone
+  // took GCC three shuffles).
+  constexpr Column kBottom{0.0, 0.0, 0.0, 1.0};
+#pragma GCC unroll 3
   for (int j = 0; j < 3; ++j) {
-    Column column =
+    const Column column =
         t.x * (c6 * m(0, j) - s6 * m(1, j)) - t.z * (s6 * m(0, j) + c6 * m(1, j)) + t.y * m(2, j);
-    column[3] = 0.0;
-    std::memcpy(matrix + 4 * j, &column, sizeof column);
+    const Column stored = __builtin_shufflevector(column, Column{}, 0, 1, 2, 7);
+    std::memcpy(matrix + 4 * j, &stored, sizeof stored);
   }
-  Column p = t.p + (rows[5].a_m + model.tool.a_m * c6) * t.x - (model.tool.a_m * s6) * t.z +
-             (rows[5].d_m + model.tool.d_m) * t.y;
-  p[3] = 1.0;
-  std::memcpy(matrix + 12, &p, sizeof p);
+  const Column p = t.p + (rows[5].a_m + model.tool.a_m * c6) * t.x - (model.tool.a_m * s6) * t.z +
+                   (rows[5].d_m + model.tool.d_m) * t.y;
+  const Column stored = __builtin_shufflevector(p, kBottom, 0, 1, 2, 7);
+  std::memcpy(matrix + 12, &stored, sizeof stored);
   return true;
 }
 
