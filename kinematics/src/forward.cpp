@@ -57,16 +57,20 @@ namespace {
   if (!detail::sincos_six(angle, offset, s, c)) {
     return false;
   }
-  const double c1 = c.first[0];
-  const double s1 = s.first[0];
+  // Frame 3 from the arm pass's lanes (c1, c2, c23, c4) and (s1, s2, s23, s4) by in-lane
+  // shuffles and blends: (c1, s1, c23, s23), (s1, c1, s23, c23), (c1, s1, 0, 0).
+  const Quad cs = __builtin_shufflevector(c.first, s.first, 0, 4, 2, 6);
+  const Quad sc = __builtin_shufflevector(s.first, c.first, 0, 4, 2, 6);
+  const Column cs1 = __builtin_shufflevector(cs, Column{}, 0, 1, 6, 7);
+  const Column z3 = __builtin_shufflevector(sc, Column{}, 0, 1, 6, 7) * Column{-1.0, 1.0, 0.0, 0.0};
   const double c23 = c.first[2];
   const double s23 = s.first[2];
   const double u = rows[1].a_m + rows[2].a_m * c.first[1];
   const double w = rows[1].d_m + rows[2].d_m;
-  detail::Frame t{Column{c1 * c23, s1 * c23, -s23, 0.0}, Column{-c1 * s23, -s1 * s23, -c23, 0.0},
-                  Column{-s1, c1, 0.0, 0.0},
-                  Column{rows[0].a_m + c1 * u - s1 * w, s1 * u + c1 * w,
-                         rows[0].d_m - rows[2].a_m * s.first[1], 0.0}};
+  detail::Frame t{
+      cs1 * c23 - __builtin_shufflevector(Column{}, sc, 0, 1, 6, 3),
+      -(cs1 * s23 + __builtin_shufflevector(Column{}, cs, 0, 1, 6, 3)), z3,
+      u * cs1 + w * z3 + Column{rows[0].a_m, 0.0, rows[0].d_m - rows[2].a_m * s.first[1], 0.0}};
   detail::apply_dh_twist<-1>(t, rows[3], {s.first[3], c.first[3]});
   detail::apply_dh_twist<1>(t, rows[4], {s.last[0], c.last[0]});
   const double c6 = c.last[1];
