@@ -39,8 +39,8 @@ namespace {
 ///   the gripper's rotation is x5 (c6 C0j - s6 C1j) - z5 (s6 C0j + c6 C1j) + y5 C2j, its origin
 ///   p5 + (a5 + at c6) x5 - at s6 z5 + (d5 + dt) y5. Those factors need joint 6 only and are
 ///   ready long before frame 5.
-/// Frame 3 comes four steps sooner than in the chain, and the URDF rotation costs no step of
-/// its own: 30 % less time per call (see the closing note of issue 2).
+/// Frame 3 is a multiply-add away from the sines instead of three chain steps, and the URDF
+/// rotation costs no step of its own.
 [[gnu::always_inline]] inline bool closed_form_gripper(const RobotModel& model,
                                                        const JointVector& q, Pose& out) noexcept {
   using detail::Column;
