@@ -22,8 +22,9 @@ namespace {
 /// True when closed_form_gripper applies: the KR210's twists (has_kr210_twists) and a tool row
 /// that only translates (alpha = theta = 0), whatever the lengths and joint offsets.
 [[gnu::always_inline]] inline bool has_closed_form(const RobotModel& model) noexcept {
-  return detail::has_kr210_twists(model.joints) && model.tool.alpha_rad == 0.0 &&
-         model.tool.theta_offset_rad == 0.0;
+  return detail::has_kr210_twists(model.joints) &&
+         (detail::bits_of(model.tool.alpha_rad) | detail::bits_of(model.tool.theta_offset_rad)) ==
+             0U;
 }
 
 /// The gripper pose of a has_closed_form model, written to `out`. Returns false, with `out`
@@ -62,7 +63,12 @@ namespace {
   const Quad cs = __builtin_shufflevector(c.first, s.first, 0, 4, 2, 6);
   const Quad sc = __builtin_shufflevector(s.first, c.first, 0, 4, 2, 6);
   const Column cs1 = __builtin_shufflevector(cs, Column{}, 0, 1, 6, 7);
-  const Column z3 = __builtin_shufflevector(sc, Column{}, 0, 1, 6, 7) * Column{-1.0, 1.0, 0.0, 0.0};
+  // z3 = (-s1, c1, 0, 0): a blend and the sign of lane 0 flipped.
+  constexpr detail::QuadBits kSignOfX{1ULL << 63U, 0U, 0U, 0U};
+  const Column z3 = __builtin_bit_cast(
+      Column,
+      __builtin_bit_cast(detail::QuadBits, __builtin_shufflevector(sc, Column{}, 0, 1, 6, 7)) ^
+          kSignOfX);
   const double c23 = c.first[2];
   const double s23 = s.first[2];
   const double u = rows[1].a_m + rows[2].a_m * c.first[1];

@@ -425,13 +425,22 @@ template <int kQuarterTurns>
   t.p += row.d_m * t.z;
 }
 
+/// The bits of `x`, which are zero for +0.0 only. Tests of model values against constants on
+/// every call compare these: one integer operation each, where a floating-point comparison is
+/// a comparison and two branches (for the unordered case). A -0.0 then fails a test for 0.0 and
+/// takes the general path, which is as correct.
+[[nodiscard]] inline std::uint64_t bits_of(double x) noexcept {
+  return std::bit_cast<std::uint64_t>(x);
+}
+
 /// True when the six joint rows have the KR210's twists exactly: 0, -pi/2, 0, -pi/2, pi/2, -pi/2
 /// (every ortho-parallel arm with this wrist). Then chain_kr210_twists applies.
 [[nodiscard]] inline bool has_kr210_twists(const std::array<DhRow, kNumJoints>& rows) noexcept {
-  constexpr double kHalfPi = kPi / 2.0;
-  return rows[0].alpha_rad == 0.0 && rows[1].alpha_rad == -kHalfPi && rows[2].alpha_rad == 0.0 &&
-         rows[3].alpha_rad == -kHalfPi && rows[4].alpha_rad == kHalfPi &&
-         rows[5].alpha_rad == -kHalfPi;
+  constexpr std::uint64_t kPlus = std::bit_cast<std::uint64_t>(kPi / 2.0);
+  constexpr std::uint64_t kMinus = std::bit_cast<std::uint64_t>(-kPi / 2.0);
+  return (bits_of(rows[0].alpha_rad) | (bits_of(rows[1].alpha_rad) ^ kMinus) |
+          bits_of(rows[2].alpha_rad) | (bits_of(rows[3].alpha_rad) ^ kMinus) |
+          (bits_of(rows[4].alpha_rad) ^ kPlus) | (bits_of(rows[5].alpha_rad) ^ kMinus)) == 0U;
 }
 
 /// The six joint rows for has_kr210_twists tables, straight-line; `each(i, t)` sees frame i.
