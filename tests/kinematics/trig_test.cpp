@@ -206,6 +206,17 @@ TEST(Trig, ForwardOfJointsBeyondTheBoundedTrigIsTheProductOfTheDhRows) {
   }
 }
 
+// A twist of -0.0 is not the KR210's 0 by its bits: that row takes the general chain (forward()
+// and forward_all() alike), with the same result.
+TEST(Trig, ForwardWithNegativeZeroTwistsIsTheProductOfTheDhRows) {
+  RobotModel model = kr210_defaults();
+  model.joints[2].alpha_rad = -0.0;
+  expect_forward_is_the_chain_product(model);
+  model = kr210_defaults();
+  model.tool.alpha_rad = -0.0;
+  expect_forward_is_the_chain_product(model);
+}
+
 // Any other table takes the general chain: twists that are not right angles, a tool twist and
 // offset, a translation in every row.
 TEST(Trig, ForwardOfAnotherTableIsTheProductOfItsDhRows) {
