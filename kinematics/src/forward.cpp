@@ -64,7 +64,7 @@ namespace {
   const Quad sc = __builtin_shufflevector(s.first, c.first, 0, 4, 2, 6);
   const Column cs1 = __builtin_shufflevector(cs, Column{}, 0, 1, 6, 7);
   // z3 = (-s1, c1, 0, 0): a blend and the sign of lane 0 flipped.
-  constexpr detail::QuadBits kSignOfX{1ULL << 63U, 0U, 0U, 0U};
+  constexpr detail::QuadBits kSignOfX{detail::kSignBit, 0U, 0U, 0U};
   const Column z3 = __builtin_bit_cast(
       Column,
       __builtin_bit_cast(detail::QuadBits, __builtin_shufflevector(sc, Column{}, 0, 1, 6, 7)) ^

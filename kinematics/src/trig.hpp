@@ -79,6 +79,9 @@ using Int4 = std::int32_t __attribute__((vector_size(4 * sizeof(std::int32_t))))
 /// One column of a frame (x, y, z, 0), in the base frame.
 using Column = Quad;
 
+/// The sign bit of a double, as the lanes' integers see it; ~kSignBit keeps the magnitude.
+inline constexpr std::uint64_t kSignBit = 1ULL << 63U;
+
 /// The integer lanes of a double vector type.
 template <typename V>
 struct BitsOf;
@@ -203,7 +206,7 @@ struct SixLanes {
 template <typename V>
 [[gnu::always_inline]] inline Bits<V> unbounded_lanes(const V& x) noexcept {
   using B = Bits<V>;
-  const B magnitude = __builtin_bit_cast(B, x) & (~0ULL >> 1U);
+  const B magnitude = __builtin_bit_cast(B, x) & ~kSignBit;
   return (__builtin_bit_cast(B, V{} + kBoundedTrigLimit) - magnitude) >> 63U;
 }
 
@@ -219,7 +222,6 @@ template <typename V>
                                               SixLanes& sin_out, SixLanes& cos_out) noexcept {
   constexpr double kTwoOverPi = 2.0 / kPi;
   constexpr double kRoundShift = 0x1.8p52;
-  constexpr std::uint64_t kMagnitude = ~0ULL >> 1U;
   // offset = turns pi/2 + rest, rest exactly 0 when the offset is the double nearest a multiple
   // of pi/2.
   const Quad first_shifted = offset.first * kTwoOverPi + kRoundShift;
@@ -227,8 +229,8 @@ template <typename V>
   const Quad first_rest = offset.first - (first_shifted - kRoundShift) * (kPi / 2.0);
   const Lanes last_rest = offset.last - (last_shifted - kRoundShift) * (kPi / 2.0);
   SixLanes x = angle;
-  if (any_bit(__builtin_bit_cast(QuadBits, first_rest) & kMagnitude,
-              __builtin_bit_cast(LaneBits, last_rest) & kMagnitude)) {
+  if (any_bit(__builtin_bit_cast(QuadBits, first_rest) & ~kSignBit,
+              __builtin_bit_cast(LaneBits, last_rest) & ~kSignBit)) {
     x.first += first_rest;
     x.last += last_rest;
   }
@@ -316,7 +318,6 @@ template <typename V>
 template <typename V>
 [[gnu::always_inline]] inline void atan2_lanes(const V& y, const V& x, V& out) noexcept {
   using B = Bits<V>;
-  constexpr std::uint64_t kSignBit = 1ULL << 63U;
   constexpr double kTanEighth = 0x1.a827999fcef32p-2;             // tan(pi/8)
   constexpr double kTanSixteenth = 0.19891236737965800691;        // tan(pi/16), boundary j = 0 | 1
   constexpr double kTanThreeSixteenths = 0.66817863791929891999;  // tan(3pi/16), j = 1 | 2
@@ -429,15 +430,15 @@ template <int kQuarterTurns>
 /// every call compare these: one integer operation each, where a floating-point comparison is
 /// a comparison and two branches (for the unordered case). A -0.0 then fails a test for 0.0 and
 /// takes the general path, which is as correct.
-[[nodiscard]] inline std::uint64_t bits_of(double x) noexcept {
+[[nodiscard]] constexpr std::uint64_t bits_of(double x) noexcept {
   return std::bit_cast<std::uint64_t>(x);
 }
 
 /// True when the six joint rows have the KR210's twists exactly: 0, -pi/2, 0, -pi/2, pi/2, -pi/2
 /// (every ortho-parallel arm with this wrist). Then chain_kr210_twists applies.
 [[nodiscard]] inline bool has_kr210_twists(const std::array<DhRow, kNumJoints>& rows) noexcept {
-  constexpr std::uint64_t kPlus = std::bit_cast<std::uint64_t>(kPi / 2.0);
-  constexpr std::uint64_t kMinus = std::bit_cast<std::uint64_t>(-kPi / 2.0);
+  constexpr std::uint64_t kPlus = bits_of(kPi / 2.0);
+  constexpr std::uint64_t kMinus = bits_of(-kPi / 2.0);
   return (bits_of(rows[0].alpha_rad) | (bits_of(rows[1].alpha_rad) ^ kMinus) |
           bits_of(rows[2].alpha_rad) | (bits_of(rows[3].alpha_rad) ^ kMinus) |
           (bits_of(rows[4].alpha_rad) ^ kPlus) | (bits_of(rows[5].alpha_rad) ^ kMinus)) == 0U;
