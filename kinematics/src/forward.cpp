@@ -3,7 +3,6 @@
 #include "trig.hpp"
 
 #include <cmath>
-#include <cstring>
 
 namespace kr210::kinematics {
 
@@ -82,21 +81,16 @@ namespace {
   const double c6 = c.last[1];
   const double s6 = s.last[1];
   const Eigen::Matrix3d& m = model.dh_to_urdf;
-  double* matrix = out.matrix().data();
-  // Each column whole, its last lane the bottom row's 0 or 1 by a blend (setting the lane alone
-  // took GCC three shuffles).
-  constexpr Column kBottom{0.0, 0.0, 0.0, 1.0};
+  Column column[3];
 #pragma GCC unroll 3
   for (int j = 0; j < 3; ++j) {
-    const Column column =
+    column[j] =
         t.x * (c6 * m(0, j) - s6 * m(1, j)) - t.z * (s6 * m(0, j) + c6 * m(1, j)) + t.y * m(2, j);
-    const Column stored = __builtin_shufflevector(column, Column{}, 0, 1, 2, 7);
-    std::memcpy(matrix + 4 * j, &stored, sizeof stored);
   }
-  const Column p = t.p + (rows[5].a_m + model.tool.a_m * c6) * t.x - (model.tool.a_m * s6) * t.z +
-                   (rows[5].d_m + model.tool.d_m) * t.y;
-  const Column stored = __builtin_shufflevector(p, kBottom, 0, 1, 2, 7);
-  std::memcpy(matrix + 12, &stored, sizeof stored);
+  detail::store_columns(column,
+                        t.p + (rows[5].a_m + model.tool.a_m * c6) * t.x -
+                            (model.tool.a_m * s6) * t.z + (rows[5].d_m + model.tool.d_m) * t.y,
+                        out);
   return true;
 }
 

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <iterator>
 
 #if defined(__SSE2__)
@@ -484,6 +485,21 @@ inline void apply_dh(Frame& t, const DhRow& row, double q_rad) noexcept {
   apply_dh(t, row, sincos_exact(q_rad + row.theta_offset_rad));
 }
 
+/// Writes rotation columns `column` and origin `p` (lane 3 of each ignored) as `out`'s matrix:
+/// each column whole, its last lane the bottom row's 0 or 1 by a blend (setting the lane alone
+/// took GCC three shuffles, and element by element it is four stores a column).
+[[gnu::always_inline]] inline void store_columns(const Column (&column)[3], const Column& p,
+                                                 Pose& out) noexcept {
+  constexpr Column kBottom{0.0, 0.0, 0.0, 1.0};
+  double* matrix = out.matrix().data();
+  for (int j = 0; j < 3; ++j) {
+    const Column stored = __builtin_shufflevector(column[j], kBottom, 0, 1, 2, 4);
+    std::memcpy(matrix + 4 * j, &stored, sizeof stored);
+  }
+  const Column stored = __builtin_shufflevector(p, kBottom, 0, 1, 2, 7);
+  std::memcpy(matrix + 12, &stored, sizeof stored);
+}
+
 /// Writes frame `t`, its rotation times `r` (the DH-to-URDF correction, or nothing), as a Pose.
 inline void store(const Frame& t, Pose& out, const Eigen::Matrix3d* r = nullptr) noexcept {
   Column column[3] = {t.x, t.y, t.z};
@@ -493,17 +509,7 @@ inline void store(const Frame& t, Pose& out, const Eigen::Matrix3d* r = nullptr)
       column[j] = t.x * m(0, j) + t.y * m(1, j) + t.z * m(2, j);
     }
   }
-  auto& matrix = out.matrix();
-  for (int j = 0; j < 3; ++j) {
-    for (int i = 0; i < 3; ++i) {
-      matrix(i, j) = column[j][i];
-    }
-    matrix(3, j) = 0.0;
-  }
-  for (int i = 0; i < 3; ++i) {
-    matrix(i, 3) = t.p[i];
-  }
-  matrix(3, 3) = 1.0;
+  store_columns(column, t.p, out);
 }
 
 }  // namespace kr210::kinematics::detail
