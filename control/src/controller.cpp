@@ -17,6 +17,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include <pthread.h>
+#include <sched.h>
+
 namespace kr210::control {
 
 const char* to_string(MotionMode mode) noexcept {
@@ -334,6 +337,8 @@ class Controller::Impl {
   }
 
   std::uint64_t telemetry_rows() const noexcept { return writer_ ? writer_->rows_written() : 0; }
+  std::string telemetry_error() const { return writer_ ? writer_->error() : std::string(); }
+  RealtimeGranted realtime_granted() const { return granted_; }
 
   void set_hook(CycleHook* hook) noexcept { hook_ = hook; }
   ClockMode mode() const noexcept { return mode_; }
@@ -354,7 +359,18 @@ class Controller::Impl {
   }
 
   void thread_main() {
-    rt_ready_.set_value(apply_realtime_setup(config_.realtime));
+    RtReport report = apply_realtime_setup(config_.realtime);
+    // Read back what the thread got, whatever the report says was asked (published to the
+    // set-up thread by the promise below).
+    sched_param param{};
+    int policy = SCHED_OTHER;
+    if (pthread_getschedparam(pthread_self(), &policy, &param) == 0) {
+      granted_.policy = policy;
+      granted_.priority = param.sched_priority;
+    }
+    granted_.known = true;
+    granted_.steps = report.steps;
+    rt_ready_.set_value(std::move(report));
     while (!go_.load(std::memory_order_acquire)) {
       std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
@@ -819,6 +835,7 @@ class Controller::Impl {
   std::atomic<bool> running_{false};
   std::atomic<bool> go_{false};
   std::promise<RtReport> rt_ready_;
+  RealtimeGranted granted_;  ///< written by the control thread before rt_ready_ is set
 
   // Set-up side.
   std::deque<Owned> owned_;
@@ -909,6 +926,12 @@ StatsReport Controller::statistics() const {
 }
 std::uint64_t Controller::telemetry_rows_written() const noexcept {
   return impl_->telemetry_rows();
+}
+std::string Controller::telemetry_error() const {
+  return impl_->telemetry_error();
+}
+RealtimeGranted Controller::realtime_granted() const {
+  return impl_->realtime_granted();
 }
 ClockMode Controller::clock_mode() const noexcept {
   return impl_->mode();

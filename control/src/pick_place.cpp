@@ -362,6 +362,7 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     result.reason = "refused before motion: " + plan.reason;
     say(result.reason);
     controller.shutdown();
+    result.telemetry_error = controller.telemetry_error();
     result.object_final_m = watch.object();
     return result;
   }
@@ -427,11 +428,13 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     }
   };
 
-  const auto timeout_cycles = static_cast<std::uint64_t>(options.timeout_s / period);
+  // The allowance is for 100 % speed: a run at 10 % takes ten times as long to end.
+  const double timeout_s = options.timeout_s / std::clamp(options.speed_fraction, 1e-3, 1.0);
+  const auto timeout_cycles = static_cast<std::uint64_t>(timeout_s / period);
   if (options.realtime) {
     controller.start_realtime();
     const auto deadline =
-        std::chrono::steady_clock::now() + std::chrono::duration<double>(options.timeout_s);
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (!finished && std::chrono::steady_clock::now() < deadline) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       drain();
@@ -448,7 +451,8 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
   }
   if (!finished) {
     failed = true;
-    result.reason = format("the sequence did not end within %.0f s", options.timeout_s);
+    result.reason = format("the sequence did not end within %.0f s (%.0f s at %.0f %% speed)",
+                           timeout_s, options.timeout_s, 100.0 * options.speed_fraction);
     result.failed_phase = controller.status().phase;
   }
   if (started_s >= 0.0 && ended_s >= started_s) {
@@ -466,11 +470,17 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
   }
   drain();
   const std::optional<Eigen::Vector3d> after = watch.object();
+  // shutdown() runs the cycles of the controlled stop (each with its telemetry row): count them.
+  controller.shutdown();
   const StatsReport stats = controller.statistics();
   result.overruns = stats.overruns;
   result.cycles = stats.cycles;
   result.max_following_error_rad = watch.max_error();
-  controller.shutdown();
+  result.telemetry_error = controller.telemetry_error();
+  if (!result.telemetry_error.empty()) {
+    failed = true;  // the run's record is lost: not a success, whatever the arm did
+    result.reason = result.telemetry_error;
+  }
 
   Eigen::Isometry3d pose;
   result.placement_measured = hardware.object_pose(pose) || watch.ever_seen();

@@ -72,7 +72,9 @@ TelemetryWriter::TelemetryWriter(const std::string& path, SpscRing<TelemetryReco
                              " (set telemetry.path in the controller config)");
   }
   const std::string header = telemetry_csv_header() + "\n";
-  std::fputs(header.c_str(), file_);
+  if (std::fputs(header.c_str(), file_) < 0) {
+    note_error();
+  }
   thread_ = std::thread([this] { run(); });
 }
 
@@ -85,12 +87,44 @@ bool TelemetryWriter::drain() {
   char row[2048];
   bool any = false;
   while (ring_.try_pop(record)) {
-    const std::size_t n = format_telemetry_row(record, row, sizeof row);
-    std::fwrite(row, 1, n, file_);
-    rows_.fetch_add(1, std::memory_order_relaxed);
     any = true;
+    if (failed_.load(std::memory_order_relaxed)) {
+      continue;  // keep draining so the control thread never sees a full ring
+    }
+    const std::size_t n = format_telemetry_row(record, row, sizeof row);
+    if (std::fwrite(row, 1, n, file_) != n) {
+      note_error();
+      continue;
+    }
+    // Buffered rows only count once the buffer reaches the file (see finish()).
+    pending_rows_ += 1;
+    if (pending_rows_ >= kRowsPerFlush) {
+      flush_pending();
+    }
   }
   return any;
+}
+
+void TelemetryWriter::flush_pending() {
+  if (failed_.load(std::memory_order_relaxed)) {
+    return;
+  }
+  if (std::fflush(file_) != 0) {
+    note_error();
+    return;
+  }
+  rows_.fetch_add(pending_rows_, std::memory_order_relaxed);
+  pending_rows_ = 0;
+}
+
+void TelemetryWriter::note_error() {
+  if (failed_.load(std::memory_order_relaxed)) {
+    return;
+  }
+  const int code = errno;
+  error_ = "telemetry: writing '" + path_ + "' failed: " + std::strerror(code) + " (after " +
+           std::to_string(rows_.load()) + " rows reached the file)";
+  failed_.store(true, std::memory_order_release);
 }
 
 void TelemetryWriter::run() {
@@ -110,7 +144,10 @@ void TelemetryWriter::finish() {
     thread_.join();
   }
   drain();  // whatever the producer pushed before it stopped
-  std::fclose(file_);
+  flush_pending();
+  if (std::fclose(file_) != 0) {
+    note_error();
+  }
   file_ = nullptr;
 }
 

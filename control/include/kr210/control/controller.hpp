@@ -45,6 +45,7 @@
 #include "kr210/config/robot.hpp"
 #include "kr210/control/loop.hpp"
 #include "kr210/control/phase.hpp"
+#include "kr210/control/rt_setup.hpp"
 #include "kr210/control/safety.hpp"
 #include "kr210/control/sequence.hpp"
 #include "kr210/control/stats.hpp"
@@ -55,6 +56,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace kr210::control {
 
@@ -155,6 +157,15 @@ class CycleHook {
                         JointState& setpoint) noexcept = 0;
 };
 
+/// What the control thread got from the real-time set-up, read back from the thread itself
+/// (pthread_getschedparam) after apply_realtime_setup.
+struct RealtimeGranted {
+  bool known = false;         ///< false until start_realtime() has returned
+  int policy = 0;             ///< SCHED_OTHER (0), SCHED_FIFO, ... as granted
+  int priority = 0;           ///< the granted sched_priority (0 under SCHED_OTHER)
+  std::vector<RtStep> steps;  ///< each set-up step, granted or refused with why
+};
+
 class Controller {
  public:
   /// Keeps references to all three: they must outlive the controller. Allocates the rings.
@@ -223,6 +234,12 @@ class Controller {
   [[nodiscard]] StatsReport statistics() const;
   /// Rows the telemetry writer has written (header excluded).
   [[nodiscard]] std::uint64_t telemetry_rows_written() const noexcept;
+  /// Why writing the telemetry file failed (path and errno text), empty if it did not or there
+  /// is no file. Complete after shutdown(); a run whose telemetry failed has lost data.
+  [[nodiscard]] std::string telemetry_error() const;
+  /// The real-time set-up the control thread was granted (realtime clock, after
+  /// start_realtime()); `known` false otherwise.
+  [[nodiscard]] RealtimeGranted realtime_granted() const;
   [[nodiscard]] ClockMode clock_mode() const noexcept;
   [[nodiscard]] double period_s() const noexcept;
 

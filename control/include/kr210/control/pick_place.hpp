@@ -103,13 +103,16 @@ struct PickPlaceResult {
   std::optional<Eigen::Vector3d> object_final_m;
   double max_following_error_rad = 0.0;  ///< max |q measured - q last commanded|, any joint
   std::uint64_t overruns = 0;
-  std::uint64_t cycles = 0;
+  std::uint64_t cycles =
+      0;  ///< control cycles run, the controlled stop included (= telemetry rows)
+  std::string telemetry_error;  ///< writing the telemetry failed (then not placed); empty if not
   std::vector<PhaseRecord> phases;
 };
 
 struct PickPlaceOptions {
   double speed_fraction = 1.0;  ///< (0, 1]
-  /// Longest loop time a run may take before it is stopped and reported as failed [s].
+  /// Longest loop time a run may take at 100 % speed before it is stopped and reported as
+  /// failed [s]; divided by speed_fraction (a run at 10 % may take 10 times as long).
   double timeout_s = 60.0;
   /// Realtime clock: start the control thread (else stepped: run cycles back to back).
   bool realtime = false;

@@ -55,18 +55,31 @@ class TelemetryWriter {
   /// producer has stopped pushing. Idempotent.
   void finish();
 
+  /// Rows that reached the file (flushed without error); rows after a write error never count.
   [[nodiscard]] std::uint64_t rows_written() const noexcept { return rows_.load(); }
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
+  /// A write, flush or close of the file failed (e.g. ENOSPC); the rest of the run is not
+  /// written. Any thread.
+  [[nodiscard]] bool failed() const noexcept { return failed_.load(std::memory_order_acquire); }
+  /// What failed, naming the path and the errno text; empty while nothing failed. Read it after
+  /// finish() (or once failed() is true).
+  [[nodiscard]] std::string error() const { return failed() ? error_ : std::string(); }
 
  private:
+  static constexpr std::uint64_t kRowsPerFlush = 256;
   void run();
   bool drain();
+  void flush_pending();
+  void note_error();
 
   std::string path_;
   SpscRing<TelemetryRecord>& ring_;
   std::FILE* file_ = nullptr;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> rows_{0};
+  std::uint64_t pending_rows_ = 0;  ///< written to the stdio buffer, not yet flushed
+  std::atomic<bool> failed_{false};
+  std::string error_;  ///< set once, before failed_ is stored
   std::thread thread_;
 };
 
