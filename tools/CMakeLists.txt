@@ -5,14 +5,18 @@
 file(GLOB kr210ctl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kr210ctl/*.cpp)
 add_executable(kr210ctl ${kr210ctl_sources})
 target_include_directories(kr210ctl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/kr210ctl)
+# Every --json output is written with nlohmann-json (Debian nlohmann-json3-dev, header only).
+find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(kr210ctl PRIVATE CLI11::CLI11 spdlog::spdlog Threads::Threads
-                                       kr210_warnings kr210_sanitizers)
+                                       nlohmann_json::nlohmann_json kr210_warnings
+                                       kr210_sanitizers)
 foreach(module IN ITEMS kinematics config hal control sim_backend can_backend)
   if(TARGET kr210::${module})
     target_link_libraries(kr210ctl PRIVATE kr210::${module})
   endif()
 endforeach()
-target_compile_definitions(kr210ctl PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(kr210ctl PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                           KR210_VERSION="${PROJECT_VERSION}")
 # CLI11 2.1 (Debian 12) is header-only and costs ~15 s of code generation in every file that
 # includes it; compiling the subcommands in two batches keeps that to twice per build.
 set_target_properties(kr210ctl PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)

@@ -1,6 +1,10 @@
 # End-to-end tests of the kr210ctl command line: arguments, exit statuses and --json contracts.
+# The tests parse every --json output with nlohmann-json, as a script would.
+find_package(nlohmann_json 3 REQUIRED)
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 if(sources)
-  kr210_add_test(NAME cli_tests SOURCES ${sources} LIBS kr210::kinematics)
+  kr210_add_test(NAME cli_tests SOURCES ${sources} LIBS kr210::kinematics
+                 nlohmann_json::nlohmann_json)
+  target_compile_definitions(cli_tests PRIVATE KR210_VERSION="${PROJECT_VERSION}")
   add_dependencies(cli_tests kr210ctl)
 endif()

@@ -96,5 +96,26 @@ TEST(Telemetry, UnwritablePathThrowsNamingIt) {
   }
 }
 
+// A full disk used to go unnoticed: the writer counted every row as written.
+TEST(Telemetry, WriteErrorIsReportedAndNoRowCountsAsWritten) {
+  if (!std::ifstream("/dev/full")) {
+    GTEST_SKIP() << "no /dev/full";
+  }
+  SpscRing<TelemetryRecord> ring(64);
+  TelemetryWriter writer("/dev/full", ring);
+  for (std::uint64_t i = 0; i < 3000; ++i) {
+    TelemetryRecord r;
+    r.cycle = i;
+    while (!ring.try_push(r)) {
+      std::this_thread::yield();  // the writer keeps draining after the error
+    }
+  }
+  writer.finish();
+  EXPECT_TRUE(writer.failed());
+  EXPECT_EQ(writer.rows_written(), 0u);
+  EXPECT_NE(writer.error().find("/dev/full"), std::string::npos) << writer.error();
+  EXPECT_NE(writer.error().find("No space left on device"), std::string::npos) << writer.error();
+}
+
 }  // namespace
 }  // namespace kr210::control

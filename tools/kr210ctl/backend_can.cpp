@@ -5,6 +5,7 @@
 // has no gripper: `none` reports every gripper command done at once and never holding; `ideal`
 // stands in an ideal gripper, for sequences that need grasp feedback).
 #include "backend_registry.hpp"
+#include "command.hpp"
 #include "kr210/can_backend/can_hardware.hpp"
 #include "kr210/config/can.hpp"
 
@@ -17,7 +18,7 @@ namespace {
 
 const BackendRegistrar backend_can_registrar("can", [](const BackendContext& context) {
   if (context.clock == ClockMode::stepped) {
-    throw std::runtime_error(
+    throw UsageError(
         "can: the drives on the bus run in real time; the stepped clock runs cycles faster than "
         "they answer. Use the realtime clock with --backend can.");
   }
@@ -42,8 +43,7 @@ const BackendRegistrar backend_can_registrar("can", [](const BackendContext& con
     if (it->second == "ideal") {
       options.gripper = can_backend::CanGripper::ideal;
     } else if (it->second != "none") {
-      throw std::runtime_error("can: option can_gripper is '" + it->second +
-                               "', allowed: none, ideal");
+      throw UsageError("can: option can_gripper is '" + it->second + "', allowed: none, ideal");
     }
   }
   return std::unique_ptr<hal::HardwareInterface>(

@@ -1,6 +1,7 @@
 // The "loopback" backend: an ideal machine whose state follows the command (hal/loopback.hpp).
 // Options: initial_q = "q1,q2,q3,q4,q5,q6" [rad] (default all zero).
 #include "backend_registry.hpp"
+#include "command.hpp"
 #include "kr210/hal/loopback.hpp"
 
 #include <sstream>
@@ -20,12 +21,12 @@ hal::JointVector initial_position(const BackendContext& context) {
   int i = 0;
   while (std::getline(in, item, ',')) {
     if (i >= hal::kNumJoints) {
-      throw std::runtime_error("loopback: initial_q needs 6 values, got more: " + it->second);
+      throw UsageError("loopback: initial_q needs 6 values, got more: " + it->second);
     }
     q[i++] = std::stod(item);
   }
   if (i != hal::kNumJoints) {
-    throw std::runtime_error("loopback: initial_q needs 6 values: " + it->second);
+    throw UsageError("loopback: initial_q needs 6 values: " + it->second);
   }
   return q;
 }

@@ -1,4 +1,5 @@
 #include "backend_registry.hpp"
+#include "command.hpp"
 
 #include <stdexcept>
 
@@ -17,7 +18,7 @@ std::unique_ptr<hal::HardwareInterface> make_backend(const std::string& name,
     std::string known;
     for (const auto& [key, factory] : factories)
       known += (known.empty() ? "" : ", ") + key;
-    throw std::runtime_error("unknown backend '" + name + "'; known backends: " + known);
+    throw UsageError("unknown backend '" + name + "'; known backends: " + known);
   }
   return it->second(context);
 }

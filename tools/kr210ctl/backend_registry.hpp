@@ -38,7 +38,8 @@ struct BackendRegistrar {
   }
 };
 
-/// Builds the named backend; throws std::runtime_error naming the known backends if unknown.
+/// Builds the named backend; throws UsageError naming the known backends if unknown (a bad
+/// --backend or `backend:` value is bad input).
 std::unique_ptr<hal::HardwareInterface> make_backend(const std::string& name,
                                                      const BackendContext& context);
 

@@ -4,6 +4,7 @@
 //          target_index = N (1-based spawn location), object = none (no cylinder),
 //          gripper_force = N (cap on the grip force [N]; 0 makes every grasp fail).
 #include "backend_registry.hpp"
+#include "command.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/sim_backend/sim.hpp"
 
@@ -18,14 +19,14 @@ Eigen::Vector3d parse_xyz(const std::string& text) {
   Eigen::Vector3d p;
   char comma = 0;
   if (!(in >> p.x() >> comma >> p.y() >> comma >> p.z()) || !p.allFinite()) {
-    throw std::runtime_error("sim: target_xyz needs three numbers 'x,y,z', got '" + text + "'");
+    throw UsageError("sim: target_xyz needs three numbers 'x,y,z', got '" + text + "'");
   }
   return p;
 }
 
 const BackendRegistrar backend_sim_registrar("sim", [](const BackendContext& context) {
   if (context.robot == nullptr) {
-    throw std::runtime_error("sim: the backend needs the robot config");
+    throw std::logic_error("sim: the backend needs the robot config");
   }
   const std::string path =
       context.scene_path.empty() ? config::default_scene_path() : context.scene_path;
@@ -38,8 +39,8 @@ const BackendRegistrar backend_sim_registrar("sim", [](const BackendContext& con
   if (const auto it = opts.find("target_index"); it != opts.end()) {
     const int index = std::stoi(it->second);
     if (index < 1 || index > static_cast<int>(scene.target.spawn_locations_m.size())) {
-      throw std::runtime_error("sim: target_index " + it->second + " outside 1.." +
-                               std::to_string(scene.target.spawn_locations_m.size()));
+      throw UsageError("sim: target_index " + it->second + " outside 1.." +
+                       std::to_string(scene.target.spawn_locations_m.size()));
     }
     options.object_position_m = scene.target.spawn_locations_m[static_cast<std::size_t>(index - 1)];
   }
@@ -52,7 +53,7 @@ const BackendRegistrar backend_sim_registrar("sim", [](const BackendContext& con
   if (const auto it = opts.find("gripper_force"); it != opts.end()) {
     options.gripper_force_limit_n = std::stod(it->second);
     if (!(options.gripper_force_limit_n >= 0.0)) {
-      throw std::runtime_error("sim: gripper_force must be >= 0, got " + it->second);
+      throw UsageError("sim: gripper_force must be >= 0, got " + it->second);
     }
   }
   return std::unique_ptr<hal::HardwareInterface>(

@@ -1,4 +1,8 @@
-// kr210ctl busload: the CAN bus load of the cyclic drive traffic of a can.yaml.
+// kr210ctl busload [--can-config FILE] [--rate HZ] [--bitrate BPS] [--fd-data-bitrate BPS]
+//                  [--json]: the CAN bus load of the cyclic drive traffic of a can.yaml.
+//
+// --can-config is the drive bus file, as in run and pick-place; --config is its old name here
+// (deprecated, with a warning: everywhere else --config is the robot file).
 //
 // Output keys of --json (one object):
 //   config                  path of the can.yaml read
@@ -18,6 +22,7 @@
 //   warning                 load above 70 %: little room for SDO, EMCY and heartbeat
 //   fits                    load at most 100 %
 // Exit status: 0 when the cycle fits, 1 when it does not, 2 on a bad argument or config.
+#include "cli_util.hpp"
 #include "command.hpp"
 #include "kr210/can_backend/busload.hpp"
 #include "kr210/config/can.hpp"
@@ -31,6 +36,7 @@ namespace {
 
 struct BusloadOptions {
   std::string config = config::default_can_config_path();
+  std::string deprecated_config;  // --config, the old name of --can-config
   double rate_hz = 0.0;
   std::int64_t bitrate = 0;
   std::int64_t fd_data_bitrate = 0;
@@ -45,7 +51,14 @@ std::uint32_t bits_each(const can_backend::CycleFrame& f, const can_backend::Bus
   return can_backend::classical_frame_bits(f.payload, can_backend::Stuffing::worst_case);
 }
 
-int run_busload(const BusloadOptions& opt) {
+int run_busload(BusloadOptions opt) {
+  if (!opt.deprecated_config.empty()) {
+    std::fprintf(stderr,
+                 "kr210ctl busload: warning: --config is deprecated here (elsewhere it is the "
+                 "robot file); use --can-config %s\n",
+                 opt.deprecated_config.c_str());
+    opt.config = opt.deprecated_config;
+  }
   config::CanConfig cfg = config::load_can_config(opt.config);
   if (opt.rate_hz > 0.0) {
     cfg.rate_hz = opt.rate_hz;
@@ -68,26 +81,29 @@ int run_busload(const BusloadOptions& opt) {
       can_backend::busload(frames, cfg.rate_hz, timing, can_backend::Stuffing::none);
 
   if (opt.json) {
-    std::printf("{\"config\": \"%s\", \"fd\": %s, \"rate_hz\": %.6g, \"nominal_bitrate\": %lld, ",
-                opt.config.c_str(), cfg.fd ? "true" : "false", cfg.rate_hz,
-                static_cast<long long>(cfg.bitrate));
-    std::printf("\"data_bitrate\": %lld, \"frames\": [",
-                static_cast<long long>(cfg.fd ? cfg.fd_data_bitrate : 0));
-    for (std::size_t i = 0; i < frames.size(); ++i) {
-      std::printf("%s{\"name\": \"%s\", \"payload_bytes\": %zu, \"count\": %d, \"bits_each\": %u}",
-                  i == 0 ? "" : ", ", frames[i].name.c_str(), frames[i].payload, frames[i].count,
-                  bits_each(frames[i], timing));
+    Json frame_list = Json::array();
+    for (const auto& f : frames) {
+      frame_list.push_back({{"name", f.name},
+                            {"payload_bytes", f.payload},
+                            {"count", f.count},
+                            {"bits_each", bits_each(f, timing)}});
     }
-    std::printf(
-        "], \"frames_per_cycle\": %d, \"bits_per_cycle\": %llu, \"nominal_bits_per_cycle\": %llu, "
-        "\"data_bits_per_cycle\": %llu, \"bus_time_per_cycle_us\": %.3f, \"cycle_period_us\": "
-        "%.3f, \"load_percent\": %.2f, \"load_no_stuffing_percent\": %.2f, \"warning\": %s, "
-        "\"fits\": %s}\n",
-        r.frames_per_cycle, static_cast<unsigned long long>(r.bits_per_cycle),
-        static_cast<unsigned long long>(r.nominal_bits_per_cycle),
-        static_cast<unsigned long long>(r.data_bits_per_cycle), r.bus_time_per_cycle_s * 1e6,
-        r.cycle_period_s * 1e6, r.load * 100.0, best.load * 100.0, r.warning ? "true" : "false",
-        r.fits ? "true" : "false");
+    print_json(Json{{"config", opt.config},
+                    {"fd", cfg.fd},
+                    {"rate_hz", cfg.rate_hz},
+                    {"nominal_bitrate", cfg.bitrate},
+                    {"data_bitrate", cfg.fd ? cfg.fd_data_bitrate : 0},
+                    {"frames", std::move(frame_list)},
+                    {"frames_per_cycle", r.frames_per_cycle},
+                    {"bits_per_cycle", r.bits_per_cycle},
+                    {"nominal_bits_per_cycle", r.nominal_bits_per_cycle},
+                    {"data_bits_per_cycle", r.data_bits_per_cycle},
+                    {"bus_time_per_cycle_us", r.bus_time_per_cycle_s * 1e6},
+                    {"cycle_period_us", r.cycle_period_s * 1e6},
+                    {"load_percent", r.load * 100.0},
+                    {"load_no_stuffing_percent", best.load * 100.0},
+                    {"warning", r.warning},
+                    {"fits", r.fits}});
     return r.fits ? kExitOk : kExitFailure;
   }
 
@@ -138,14 +154,18 @@ const Registrar cmd_busload_registrar{
     "busload", "CAN bus load of the cyclic drive traffic (SYNC + RPDOs + TPDOs) of a can.yaml",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<BusloadOptions>();
-      app.add_option("--config", opt->config, "drive bus configuration")->capture_default_str();
+      auto* can_config =
+          app.add_option("--can-config", opt->config, "drive bus file")->capture_default_str();
+      app.add_option("--config", opt->deprecated_config,
+                     "deprecated old name of --can-config (elsewhere --config is the robot file)")
+          ->excludes(can_config);
       app.add_option("--rate", opt->rate_hz, "cycle rate [Hz] (default: rate_hz of the config)")
-          ->check(CLI::Range(1.0, 100000.0));
+          ->check(real_in(1.0, 100000.0, "Hz"));
       app.add_option("--bitrate", opt->bitrate, "nominal bit rate [bit/s] (default: the config)")
-          ->check(CLI::Range(std::int64_t{10'000}, std::int64_t{1'000'000}));
+          ->check(integer_in(10'000, 1'000'000, "bit/s"));
       app.add_option("--fd-data-bitrate", opt->fd_data_bitrate,
                      "CAN FD data-phase bit rate [bit/s]; implies CAN FD")
-          ->check(CLI::Range(std::int64_t{10'000}, std::int64_t{8'000'000}));
+          ->check(integer_in(10'000, 8'000'000, "bit/s"));
       app.add_flag("--json", opt->json, "one JSON object (keys documented in cmd_busload.cpp)");
       return [opt] { return run_busload(*opt); };
     }};

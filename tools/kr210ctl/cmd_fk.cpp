@@ -4,7 +4,8 @@
 // fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll)) in rad and deg, quaternion x y z w.
 // --json prints exactly one object, angles in radians whatever --deg says:
 //   {"position":[x,y,z],"rpy":[roll,pitch,yaw],"quaternion":[x,y,z,w]}
-// Exit status: 0, or 2 on bad arguments or a bad robot file.
+// A joint outside its limits is computed with a warning on stderr (naming --deg when the value
+// looks like degrees). Exit status: 0, or 2 on bad arguments or a bad robot file.
 #include "cli_util.hpp"
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
@@ -26,6 +27,11 @@ struct FkOptions {
 int run_fk(const FkOptions& opt) {
   const kinematics::JointVector q = joints_from(opt.joints, opt.degrees, "joint");
   const config::RobotConfig robot = config::load_robot(opt.config);
+  // FK is defined beyond the limits, so this is a warning; the likely mistake is a unit.
+  if (const std::string problem = joint_limit_problem(robot.model, q, opt.degrees, "fk");
+      !problem.empty()) {
+    std::fprintf(stderr, "kr210ctl: warning: %s\n", problem.c_str());
+  }
   const kinematics::Pose pose = kinematics::forward(robot.model, q);
   const Eigen::Vector3d p = pose.translation().unaryExpr(&tidy);
   const Eigen::Vector3d rpy = kinematics::rpy_from_rotation(pose.linear()).unaryExpr(&tidy);
@@ -35,8 +41,9 @@ int run_fk(const FkOptions& opt) {
   }
   quat.coeffs() = quat.coeffs().unaryExpr(&tidy);
   if (opt.json) {
-    std::printf("{\"position\":%s,\"rpy\":%s,\"quaternion\":%s}\n", json_array(p).c_str(),
-                json_array(rpy).c_str(), json_array(quat.coeffs()).c_str());
+    print_json(Json{{"position", json_array(p)},
+                    {"rpy", json_array(rpy)},
+                    {"quaternion", json_array(quat.coeffs())}});
     return kExitOk;
   }
   std::printf("gripper_link in base_link (URDF)\n");

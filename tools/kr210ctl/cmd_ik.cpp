@@ -10,7 +10,9 @@
 //    "solutions":[{"q":[6 numbers],"within_limits":bool,"singular":bool}],
 //    "best":index or null}
 // Exit status: 0 when a within-limits solution exists; 1 when the pose is unreachable or every
-// solution is outside the joint limits (after printing); 2 on bad arguments or a bad robot file.
+// solution is outside the joint limits (after printing); 2 on bad arguments or a bad robot file,
+// and for a position more than 100 m from the base (a unit mistake: the message says when it
+// looks like millimetres).
 #include "cli_util.hpp"
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
@@ -55,7 +57,12 @@ int run_ik(const IkOptions& opt) {
   const kinematics::JointVector seed = opt.seed.empty()
                                            ? kinematics::JointVector::Zero()
                                            : joints_from(opt.seed, opt.degrees, "--seed");
+  check_position(Eigen::Vector3d(position[0], position[1], position[2]), "ik: the position");
   const config::RobotConfig robot = config::load_robot(opt.config);
+  if (const std::string problem = joint_limit_problem(robot.model, seed, opt.degrees, "--seed");
+      !opt.seed.empty() && !problem.empty()) {
+    std::fprintf(stderr, "kr210ctl: warning: %s\n", problem.c_str());
+  }
 
   kinematics::Pose target = kinematics::Pose::Identity();
   target.translation() = Eigen::Vector3d(position[0], position[1], position[2]);
@@ -65,15 +72,15 @@ int run_ik(const IkOptions& opt) {
   const std::optional<int> best = kinematics::select_nearest(robot.model, *result, seed);
 
   if (opt.json) {
-    std::string out = "{\"status\":\"" + std::string(status_name(status)) + "\",\"solutions\":[";
+    Json solutions = Json::array();
     for (int i = 0; i < result->count; ++i) {
       const kinematics::IkSolution& s = result->solutions[static_cast<std::size_t>(i)];
-      out += std::string(i == 0 ? "" : ",") + "{\"q\":" + json_array(s.q) +
-             ",\"within_limits\":" + json_bool(s.within_limits) +
-             ",\"singular\":" + json_bool(s.singular) + "}";
+      solutions.push_back(
+          {{"q", json_array(s.q)}, {"within_limits", s.within_limits}, {"singular", s.singular}});
     }
-    out += "],\"best\":" + (best ? std::to_string(*best) : std::string("null")) + "}";
-    std::printf("%s\n", out.c_str());
+    print_json(Json{{"status", status_name(status)},
+                    {"solutions", std::move(solutions)},
+                    {"best", best ? Json(*best) : Json(nullptr)}});
     return best ? kExitOk : kExitFailure;
   }
 
@@ -111,7 +118,9 @@ const Registrar cmd_ik_registrar{
       auto opt = std::make_shared<IkOptions>();
       add_numbers(app, "pose", opt->pose, 6,
                   "X Y Z [m] ROLL PITCH YAW [rad, or deg with --deg] of gripper_link");
-      app.add_option("--seed", opt->seed, "Q1 .. Q6: current joints (default 0)")->expected(6);
+      app.add_option("--seed", opt->seed, "Q1 .. Q6: current joints (default 0)")
+          ->expected(6)
+          ->check(joint_value());
       app.add_flag("--deg", opt->degrees, "angles (pose and seed) in degrees");
       app.add_flag("--json", opt->json, "one JSON object: status, solutions, best");
       add_robot_config(app, opt->config);

@@ -4,9 +4,14 @@
 // IK of a moving target (all branches, nearest solution) on top of the loop's own trajectory
 // sampling of PTP moves kept running back and forth. Prints wake-up latency and compute time
 // statistics (min, p50, p99, p99.9, max, histogram) and the overruns.
+// It reports what the real-time set-up granted (read back from the control thread), not what
+// was asked: "SCHED_FIFO 80" only when the thread runs at SCHED_FIFO 80.
 // --json prints one line:
 //   {"cycles":N,"overruns":N,"wakeup_latency_us":{"min":..,"p50":..,"p99":..,"p999":..,"max":..,
-//    "mean":..},"compute_us":{same keys},...more keys}
+//    "mean":..},"compute_us":{same keys},...,"rate_hz":..,"priority":granted (0 under
+//    SCHED_OTHER),"priority_requested":..,"policy":"SCHED_FIFO"|"SCHED_OTHER"|..,
+//    "sched_fifo_granted":bool,"realtime_setup":[{"step","requested","granted","detail"}],
+//    "ik_solved":N,"fault":..}
 // Logs go to stderr. SIGINT/SIGTERM end the run early (statistics still printed). Exit 0, 1 if the
 // loop latched a fault, 2 on bad arguments.
 #include "backend_registry.hpp"
@@ -26,6 +31,8 @@
 #include <cmath>
 #include <cstdio>
 #include <thread>
+
+#include <sched.h>
 
 namespace kr210::cli {
 namespace {
@@ -69,9 +76,30 @@ class MovingTargetIk final : public control::CycleHook {
   std::atomic<std::uint64_t> solved_{0};
 };
 
+const char* policy_name(int policy) {
+  switch (policy) {
+    case SCHED_FIFO:
+      return "SCHED_FIFO";
+    case SCHED_RR:
+      return "SCHED_RR";
+    case SCHED_OTHER:
+      return "SCHED_OTHER";
+    case SCHED_BATCH:
+      return "SCHED_BATCH";
+    case SCHED_IDLE:
+      return "SCHED_IDLE";
+    default:
+      return "unknown";
+  }
+}
+
 int run_jitter(const JitterOptions& opt) {
-  if (opt.duration_s <= 0.0) {
-    throw UsageError("--duration must be > 0 s");
+  // The validators refuse NaN and out-of-range values; this guards the loop itself.
+  if (!(opt.duration_s > 0.0) || !(opt.rate_hz >= 100.0 && opt.rate_hz <= 4000.0)) {
+    throw UsageError("--duration must be > 0 s and --rate within [100, 4000] Hz");
+  }
+  if (!opt.telemetry.empty()) {
+    check_writable(opt.telemetry, "--telemetry");
   }
   spdlog::set_default_logger(spdlog::stderr_color_mt("jitter"));
   const config::RobotConfig robot = config::load_robot(opt.robot_path);
@@ -124,25 +152,51 @@ int run_jitter(const JitterOptions& opt) {
   controller.shutdown();
   const control::StatsReport stats = controller.statistics();
   const control::FaultInfo fault = controller.status().fault;
+  const control::RealtimeGranted granted = controller.realtime_granted();
+  const bool fifo = granted.known && granted.policy == SCHED_FIFO;
+  const std::string telemetry_error = controller.telemetry_error();
+  if (!telemetry_error.empty()) {
+    std::fprintf(stderr, "kr210ctl jitter: %s\n", telemetry_error.c_str());
+  }
+  std::string refused;  // the requested steps that were refused, with why
+  for (const auto& step : granted.steps) {
+    if (step.requested && !step.granted) {
+      refused += (refused.empty() ? "" : "; ") + step.name + ": " + step.detail;
+    }
+  }
   if (opt.json) {
-    std::string json = stats.to_json();
-    json.pop_back();  // extra keys after the contract ones
-    char extra[256];
-    std::snprintf(
-        extra, sizeof extra, ",\"rate_hz\":%s,\"priority\":%d,\"ik_solved\":%llu,\"fault\":\"%s\"}",
-        json_number(opt.rate_hz).c_str(), opt.priority,
-        static_cast<unsigned long long>(workload.solved()), control::to_string(fault.reason));
-    std::printf("%s%s\n", json.c_str(), extra);
+    Json out = stats_json(stats);
+    Json steps = Json::array();
+    for (const auto& step : granted.steps) {
+      steps.push_back({{"step", step.name},
+                       {"requested", step.requested},
+                       {"granted", step.granted},
+                       {"detail", step.detail}});
+    }
+    out["rate_hz"] = opt.rate_hz;
+    out["priority"] = granted.priority;
+    out["priority_requested"] = opt.priority;
+    out["policy"] = granted.known ? policy_name(granted.policy) : "unknown";
+    out["sched_fifo_granted"] = fifo;
+    out["realtime_setup"] = std::move(steps);
+    out["ik_solved"] = workload.solved();
+    out["fault"] = control::to_string(fault.reason);
+    out["telemetry_error"] = telemetry_error.empty() ? Json(nullptr) : Json(telemetry_error);
+    print_json(out);
   } else {
-    std::printf("kr210ctl jitter: %.0f Hz, %.1f s, SCHED_FIFO %d, loopback + IK workload\n",
-                opt.rate_hz, opt.duration_s, opt.priority);
+    std::printf("kr210ctl jitter: %.0f Hz, %.1f s, %s %d%s, loopback + IK workload\n", opt.rate_hz,
+                opt.duration_s, granted.known ? policy_name(granted.policy) : "?", granted.priority,
+                fifo || opt.priority == 0 ? "" : " (SCHED_FIFO was requested and refused)");
+    if (!refused.empty()) {
+      std::printf("refused: %s\n", refused.c_str());
+    }
     std::printf("%s", stats.to_text().c_str());
     std::printf("IK solved in %llu cycles\n", static_cast<unsigned long long>(workload.solved()));
     if (fault.latched()) {
       std::printf("fault: %s\n", fault.message.data());
     }
   }
-  return fault.latched() ? kExitFailure : kExitOk;
+  return fault.latched() || !telemetry_error.empty() ? kExitFailure : kExitOk;
 }
 
 const Registrar cmd_jitter_registrar(
@@ -150,16 +204,16 @@ const Registrar cmd_jitter_registrar(
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<JitterOptions>();
       app.add_option("--rate", opt->rate_hz, "loop rate [Hz]")
-          ->check(CLI::Range(100.0, 4000.0))
+          ->check(real_in(100.0, 4000.0, "Hz"))
           ->capture_default_str();
       app.add_option("--duration", opt->duration_s, "run time [s]")
-          ->check(CLI::PositiveNumber)
+          ->check(real_in(0.001, 86400.0, "s"))
           ->capture_default_str();
       app.add_option("--priority", opt->priority, "SCHED_FIFO priority (0 = SCHED_OTHER)")
-          ->check(CLI::Range(0, 99))
+          ->check(integer_in(0, 99))
           ->capture_default_str();
       app.add_option("--cpu", opt->cpu, "pin the loop to this CPU (-1: no)")
-          ->check(CLI::Range(-1, 1023))
+          ->check(integer_in(-1, 1023))
           ->capture_default_str();
       app.add_flag("--no-mlock", opt->no_mlock, "do not mlockall");
       app.add_option("--telemetry", opt->telemetry, "also write the per-cycle telemetry CSV here");

@@ -2,22 +2,29 @@
 // into the bin, one fresh world per target.
 //
 //   kr210ctl pick-place [--backend sim|loopback|can] [--clock stepped|realtime]
-//                       [--target N | --target-xyz X Y Z | --all] [--speed PCT]
+//                       [--spawn N | --target-xyz X Y Z | --all] [--speed PCT]
 //                       [--telemetry FILE] [--json] [--gripper-force N] [--remove-object-at S]
-//                       [--scene FILE] [--config FILE] [--controller FILE]
+//                       [--scene FILE] [--config FILE] [--controller FILE] [--can-config FILE]
 //
+// --spawn N is the spawn location 1..9 of the scene (old name: --target N); the default is
+// every location in turn (--all). --speed is the override in percent, 1 to 100; the run's
+// timeout (60 s at 100 %) scales with it.
 // It prints one line per phase as it goes, then a summary per target. --json prints only
 //   {"runs":[{"target":[x,y,z],"placed":bool,"reason":string|null,"cycle_time_s":..,
 //             "object_final":[x,y,z]|null,"max_following_error_rad":..,"overruns":N,
 //             "refused":bool,"failed_phase":string|null,"placement_measured":bool,
+//             "cycles":N (control cycles = telemetry rows of the run),
 //             "route":"direct"|"via"|null (to the bin straight or through the via point),
-//             "phases":[{"phase":"to_pregrasp","duration_s":..},...]}]}
-// (progress then goes to stderr). "placed" is the simulator's ground truth: the cylinder at rest
-// inside the bin's walls. Backends without ground truth (loopback, can) report placed false with
-// placement_measured false and reason "not measured: ...".
+//             "phases":[{"phase":"to_pregrasp","duration_s":..},...],
+//             "spawn":N|null, "telemetry_error":string|null}],
+//    "speed_percent":.., "backend":.., "clock":.., "telemetry":path|null}
+// (progress and logs then go to stderr). "placed" is the simulator's ground truth: the cylinder
+// at rest inside the bin's walls. Backends without ground truth (loopback, can) report placed
+// false with placement_measured false and reason "not measured: ...".
 // With several targets and --telemetry FILE, the runs are written one after the other into FILE
 // (time and cycle continue across runs). Exit status: 0 every target placed (or, without ground
-// truth, every sequence completed), 1 otherwise, 2 bad arguments or configuration.
+// truth, every sequence completed) and the telemetry written, 1 otherwise (also when the backend
+// fails to come up, e.g. no SocketCAN), 2 bad arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
@@ -29,8 +36,10 @@
 #include "kr210/sim_backend/sim.hpp"
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -43,7 +52,8 @@ namespace {
 struct PickPlaceCli {
   std::string backend = "sim";
   std::string clock = "stepped";
-  int target = 0;
+  int spawn = 0;  // 1-based spawn location (range checked against the scene)
+  bool spawn_given = false;
   std::vector<double> target_xyz;
   bool all = false;
   double speed_pct = 100.0;
@@ -76,34 +86,8 @@ class RemoveObjectAt final : public control::CycleHook {
   bool done_ = false;
 };
 
-std::string json_string(const std::string& text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-          out += buffer;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
-
-std::string json_xyz(const Eigen::Vector3d& p) {
-  return "[" + json_number(p.x()) + "," + json_number(p.y()) + "," + json_number(p.z()) + "]";
+Json json_xyz(const Eigen::Vector3d& p) {
+  return Json::array({p.x(), p.y(), p.z()});
 }
 
 /// Appends one run's telemetry to `out`, continuing time and cycle after `offset_t`/`offset_cycle`.
@@ -144,13 +128,23 @@ void append_telemetry(const std::string& part, std::ofstream& out, bool first, d
 }
 
 int run(const PickPlaceCli& opt) {
-  if (!(opt.speed_pct > 0.0 && opt.speed_pct <= 100.0)) {
-    throw UsageError("--speed must be in (0, 100] percent");
+  if (!(opt.speed_pct >= kMinSpeedPercent && opt.speed_pct <= kMaxSpeedPercent)) {
+    throw UsageError("--speed must be in [1, 100] percent");
   }
   const int choices =
-      (opt.target != 0 ? 1 : 0) + (opt.target_xyz.empty() ? 0 : 1) + (opt.all ? 1 : 0);
+      (opt.spawn_given ? 1 : 0) + (opt.target_xyz.empty() ? 0 : 1) + (opt.all ? 1 : 0);
   if (choices > 1) {
-    throw UsageError("choose one of --target, --target-xyz and --all");
+    throw UsageError("choose one of --spawn (--target), --target-xyz and --all");
+  }
+  if (opt.backend == "can" && opt.clock != "realtime") {
+    throw UsageError(
+        "--backend can needs --clock realtime: the drives on the bus run in real time");
+  }
+  if (opt.remove_object_at_s >= 0.0 && opt.backend != "sim") {
+    throw UsageError("--remove-object-at needs --backend sim");
+  }
+  if (opt.gripper_force_n >= 0.0 && opt.backend != "sim") {
+    throw UsageError("--gripper-force needs --backend sim (the simulated gripper)");
   }
   const config::RobotConfig robot =
       config::load_robot(opt.robot_path.empty() ? config::default_robot_path() : opt.robot_path);
@@ -164,13 +158,16 @@ int run(const PickPlaceCli& opt) {
   if (!opt.target_xyz.empty()) {
     const auto v = radians_from(opt.target_xyz, false, "--target-xyz");
     targets.emplace_back(v[0], v[1], v[2]);
+    check_position(targets.back(), "--target-xyz");
     indices.push_back(0);
-  } else if (opt.target != 0) {
-    if (opt.target < 1 || opt.target > static_cast<int>(spawns.size())) {
-      throw UsageError("--target must be 1.." + std::to_string(spawns.size()));
+  } else if (opt.spawn_given) {
+    if (opt.spawn < 1 || opt.spawn > static_cast<int>(spawns.size())) {
+      throw UsageError("--spawn (--target) " + std::to_string(opt.spawn) +
+                       " is not a spawn location of " + opt.scene_path + ": choose 1.." +
+                       std::to_string(spawns.size()) + ", or --all for every one");
     }
-    targets.push_back(spawns[static_cast<std::size_t>(opt.target - 1)]);
-    indices.push_back(opt.target);
+    targets.push_back(spawns[static_cast<std::size_t>(opt.spawn - 1)]);
+    indices.push_back(opt.spawn);
   } else {  // --all (also the default)
     for (std::size_t i = 0; i < spawns.size(); ++i) {
       targets.push_back(spawns[i]);
@@ -183,12 +180,16 @@ int run(const PickPlaceCli& opt) {
   std::ofstream merged;
   double offset_t = 0.0;
   double offset_cycle = 0.0;
+  if (!opt.telemetry.empty()) {
+    check_writable(opt.telemetry, "--telemetry");
+  }
   if (!opt.telemetry.empty() && targets.size() > 1) {
     merged.open(opt.telemetry);
     if (!merged) {
-      throw std::runtime_error("cannot write the telemetry file " + opt.telemetry);
+      throw UsageError("--telemetry " + opt.telemetry + ": cannot open for writing");
     }
   }
+  std::string merge_error;
 
   std::vector<control::PickPlaceResult> results;
   for (std::size_t i = 0; i < targets.size(); ++i) {
@@ -219,7 +220,7 @@ int run(const PickPlaceCli& opt) {
     if (opt.remove_object_at_s >= 0.0) {
       auto* sim = dynamic_cast<sim::SimBackend*>(hw.get());
       if (sim == nullptr) {
-        throw UsageError("--remove-object-at needs --backend sim");
+        throw std::logic_error("--backend sim did not make a sim::SimBackend");
       }
       remover = std::make_unique<RemoveObjectAt>(*sim, opt.remove_object_at_s);
     }
@@ -250,45 +251,67 @@ int run(const PickPlaceCli& opt) {
     if (merged.is_open()) {
       append_telemetry(part, merged, i == 0, offset_t, offset_cycle, cfg.period_s());
       std::remove(part.c_str());
+      merged.flush();
+      if (!merged && merge_error.empty()) {
+        merge_error = "telemetry: writing '" + opt.telemetry + "' failed after run " +
+                      std::to_string(i + 1) + ": " + std::strerror(errno);
+      }
     }
   }
+  if (merged.is_open()) {
+    merged.close();
+    if (!merged && merge_error.empty()) {
+      merge_error = "telemetry: closing '" + opt.telemetry + "' failed: " + std::strerror(errno);
+    }
+  }
+  if (!merge_error.empty()) {
+    std::fprintf(stderr, "kr210ctl pick-place: %s\n", merge_error.c_str());
+  }
 
-  bool all_ok = true;
+  bool all_ok = merge_error.empty();
   for (const auto& r : results) {
     all_ok &= r.placement_measured ? r.placed : (r.sequence_done && !r.refused);
+    all_ok &= r.telemetry_error.empty();
   }
 
   if (opt.json) {
-    std::string out = "{\"runs\":[";
+    Json runs = Json::array();
     for (std::size_t i = 0; i < results.size(); ++i) {
       const auto& r = results[i];
-      out += i ? "," : "";
-      out += "{\"target\":" + json_xyz(r.target_m);
-      out += ",\"placed\":" + std::string(json_bool(r.placed));
-      out += ",\"reason\":" + (r.reason.empty() ? std::string("null") : json_string(r.reason));
-      out += ",\"cycle_time_s\":" + json_number(r.cycle_time_s);
-      out += ",\"object_final\":" +
-             (r.object_final_m ? json_xyz(*r.object_final_m) : std::string("null"));
-      out += ",\"max_following_error_rad\":" + json_number(r.max_following_error_rad);
-      out += ",\"overruns\":" + std::to_string(r.overruns);
-      out += ",\"refused\":" + std::string(json_bool(r.refused));
-      out += ",\"failed_phase\":" + (r.failed_phase == control::Phase::idle
-                                         ? std::string("null")
-                                         : json_string(control::phase_name(r.failed_phase)));
-      out += ",\"placement_measured\":" + std::string(json_bool(r.placement_measured));
-      out += ",\"cycles\":" + std::to_string(r.cycles);
-      out += ",\"route\":" +
-             (r.refused ? std::string("null") : json_string(r.via_used ? "via" : "direct"));
-      out += ",\"phases\":[";
-      for (std::size_t k = 0; k < r.phases.size(); ++k) {
-        out += k ? "," : "";
-        out += "{\"phase\":" + json_string(control::phase_name(r.phases[k].phase)) +
-               ",\"duration_s\":" + json_number(r.phases[k].duration_s) + "}";
+      Json phases = Json::array();
+      for (const auto& phase : r.phases) {
+        phases.push_back(
+            {{"phase", control::phase_name(phase.phase)}, {"duration_s", phase.duration_s}});
       }
-      out += "]}";
+      runs.push_back(
+          {{"target", json_xyz(r.target_m)},
+           {"placed", r.placed},
+           {"reason", r.reason.empty() ? Json(nullptr) : Json(r.reason)},
+           {"cycle_time_s", r.cycle_time_s},
+           {"object_final", r.object_final_m ? json_xyz(*r.object_final_m) : Json(nullptr)},
+           {"max_following_error_rad", r.max_following_error_rad},
+           {"overruns", r.overruns},
+           {"refused", r.refused},
+           {"failed_phase", r.failed_phase == control::Phase::idle
+                                ? Json(nullptr)
+                                : Json(control::phase_name(r.failed_phase))},
+           {"placement_measured", r.placement_measured},
+           {"cycles", r.cycles},
+           {"route", r.refused ? Json(nullptr) : Json(r.via_used ? "via" : "direct")},
+           {"phases", std::move(phases)},
+           {"spawn", indices[i] != 0 ? Json(indices[i]) : Json(nullptr)},
+           {"telemetry_error",
+            r.telemetry_error.empty() ? Json(nullptr) : Json(r.telemetry_error)}});
     }
-    out += "]}";
-    std::printf("%s\n", out.c_str());
+    Json out = {{"runs", std::move(runs)},
+                {"speed_percent", opt.speed_pct},
+                {"backend", opt.backend},
+                {"clock", opt.clock},
+                {"telemetry", opt.telemetry.empty() ? Json(nullptr) : Json(opt.telemetry)}};
+    if (!merge_error.empty()) {
+      out["telemetry_error"] = merge_error;
+    }
+    print_json(out);
   } else {
     std::printf("\nsummary (%s backend, %s clock, %.0f %% speed)\n", opt.backend.c_str(),
                 opt.clock.c_str(), opt.speed_pct);
@@ -329,26 +352,34 @@ const Registrar cmd_pick_place_registrar(
       app.add_option("--clock", opt->clock, "stepped | realtime")
           ->check(CLI::IsMember({"stepped", "realtime"}))
           ->capture_default_str();
-      auto* target = app.add_option("--target", opt->target, "spawn location 1..9");
-      auto* xyz =
-          app.add_option("--target-xyz", opt->target_xyz, "cylinder centre X Y Z [m]")->expected(3);
+      auto* spawn = app.add_option("--spawn,--target", opt->spawn,
+                                   "spawn location 1..9 of the scene (--target: old name)")
+                        ->check(integer_in(-1'000'000, 1'000'000).description(""));
+      auto* xyz = app.add_option("--target-xyz", opt->target_xyz, "cylinder centre X Y Z [m]")
+                      ->expected(3)
+                      ->check(position_value());
       auto* all = app.add_flag("--all", opt->all, "every spawn location in turn (the default)");
-      target->excludes(xyz)->excludes(all);
+      spawn->excludes(xyz)->excludes(all);
       xyz->excludes(all);
-      app.add_option("--speed", opt->speed_pct, "speed override [%], (0, 100]")
-          ->capture_default_str();
+      add_speed(app, opt->speed_pct);
       app.add_option("--telemetry", opt->telemetry, "write the per-cycle telemetry CSV here");
-      app.add_flag("--json", opt->json, "print the result as JSON");
+      app.add_flag("--json", opt->json, "print the result as JSON (progress goes to stderr)");
       app.add_option("--gripper-force", opt->gripper_force_n,
-                     "cap the simulated grip force [N] (0: every grasp fails)");
+                     "cap the simulated grip force [N] (0: every grasp fails; sim only)")
+          ->check(real_in(0.0, 10000.0, "N"));
       app.add_option("--remove-object-at", opt->remove_object_at_s,
-                     "take the cylinder out of the simulated world at this loop time [s]");
+                     "take the cylinder out of the simulated world at this loop time [s] (sim "
+                     "only)")
+          ->check(real_in(0.0, 86400.0, "s"));
       app.add_option("--scene", opt->scene_path, "scene file")->capture_default_str();
       app.add_option("--config", opt->robot_path, "robot file (default config/kr210.yaml)");
       app.add_option("--controller", opt->controller_path, "controller file")
           ->capture_default_str();
       add_can_config(app, opt->can_path);
-      return [opt] { return run(*opt); };
+      return [opt, spawn] {
+        opt->spawn_given = spawn->count() > 0;
+        return run(*opt);
+      };
     });
 
 }  // namespace

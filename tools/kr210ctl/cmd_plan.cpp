@@ -1,13 +1,18 @@
 // kr210ctl plan: plan a PTP or LIN motion and print it as CSV sampled at the control period.
 //
-//   kr210ctl plan ptp Q1..Q6 [--from Q1..Q6] [--speed PCT] [--period S] [--config FILE]
-//   kr210ctl plan lin X Y Z ROLL PITCH YAW [--from Q1..Q6] [--speed PCT] [--period S]
+//   kr210ctl plan ptp Q1..Q6 [--from Q1..Q6] [--deg] [--speed PCT] [--period S] [--config FILE]
+//   kr210ctl plan lin X Y Z ROLL PITCH YAW [--from Q1..Q6] [--deg] [--speed PCT] [--period S]
 //
 // Output: a header row, then one row per period from t = 0 to the end (the last row is the end
 // state at rest): t,q1..q6,qd1..qd6,qdd1..qdd6 in seconds, rad, rad/s, rad/s^2 (a contract).
 // LIN targets are metres and radians (URDF roll-pitch-yaw of gripper_link in base_link).
-// --from defaults to all joints zero, at rest. Exit status: 0 planned, 1 refused (the reason is
-// printed to stderr), 2 bad arguments or configuration.
+// --from defaults to all joints zero, at rest. Joints are radians, or degrees with --deg (also
+// the LIN target's angles). --speed is the override in percent, 1 to 100.
+// The CSV is bounded: a move longer than kMaxRows samples is refused (raise --period).
+// Exit status: 0 planned, 1 refused by the planner (the reason is printed to stderr), 2 bad
+// arguments or configuration: a bad number, a joint outside its limits (named with its limits),
+// a LIN position further than 100 m.
+#include "cli_util.hpp"
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/control/motion.hpp"
@@ -28,20 +33,27 @@ using control::Pose;
 struct PlanOptions {
   std::vector<double> values;  // 6 joints (ptp) or x y z roll pitch yaw (lin)
   std::vector<double> from;
+  bool degrees = false;
   double speed_pct = 100.0;
   double period_s = 1e-3;
   std::string config = config::default_robot_path();
 };
 
-JointVector to_joints(const std::vector<double>& v) {
-  JointVector q = JointVector::Zero();
-  for (std::size_t i = 0; i < v.size() && i < 6; ++i) {
-    q[static_cast<int>(i)] = v[i];
-  }
-  return q;
-}
+/// Shortest sample period: 10 kHz, above the fastest loop kr210ctl runs (4 kHz). The LIN planner
+/// keeps a table of the whole path at this period, so the floor also bounds its memory.
+constexpr double kMinPeriodS = 1e-4;
+
+/// Longest CSV printed: 10 million rows (about 2 GB; at the 1 ms default, 2.8 h of motion).
+constexpr double kMaxRows = 1e7;
 
 void print_csv(const control::Trajectory& traj, double period_s) {
+  const double rows = std::ceil(traj.duration_s() / period_s - 1e-9) + 1.0;
+  if (!(rows <= kMaxRows)) {
+    throw UsageError("the move takes " + std::to_string(traj.duration_s()) + " s: at --period " +
+                     std::to_string(period_s) + " s that is more than " +
+                     std::to_string(static_cast<long long>(kMaxRows)) +
+                     " rows; raise --period or --speed");
+  }
   std::printf("t");
   for (const char* name : {"q", "qd", "qdd"}) {
     for (int i = 1; i <= 6; ++i) {
@@ -65,21 +77,30 @@ void print_csv(const control::Trajectory& traj, double period_s) {
 }
 
 int run_plan(const PlanOptions& opt, bool lin) {
-  if (!(opt.speed_pct > 0.0 && opt.speed_pct <= 100.0)) {
-    throw UsageError("--speed " + std::to_string(opt.speed_pct) + " is outside (0, 100] %");
+  // The validators have checked every number and range; these guard the library calls.
+  if (!(opt.speed_pct >= kMinSpeedPercent && opt.speed_pct <= kMaxSpeedPercent)) {
+    throw UsageError("--speed " + std::to_string(opt.speed_pct) + " is outside [1, 100] %");
   }
-  if (!(opt.period_s >= 1e-5 && opt.period_s <= 1.0)) {
-    throw UsageError("--period " + std::to_string(opt.period_s) + " is outside [1e-5, 1] s");
+  if (!(opt.period_s >= kMinPeriodS && opt.period_s <= 1.0)) {
+    throw UsageError("--period " + std::to_string(opt.period_s) + " is outside [1e-4, 1] s");
+  }
+  if (lin) {
+    check_position(Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]),
+                   "plan lin: the target position");
   }
   const config::RobotConfig robot = config::load_robot(opt.config);
   const kinematics::RobotModel& model = robot.model;
-  const JointVector from = to_joints(opt.from);
+  const JointVector from =
+      opt.from.empty() ? JointVector::Zero() : joints_from(opt.from, opt.degrees, "--from");
+  check_joint_limits(model, from, opt.degrees, "--from");
   const double speed = opt.speed_pct / 100.0;
   control::Trajectory traj;
   if (lin) {
+    const std::vector<double> angles =
+        radians_from({opt.values[3], opt.values[4], opt.values[5]}, opt.degrees, "the pose");
     Pose target = Pose::Identity();
     target.translation() = Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]);
-    target.linear() = kinematics::rotation_from_rpy(opt.values[3], opt.values[4], opt.values[5]);
+    target.linear() = kinematics::rotation_from_rpy(angles[0], angles[1], angles[2]);
     const control::LinPlan plan = control::plan_lin(model, from, target, speed, opt.period_s);
     if (plan.status != control::PlanStatus::ok) {
       std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", control::to_string(plan.status),
@@ -94,7 +115,8 @@ int run_plan(const PlanOptions& opt, bool lin) {
   } else {
     control::JointState start;
     start.q = from;
-    const JointVector target = to_joints(opt.values);
+    const JointVector target = joints_from(opt.values, opt.degrees, "target");
+    check_joint_limits(model, target, opt.degrees, "target");
     const control::PlanStatus status = control::plan_ptp(model.limits, start, target, speed, traj);
     if (status != control::PlanStatus::ok) {
       std::string why = control::to_string(status);
@@ -119,10 +141,15 @@ int run_plan(const PlanOptions& opt, bool lin) {
 }
 
 void add_common(CLI::App& app, PlanOptions& opt) {
-  app.add_option("--from", opt.from, "start joints Q1..Q6 [rad] at rest (default all zero)")
-      ->expected(6);
-  app.add_option("--speed", opt.speed_pct, "speed override [%] in (0, 100]")->capture_default_str();
-  app.add_option("--period", opt.period_s, "sample period [s]")->capture_default_str();
+  app.add_option("--from", opt.from,
+                 "start joints Q1..Q6 [rad, or deg with --deg] at rest (default all zero)")
+      ->expected(6)
+      ->check(joint_value());
+  app.add_flag("--deg", opt.degrees, "joint values and angles in degrees");
+  add_speed(app, opt.speed_pct);
+  app.add_option("--period", opt.period_s, "sample period [s]")
+      ->check(real_in(kMinPeriodS, 1.0, "s"))
+      ->capture_default_str();
   app.add_option("--config", opt.config, "robot configuration file")->capture_default_str();
 }
 
@@ -133,12 +160,11 @@ const Registrar cmd_plan_registrar{
       auto ptp = std::make_shared<PlanOptions>();
       auto lin = std::make_shared<PlanOptions>();
       CLI::App* ptp_app = app.add_subcommand("ptp", "jerk-limited synchronised joint move");
-      ptp_app->add_option("joints", ptp->values, "target Q1..Q6 [rad]")->expected(6)->required();
+      add_numbers(*ptp_app, "joints", ptp->values, 6, "target Q1..Q6 [rad, or deg with --deg]");
       add_common(*ptp_app, *ptp);
       CLI::App* lin_app = app.add_subcommand("lin", "straight-line Cartesian move");
-      lin_app->add_option("pose", lin->values, "target X Y Z [m] ROLL PITCH YAW [rad]")
-          ->expected(6)
-          ->required();
+      add_numbers(*lin_app, "pose", lin->values, 6,
+                  "target X Y Z [m] ROLL PITCH YAW [rad, or deg with --deg]");
       add_common(*lin_app, *lin);
       return [ptp, lin, ptp_app] {
         return ptp_app->parsed() ? run_plan(*ptp, false) : run_plan(*lin, true);

@@ -1,13 +1,21 @@
-// kr210ctl run [--backend NAME] [--controller FILE] [--target Q1..Q6 [--deg]] [--speed F]
-//              [--repeat N] [--stepped] [--telemetry PATH] [--json]
+// kr210ctl run [--backend NAME] [--controller FILE] [--joints Q1..Q6 [--deg]] [--speed PCT]
+//              [--repeat N] [--clock stepped|realtime] [--telemetry FILE] [--histogram] [--json]
 //
-// A generic run of the controller: PTP to the target and back to where the arm started, N times
-// (0 = until SIGINT/SIGTERM), on the chosen backend, with per-cycle telemetry. SIGINT/SIGTERM
-// make a controlled stop (jerk-limited, from the last command), then deactivate, finish the
-// telemetry file and exit 0. At the end it prints the statistics and
+// A generic run of the controller: PTP to the joint target and back to where the arm started, N
+// times (0 = until SIGINT/SIGTERM), on the chosen backend. SIGINT/SIGTERM make a controlled stop
+// (jerk-limited, from the last command), then deactivate, finish the telemetry file and exit 0.
+// Units as everywhere: joints in radians (--deg for degrees), speed override in percent (1..100).
+// Old spellings kept as aliases: --target (= --joints), --stepped (= --clock stepped), --rad (a
+// no-op: radians are the default). A joint outside its limits is refused before any backend is
+// brought up, naming the joint, its limits and, when the value looks like degrees, --deg.
+// Telemetry only with --telemetry FILE (the controller file's telemetry setting is not used).
+// At the end it prints a short statistics summary (--histogram: the full table) and
 //   run: cycles N telemetry_rows N ...
-// (--json: {"cycles":N,"telemetry_rows":N,"signal":S,"fault":"none","at_rest":true,...}).
-// Exit 0; 1 if a fault was latched; 2 on bad arguments or configuration.
+// (--json: {"cycles":N,"telemetry_rows":N,"telemetry_dropped":N,"signal":S,"fault":"none",
+//  "at_rest":true,"q_cmd":[..],"stats":{..},"telemetry":path|null,"telemetry_error":s|null,
+//  "speed_percent":..,"clock":"stepped"|"realtime","backend":name}).
+// Exit 0; 1 if a fault was latched, the telemetry could not be written or the backend failed;
+// 2 on bad arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
@@ -34,34 +42,54 @@ struct RunOptions {
   std::string controller_path;
   std::string can_path;  // empty: $KR210_CAN_CONFIG, else config/can.yaml
   std::string robot_path;
-  std::vector<double> target = {30, 10, -20, 45, 30, 60};
-  bool degrees = true;
-  double speed = 0.5;
+  std::vector<double> joints = {0.5236, 0.1745, -0.3491, 0.7854, 0.5236, 1.0472};
+  bool degrees = false;
+  bool rad = false;  // deprecated no-op (radians are the default)
+  double speed_pct = 50.0;
   int repeat = 1;
-  bool stepped = false;
+  bool stepped = false;  // deprecated alias of --clock stepped
+  std::string clock;     // empty: realtime, or stepped with --stepped
   std::string telemetry;
+  bool histogram = false;
   bool json = false;
 };
 
 int run_run(const RunOptions& opt) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("run"));
+  if (opt.stepped && opt.clock == "realtime") {
+    throw UsageError("--stepped and --clock realtime contradict each other");
+  }
+  if (opt.rad && opt.degrees) {
+    throw UsageError("--rad and --deg contradict each other (--rad is the default)");
+  }
+  const bool stepped = opt.stepped || opt.clock == "stepped";
+  if (opt.speed_pct == 1.0) {
+    std::fprintf(stderr,
+                 "kr210ctl run: warning: --speed is in percent: 1 means 1 %% (for full speed "
+                 "write --speed 100)\n");
+  }
   const config::RobotConfig robot = config::load_robot(opt.robot_path);
   config::ControllerConfig cfg = config::load_controller(opt.controller_path);
   if (!opt.backend.empty()) {
     cfg.backend = opt.backend;
   }
-  if (!opt.telemetry.empty()) {
-    cfg.telemetry.enabled = true;
+  cfg.telemetry.enabled = !opt.telemetry.empty();
+  if (cfg.telemetry.enabled) {
     cfg.telemetry.path = opt.telemetry;
+    check_writable(opt.telemetry, "--telemetry");
   }
-  if (!(opt.speed > 0.0 && opt.speed <= 1.0)) {
-    throw UsageError("--speed must be in (0, 1]");
+  // Everything about the input is checked before a backend exists.
+  const kinematics::JointVector target = joints_from(opt.joints, opt.degrees, "--joints");
+  check_joint_limits(robot.model, target, opt.degrees, "--joints");
+  const double speed = opt.speed_pct / 100.0;
+  if (cfg.backend == "can" && stepped) {
+    throw UsageError(
+        "--backend can needs --clock realtime: the drives on the bus run in real time");
   }
-  const kinematics::JointVector target = joints_from(opt.target, opt.degrees, "--target");
 
   BackendContext context;
   context.robot = &robot;
-  context.clock = opt.stepped ? ClockMode::stepped : ClockMode::realtime;
+  context.clock = stepped ? ClockMode::stepped : ClockMode::realtime;
   context.period_s = cfg.period_s();
   context.scene_path = config::default_scene_path();
   context.can_path = opt.can_path;
@@ -72,18 +100,18 @@ int run_run(const RunOptions& opt) {
   controller.configure();
   controller.activate();
   const kinematics::JointVector origin = controller.status().q_cmd;
-  if (!opt.stepped) {
+  if (!stepped) {
     controller.start_realtime();
   }
   spdlog::info("run: {} backend, {:.0f} Hz, {} clock, telemetry {}", cfg.backend, cfg.rate_hz,
-               opt.stepped ? "stepped" : "realtime",
+               stepped ? "stepped" : "realtime",
                cfg.telemetry.enabled ? cfg.telemetry.path : std::string("off"));
 
   int moves_left = opt.repeat == 0 ? -1 : 2 * opt.repeat;
   bool to_target = true;
   std::uint64_t waiting_for = 0;
   while (control::stop_signal_received() == 0) {
-    if (opt.stepped) {
+    if (stepped) {
       controller.step();
     } else {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -114,9 +142,10 @@ int run_run(const RunOptions& opt) {
     start.q = s.q_cmd;
     control::Trajectory move;
     const control::PlanStatus planned =
-        control::plan_ptp(robot.model.limits, start, to_target ? target : origin, opt.speed, move);
+        control::plan_ptp(robot.model.limits, start, to_target ? target : origin, speed, move);
     if (planned != control::PlanStatus::ok) {
-      throw UsageError(std::string("cannot plan the PTP: ") + control::to_string(planned));
+      // The target was checked before the run: this is the planner failing on good input.
+      throw std::runtime_error(std::string("cannot plan the PTP: ") + control::to_string(planned));
     }
     const control::SubmitResult id = controller.submit(move);
     if (!id.ok()) {
@@ -140,16 +169,29 @@ int run_run(const RunOptions& opt) {
   const control::StatsReport stats = controller.statistics();
   const control::ControllerStatus s = controller.status();
   const std::uint64_t rows = controller.telemetry_rows_written();
+  const std::string telemetry_error = controller.telemetry_error();
+  const bool failed = s.fault.latched() || !telemetry_error.empty();
   if (opt.json) {
-    std::printf(
-        "{\"cycles\":%llu,\"telemetry_rows\":%llu,\"telemetry_dropped\":%llu,\"signal\":%d,"
-        "\"fault\":\"%s\",\"at_rest\":%s,\"q_cmd\":%s,\"stats\":%s}\n",
-        static_cast<unsigned long long>(stats.cycles), static_cast<unsigned long long>(rows),
-        static_cast<unsigned long long>(stats.telemetry_dropped), signal,
-        control::to_string(s.fault.reason), json_bool(s.at_rest() && s.qd_cmd.isZero(0.0)),
-        json_array(s.q_cmd).c_str(), stats.to_json().c_str());
+    Json out = {
+        {"cycles", stats.cycles},
+        {"telemetry_rows", rows},
+        {"telemetry_dropped", stats.telemetry_dropped},
+        {"signal", signal},
+        {"fault", control::to_string(s.fault.reason)},
+        {"at_rest", s.at_rest() && s.qd_cmd.isZero(0.0)},
+        {"q_cmd", json_array(s.q_cmd)},
+        {"stats", stats_json(stats)},
+        {"telemetry", cfg.telemetry.enabled ? Json(cfg.telemetry.path) : Json(nullptr)},
+        {"telemetry_error", telemetry_error.empty() ? Json(nullptr) : Json(telemetry_error)},
+        {"speed_percent", opt.speed_pct},
+        {"clock", stepped ? "stepped" : "realtime"},
+        {"backend", cfg.backend}};
+    if (s.fault.latched()) {
+      out["fault_message"] = s.fault.message.data();
+    }
+    print_json(out);
   } else {
-    std::printf("%s", stats.to_text().c_str());
+    std::printf("%s", opt.histogram ? stats.to_text().c_str() : stats_summary(stats).c_str());
     std::printf("run: cycles %llu telemetry_rows %llu signal %d fault %s\n",
                 static_cast<unsigned long long>(stats.cycles),
                 static_cast<unsigned long long>(rows), signal, control::to_string(s.fault.reason));
@@ -157,11 +199,16 @@ int run_run(const RunOptions& opt) {
       std::printf("fault: %s\n", s.fault.message.data());
     }
   }
-  return s.fault.latched() ? kExitFailure : kExitOk;
+  if (!telemetry_error.empty()) {
+    std::fprintf(stderr, "kr210ctl run: %s: the run's telemetry is incomplete\n",
+                 telemetry_error.c_str());
+  }
+  return failed ? kExitFailure : kExitOk;
 }
 
 const Registrar cmd_run_registrar(
-    "run", "run PTP moves on a backend with telemetry; SIGINT/SIGTERM stop it cleanly",
+    "run",
+    "run PTP moves on a backend (telemetry with --telemetry FILE); SIGINT/SIGTERM stop it cleanly",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<RunOptions>();
       opt->controller_path = config::default_controller_path();
@@ -170,16 +217,27 @@ const Registrar cmd_run_registrar(
           ->capture_default_str();
       add_robot_config(app, opt->robot_path);
       add_can_config(app, opt->can_path);
-      app.add_option("--target", opt->target, "six joint values (deg, or rad with --rad)")
+      app.add_option("--joints,--target", opt->joints,
+                     "six joint values [rad, or deg with --deg] (--target: old name)")
           ->expected(6)
+          ->check(joint_value())
           ->capture_default_str();
-      app.add_flag("--rad{false}", opt->degrees, "--target is in radians");
-      app.add_option("--speed", opt->speed, "speed fraction (0, 1]")->capture_default_str();
+      auto* deg = app.add_flag("--deg", opt->degrees, "--joints in degrees");
+      auto* rad = app.add_flag("--rad", opt->rad,
+                               "deprecated no-op: --joints are radians unless --deg is given");
+      deg->excludes(rad);
+      add_speed(app, opt->speed_pct);
       app.add_option("--repeat", opt->repeat, "target-and-back moves (0 = until a signal)")
-          ->check(CLI::NonNegativeNumber)
+          ->check(integer_in(0, 1'000'000))
           ->capture_default_str();
-      app.add_flag("--stepped", opt->stepped, "stepped clock (no thread, simulated time)");
-      app.add_option("--telemetry", opt->telemetry, "telemetry CSV (default: the config's)");
+      auto* clock = app.add_option("--clock", opt->clock,
+                                   "stepped (no thread, simulated time) | realtime (default)")
+                        ->check(CLI::IsMember({"stepped", "realtime"}));
+      auto* stepped = app.add_flag("--stepped", opt->stepped, "old name of --clock stepped");
+      stepped->excludes(clock);
+      app.add_option("--telemetry", opt->telemetry, "write the per-cycle telemetry CSV here");
+      app.add_flag("--histogram", opt->histogram,
+                   "print the full statistics table with latency histograms");
       app.add_flag("--json", opt->json, "one JSON object on stdout");
       return [opt] { return run_run(*opt); };
     });

@@ -5,7 +5,9 @@
 // (no AF_CAN in this kernel: run it in the guest, tools/vcan-vm -- build/default/tools/kr210ctl
 // can-check; interface missing or down; not CAN). With --listen it counts the frames seen for S
 // seconds by CANopen class, e.g. while kr210-drives runs. Exit 0 when the interface opens, 1
-// otherwise.
+// otherwise (no SocketCAN, interface missing or down: the machine fails the check, as run and
+// pick-place exit 1 for it), 2 on bad arguments.
+#include "cli_util.hpp"
 #include "command.hpp"
 #include "kr210/can_backend/canopen.hpp"
 #include "kr210/can_backend/socketcan.hpp"
@@ -104,7 +106,7 @@ const Registrar cmd_vcan_registrar{
       auto opt = std::make_shared<CanCheckOptions>();
       app.add_option("--interface", opt->interface, "CAN interface")->capture_default_str();
       app.add_option("--listen", opt->listen_s, "count frames for this many seconds")
-          ->check(CLI::Range(0.0, 3600.0));
+          ->check(real_in(0.0, 3600.0, "s"));
       return [opt] { return run_can_check(*opt); };
     }};
 

@@ -1,20 +1,67 @@
 // kr210ctl: the command line of the KR210 controller. Subcommands register themselves.
+//
+// Exit status (README, "The command line"): 0 success; 1 the command ran and failed (a refused
+// plan, a fault, a grasp that failed, and also hardware or a machine that fails it: no
+// SocketCAN, a drive that does not answer, a telemetry file that cannot be written to the end);
+// 2 bad input: arguments (CLI11 parse and validation errors, UsageError) or a bad
+// configuration file (config::ConfigError, yaml-cpp, std::invalid_argument from a loader).
+// With --json, stdout carries JSON even then: {"error":"...","exit_status":N}. Every log line
+// (spdlog, every command and backend) goes to stderr.
 #include "command.hpp"
+#include "kr210/config/yaml_reader.hpp"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <map>
+#include <stdexcept>
+
+#ifndef KR210_VERSION
+#define KR210_VERSION "unknown"
+#endif
 
 namespace kr210::cli {
 std::vector<Command>& registry() {
   static std::vector<Command> commands;
   return commands;
 }
+
+namespace {
+
+bool json_requested(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--json") == 0) {
+      return true;
+    }
+  }
+  return false;
+}
+
+int fail(int status, const std::string& message, bool json) {
+  std::fprintf(stderr, "kr210ctl: %s\n", message.c_str());
+  if (json) {
+    const nlohmann::json out{{"error", message}, {"exit_status", status}};
+    std::printf("%s\n", out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+  }
+  return status;
+}
+
+}  // namespace
 }  // namespace kr210::cli
 
 int main(int argc, char** argv) {
   using namespace kr210::cli;
+  // stdout is for results (tables, CSV, JSON); spdlog's default logger writes to stdout, so
+  // every logger made from the default (backends, controller) is sent to stderr instead.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("kr210ctl"));
+  const bool json = json_requested(argc, argv);
+
   CLI::App app{"kr210ctl: real-time pick-and-place controller for the KUKA KR210"};
+  app.set_version_flag("--version", std::string("kr210ctl ") + KR210_VERSION);
   app.require_subcommand(1);
   std::map<CLI::App*, Runner> runners;
   for (auto& command : registry()) {
@@ -27,7 +74,12 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    if (json) {
+      return fail(kExitUsage, e.what(), true);
+    }
     app.exit(e);  // prints the message and the usage
     return kExitUsage;
   }
@@ -38,12 +90,17 @@ int main(int argc, char** argv) {
       }
     }
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "kr210ctl: %s\n", e.what());
-    return kExitUsage;
+    return fail(kExitUsage, e.what(), json);
+  } catch (const kr210::config::ConfigError& e) {
+    return fail(kExitUsage, std::string("error: ") + e.what(), json);
+  } catch (const YAML::Exception& e) {
+    return fail(kExitUsage, std::string("error: ") + e.what(), json);
+  } catch (const std::invalid_argument& e) {
+    return fail(kExitUsage, std::string("error: ") + e.what(), json);
   } catch (const std::exception& e) {
-    // Configuration and set-up errors carry a message a user can act on; no stack trace.
-    std::fprintf(stderr, "kr210ctl: error: %s\n", e.what());
-    return kExitUsage;
+    // The input was good and the command ran: bringing up the backend or running it failed
+    // (no SocketCAN, a drive that refuses, ...). A message a user can act on, no stack trace.
+    return fail(kExitFailure, std::string("error: ") + e.what(), json);
   }
   return kExitUsage;
 }
