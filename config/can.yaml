@@ -12,6 +12,14 @@ heartbeat_consumer_ms: 300   # master: a drive silent this long is lost
 tpdo_timeout_cycles: 3       # master: no TPDO for this many cycles is a fault
 sdo_timeout_ms: 20           # one SDO request to its response (ros2_canopen default)
 transition_timeout_ms: 5000  # longest stay in one CiA 402 state while commanded (ros2_canopen: 5 s)
+sdo_attempts: 3              # tries per SDO request (lost, corrupted or refused answers are retried)
+# Fail safe: the master's own heartbeat and each drive's watchdog of it (written at bring-up).
+master_node_id: 127          # the master's heartbeat is 0x700 + this id (state 0x05), from the cycle
+master_heartbeat_ms: 100     # its period [ms]
+drive_heartbeat_consumer_ms: 300  # each drive's 0x1016: the master silent this long stops the drive
+abort_connection_option: 3   # 0x6007 on that loss: 0 none, 1 fault, 2 disable voltage, 3 quick stop
+quick_stop_option: 2         # 0x605A: 2 = quick-stop ramp, then Switch on disabled
+fault_reset_at_startup: false  # a drive found in fault at activation fails it (true: reset, logged)
 
 pdo:                         # the same mapping on every drive; transmission type 1 = every SYNC
   rpdo:                      # master -> drive, COB-ID 0x200 + node

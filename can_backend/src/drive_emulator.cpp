@@ -60,17 +60,22 @@ constexpr std::uint8_t kErrRegCommunication = 0x10;
 
 // ---- Outbox ------------------------------------------------------------------------------------
 
-bool DriveEmulator::Outbox::push(const Frame& f, std::uint64_t release) noexcept {
+bool DriveEmulator::Outbox::push(const Frame& f, std::uint64_t release,
+                                 Duration release_at) noexcept {
   if (size_ == kOutboxCapacity) {
     return false;
   }
-  items_[(head_ + size_) % kOutboxCapacity] = Pending{f, release};
+  items_[(head_ + size_) % kOutboxCapacity] = Pending{f, release, release_at};
   ++size_;
   return true;
 }
 
-bool DriveEmulator::Outbox::front_ready(std::uint64_t syncs) const noexcept {
-  return size_ > 0 && items_[head_].release_sync <= syncs;
+bool DriveEmulator::Outbox::front_ready(std::uint64_t syncs, Duration now) const noexcept {
+  if (size_ == 0) {
+    return false;
+  }
+  const Pending& p = items_[head_];
+  return p.release_sync <= syncs || (p.release_at.count() > 0 && now >= p.release_at);
 }
 
 void DriveEmulator::Outbox::pop() noexcept {
@@ -215,6 +220,9 @@ void DriveEmulator::enter_state(State s) noexcept {
   if (s != State::operation_enabled) {
     velocity_ = 0.0;
   }
+  if (s == State::operation_enabled && !enabled_at_) {
+    enabled_at_ = now_;
+  }
   state_ = s;
   update_objects();
 }
@@ -288,6 +296,9 @@ void DriveEmulator::boot(Duration now) noexcept {
 void DriveEmulator::reset_communication() noexcept {
   // Restore 0x1000..0x1FFF (the communication profile area) to its power-on values.
   (void)od_.set(0x1017, 0, initial_od_.get(0x1017, 0));
+  (void)od_.set(0x1016, 1, initial_od_.get(0x1016, 1));
+  watchdog_armed_ = false;
+  watchdog_tripped_ = false;
   for (std::uint16_t n = 0; n < 4; ++n) {
     for (const std::uint16_t base : {std::uint16_t{0x1400}, std::uint16_t{0x1800}}) {
       for (std::uint8_t sub = 1; sub <= 2; ++sub) {
@@ -482,6 +493,10 @@ SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
   if (a != SdoAbort::none) {
     return a;
   }
+  if (m.index == 0x1016) {
+    watchdog_armed_ = false;  // a new consumer entry waits for the first heartbeat again
+    watchdog_tripped_ = false;
+  }
   if (m.index == cia402::kObjControlword && m.sub == 0) {
     apply_controlword(static_cast<std::uint16_t>(m.value));
   } else if (m.index == cia402::kObjTargetPosition && m.sub == 0 &&
@@ -492,7 +507,7 @@ SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
   return SdoAbort::none;
 }
 
-void DriveEmulator::handle_sdo(const Frame& frame) noexcept {
+void DriveEmulator::handle_sdo(const Frame& frame, Duration now) noexcept {
   if (nmt_ != NmtState::pre_operational && nmt_ != NmtState::operational) {
     return;
   }
@@ -546,7 +561,7 @@ void DriveEmulator::handle_sdo(const Frame& frame) noexcept {
   }
   Frame f;
   if (canopen::encode_sdo_response(resp, f) == canopen::Status::ok) {
-    send_delayed(f);
+    send_sdo_response(f, now);
   }
 }
 
@@ -561,6 +576,54 @@ void DriveEmulator::send_now(const Frame& f) noexcept {
 void DriveEmulator::send_delayed(const Frame& f) noexcept {
   if (!delayed_box_.push(f, counters_.syncs + config_.faults.delay_cycles)) {
     ++counters_.outbox_overflow;
+  }
+}
+
+void DriveEmulator::send_sdo_response(const Frame& f, Duration now) noexcept {
+  // Late by delay_cycles SYNCs or as many interpolation periods, whichever comes first: an SDO
+  // configuration runs before any SYNC, and must still be answered.
+  const std::uint32_t value = od_.get(cia402::kObjInterpolationPeriod, 1);
+  const auto exponent = static_cast<std::int8_t>(od_.get(cia402::kObjInterpolationPeriod, 2));
+  const double period_s = static_cast<double>(value == 0 ? 4 : value) *
+                          std::pow(10.0, exponent < -9 || exponent > 0 ? -3 : exponent);
+  const auto delay = std::chrono::duration_cast<Duration>(
+      std::chrono::duration<double>(period_s * static_cast<double>(config_.faults.delay_cycles)));
+  const Duration at = config_.faults.delay_cycles == 0 ? Duration{0} : now + delay;
+  if (!delayed_box_.push(f, counters_.syncs + config_.faults.delay_cycles,
+                         at.count() == 0 ? Duration{0} : at)) {
+    ++counters_.outbox_overflow;
+  }
+}
+
+void DriveEmulator::check_watchdog(Duration now) noexcept {
+  const std::uint32_t entry = od_.get(0x1016, 1);
+  const auto timeout = std::chrono::milliseconds(entry & 0xFFFFu);
+  if (!watchdog_armed_ || timeout.count() == 0 || watchdog_tripped_ ||
+      now - master_heartbeat_at_ <= timeout || nmt_ != NmtState::operational) {
+    return;
+  }
+  watchdog_tripped_ = true;
+  ++counters_.watchdog_trips;
+  const auto reg =
+      static_cast<std::uint8_t>(od_.get(0x1001, 0) | kErrRegGeneric | kErrRegCommunication);
+  (void)od_.set(0x1001, 0, reg);
+  send_emcy(cia402::kEmcyHeartbeatLost, reg);
+  const auto option = static_cast<std::int16_t>(od_.get(cia402::kObjAbortConnectionOption, 0));
+  switch (option) {
+    case 1:  // fault signal
+      if (state_ != State::fault && state_ != State::fault_reaction_active) {
+        (void)od_.set(cia402::kObjErrorCode, 0, cia402::kEmcyHeartbeatLost);
+        enter_state(State::fault_reaction_active);
+      }
+      break;
+    case 2:  // disable voltage
+      apply_controlword(cia402::cw::kDisableVoltage);
+      break;
+    case 3:  // quick stop: T11 from Operation enabled, T7/T10 to Switch on disabled otherwise
+      apply_controlword(cia402::cw::kQuickStop);
+      break;
+    default:
+      break;
   }
 }
 
@@ -587,6 +650,14 @@ void DriveEmulator::on_frame(const Frame& frame, Duration now) noexcept {
     handle_nmt(frame, now);
     return;
   }
+  if (const std::uint32_t entry = od_.get(0x1016, 1);
+      (entry & 0xFFFFu) != 0 &&
+      frame.id == canopen::cob_heartbeat(static_cast<canopen::NodeId>((entry >> 16) & 0x7F))) {
+    watchdog_armed_ = true;
+    watchdog_tripped_ = false;
+    master_heartbeat_at_ = now;
+    return;
+  }
   if (nmt_ == NmtState::stopped) {
     return;  // only NMT is served in stopped
   }
@@ -598,7 +669,7 @@ void DriveEmulator::on_frame(const Frame& frame, Duration now) noexcept {
     return;
   }
   if (frame.id == canopen::cob_sdo_rx(config_.node)) {
-    handle_sdo(frame);
+    handle_sdo(frame, now);
     return;
   }
   if (nmt_ == NmtState::operational) {
@@ -615,12 +686,26 @@ std::size_t DriveEmulator::poll(Duration now, std::span<Frame> out) noexcept {
   if (!booted_) {
     boot(now);
   }
+  now_ = now;
   if (state_ == State::fault_reaction_active) {
     enter_state(State::fault);  // T14: the fault reaction (stop) is done
+  }
+  if (state_ == State::quick_stop_active) {
+    // The axis model stops at once (no SYNC moves it in this state); options 0..2 then leave
+    // for Switch on disabled (T12), 5 and 6 stay in Quick stop active.
+    const auto option = static_cast<std::int16_t>(od_.get(cia402::kObjQuickStopOption, 0));
+    if (option >= 0 && option <= 2) {
+      enter_state(State::switch_on_disabled);
+    }
   }
   if (config_.faults.fault_at && !fault_fired_ && now >= *config_.faults.fault_at) {
     inject_fault(now);
   }
+  if (config_.faults.fault_after_enabled && !fault_fired_ && enabled_at_ &&
+      now >= *enabled_at_ + *config_.faults.fault_after_enabled) {
+    inject_fault(now);
+  }
+  check_watchdog(now);
   const auto period = std::chrono::milliseconds(od_.get(0x1017, 0));
   const bool silenced = config_.faults.silence_at && now >= *config_.faults.silence_at;
   if (period.count() > 0 && !silenced && now >= next_heartbeat_) {
@@ -636,7 +721,7 @@ std::size_t DriveEmulator::poll(Duration now, std::span<Frame> out) noexcept {
 
   std::size_t n = 0;
   auto emit = [&](Outbox& box) {
-    while (n < out.size() && box.front_ready(counters_.syncs)) {
+    while (n < out.size() && box.front_ready(counters_.syncs, now)) {
       Frame f = box.front();
       box.pop();
       const FaultPlan& faults = config_.faults;

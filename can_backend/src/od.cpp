@@ -157,6 +157,9 @@ ObjectDictionary make_drive_dictionary(const DriveObjects& o) {
   u(0x1000, 0, 4, Access::const_, kU32, o.device_type);
   u(0x1001, 0, 1, Access::ro, kU8, 0, true);
   u(0x1017, 0, 2, Access::rw, kU16, o.heartbeat_ms);
+  // Heartbeat consumer: one entry, (node id << 16) | time in ms; 0 = off (the master sets it).
+  u(0x1016, 0, 1, Access::const_, kU8, 1);
+  u(0x1016, 1, 4, Access::rw, kU32, 0);
   for (std::uint16_t n = 0; n < 4; ++n) {
     const auto pdo = static_cast<int>(n + 1);
     // Communication: sub 1 COB-ID (bit 31 = not valid), sub 2 transmission type.
@@ -191,6 +194,11 @@ ObjectDictionary make_drive_dictionary(const DriveObjects& o) {
   s(cia402::kObjInterpolationPeriod, 2, 1, Access::rw, -128, 63, static_cast<std::uint8_t>(-3),
     false);
   u(cia402::kObjSupportedModes, 0, 4, Access::const_, kU32, o.supported_modes);
+  // Abort connection option (0 none, 1 fault, 2 disable voltage, 3 quick stop): 0 until the master
+  // configures it, so a drive nobody set up does not watch anybody. Quick stop option: 2 (CiA
+  // default: quick-stop ramp, then Switch on disabled); 3/4 (torque ramps) are not emulated.
+  s(cia402::kObjAbortConnectionOption, 0, 2, Access::rw, 0, 3, 0, false);
+  s(cia402::kObjQuickStopOption, 0, 2, Access::rw, 0, 6, 2, false);
   return od;
 }
 

@@ -86,7 +86,9 @@ CanNodeConfig read_node(const YamlNode& node) {
 CanConfig read_can(const YamlNode& root) {
   root.expect_keys({"interface", "rate_hz", "bitrate", "fd", "fd_data_bitrate",
                     "heartbeat_producer_ms", "heartbeat_consumer_ms", "tpdo_timeout_cycles",
-                    "sdo_timeout_ms", "transition_timeout_ms", "pdo", "nodes"});
+                    "sdo_timeout_ms", "transition_timeout_ms", "sdo_attempts", "master_node_id",
+                    "master_heartbeat_ms", "drive_heartbeat_consumer_ms", "abort_connection_option",
+                    "quick_stop_option", "fault_reset_at_startup", "pdo", "nodes"});
   CanConfig c;
   const YamlNode iface = root["interface"];
   c.interface = iface.as_string();
@@ -113,6 +115,36 @@ CanConfig read_can(const YamlNode& root) {
   c.tpdo_timeout_cycles = static_cast<int>(root["tpdo_timeout_cycles"].as_int(1, 1000));
   c.sdo_timeout_ms = static_cast<int>(root["sdo_timeout_ms"].as_int(1, 10'000));
   c.transition_timeout_ms = static_cast<int>(root["transition_timeout_ms"].as_int(1, 60'000));
+  // The fail-safe keys are optional (older files keep loading); config/can.yaml sets them all.
+  if (auto v = root.get("sdo_attempts")) {
+    c.sdo_attempts = static_cast<int>(v->as_int(1, 20));
+  }
+  if (auto v = root.get("master_node_id")) {
+    c.master_node_id = static_cast<int>(v->as_int(1, 127));
+  }
+  if (auto v = root.get("master_heartbeat_ms")) {
+    c.master_heartbeat_ms = static_cast<int>(v->as_int(0, 65535));
+  }
+  if (auto v = root.get("drive_heartbeat_consumer_ms")) {
+    c.drive_heartbeat_consumer_ms = static_cast<int>(v->as_int(0, 65535));
+    if (c.master_heartbeat_ms > 0 && c.drive_heartbeat_consumer_ms > 0 &&
+        c.drive_heartbeat_consumer_ms <= c.master_heartbeat_ms) {
+      v->fail(v->text(), "more than master_heartbeat_ms (" + std::to_string(c.master_heartbeat_ms) +
+                             "), e.g. 2 to 3 times it");
+    }
+  }
+  if (auto v = root.get("abort_connection_option")) {
+    c.abort_connection_option = static_cast<int>(v->as_int(0, 3));
+  }
+  if (auto v = root.get("quick_stop_option")) {
+    c.quick_stop_option = static_cast<int>(v->as_int(0, 6));
+    if (c.quick_stop_option == 3 || c.quick_stop_option == 4) {
+      v->fail(v->text(), "0, 1, 2, 5 or 6 (3 and 4 are torque ramps, not emulated or used)");
+    }
+  }
+  if (auto v = root.get("fault_reset_at_startup")) {
+    c.fault_reset_at_startup = v->as_bool();
+  }
 
   const YamlNode pdo = root["pdo"];
   pdo.expect_keys({"rpdo", "tpdo"});
@@ -132,6 +164,13 @@ CanConfig read_can(const YamlNode& root) {
       item["node_id"].fail(std::to_string(n.node_id), "a node id no other drive uses");
     }
     c.nodes[static_cast<std::size_t>(n.joint - 1)] = n;
+  }
+  if (ids.count(c.master_node_id) != 0) {
+    const std::string found = "master node id " + std::to_string(c.master_node_id);
+    if (auto v = root.get("master_node_id")) {
+      v->fail(found, "a node id no drive uses");
+    }
+    nodes.fail(found + " (the default) used by a drive", "drive node ids other than it");
   }
   return c;
 }

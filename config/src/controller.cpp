@@ -14,7 +14,9 @@ void read_realtime(const YamlNode& node, RealtimeConfig& out) {
   if (auto v = node.get("cpu"))
     out.cpu = static_cast<int>(v->as_int(-1, 1023));
   if (auto v = node.get("prefault_stack_bytes")) {
-    out.prefault_stack_bytes = v->as_int(0, 64 * 1024 * 1024);
+    // The control thread has the default thread stack (8 MiB with the usual RLIMIT_STACK);
+    // rt_setup pre-faults at most what it holds less a margin, so more than 4 MiB is refused here.
+    out.prefault_stack_bytes = v->as_int(0, 4 * 1024 * 1024);
   }
 }
 

@@ -155,7 +155,7 @@ class Controller::Impl {
   void configure() {
     const hal::Status status = hw_.configure();
     if (!status.ok) {
-      throw std::runtime_error(std::string("configure ") + hw_.name() + ": " + status.message);
+      throw HardwareError(std::string("configure ") + hw_.name() + ": " + status.message);
     }
     configured_ = true;
     publish_status();
@@ -167,7 +167,7 @@ class Controller::Impl {
     }
     const hal::Status status = hw_.activate();
     if (!status.ok) {
-      throw std::runtime_error(std::string("activate ") + hw_.name() + ": " + status.message);
+      throw HardwareError(std::string("activate ") + hw_.name() + ": " + status.message);
     }
     const JointVector q0 = hw_.command().position_rad;
     if (!q0.allFinite()) {
@@ -242,7 +242,7 @@ class Controller::Impl {
     }
     owned_.clear();
     if (!status.ok) {
-      throw std::runtime_error(std::string("deactivate ") + hw_.name() + ": " + status.message);
+      throw HardwareError(std::string("deactivate ") + hw_.name() + ": " + status.message);
     }
   }
 

@@ -1,4 +1,5 @@
 #include "kr210/control/pick_place.hpp"
+#include "kr210/control/rt_setup.hpp"
 
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -6,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <stdexcept>
 #include <thread>
@@ -432,13 +434,14 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     controller.start_realtime();
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(options.timeout_s);
-    while (!finished && std::chrono::steady_clock::now() < deadline) {
+    while (!finished && std::chrono::steady_clock::now() < deadline &&
+           stop_signal_received() == 0) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       drain();
     }
   } else {
     std::uint64_t cycles = 0;
-    while (!finished && cycles < timeout_cycles) {
+    while (!finished && cycles < timeout_cycles && stop_signal_received() == 0) {
       if (!controller.step()) {
         break;
       }
@@ -446,7 +449,17 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
       drain();
     }
   }
-  if (!finished) {
+  const int signal = stop_signal_received();
+  if (!finished && signal != 0) {
+    // SIGINT/SIGTERM (tools/kr210ctl/fail_safe.hpp): controller.shutdown() below makes the
+    // controlled stop; the job is not done.
+    failed = true;
+    result.reason = format("stopped by signal %d (%s) before the sequence ended", signal,
+                           signal == SIGINT    ? "SIGINT"
+                           : signal == SIGTERM ? "SIGTERM"
+                                               : "other");
+    result.failed_phase = controller.status().phase;
+  } else if (!finished) {
     failed = true;
     result.reason = format("the sequence did not end within %.0f s", options.timeout_s);
     result.failed_phase = controller.status().phase;
@@ -457,7 +470,9 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
 
   // Let the object come to rest, then judge it by the backend's ground truth.
   const std::optional<Eigen::Vector3d> before = watch.object();
-  if (options.realtime) {
+  if (signal != 0) {
+    // Stopping: no settling.
+  } else if (options.realtime) {
     std::this_thread::sleep_for(std::chrono::duration<double>(scene.task.settle_time_s));
   } else {
     const auto settle = static_cast<int>(scene.task.settle_time_s / period);

@@ -7,8 +7,10 @@
 #include <sched.h>
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
+#include <cstdint>
 #include <cstring>
 
 namespace kr210::control {
@@ -27,6 +29,32 @@ std::string errno_text(int error) {
   for (std::size_t i = 0; i < bytes; i += 4096) {
     stack[i] = 0;
   }
+}
+
+constexpr std::size_t kStackMarginBytes = 256 * 1024;
+
+// Bytes of this thread's stack below the caller's frame that can be touched, less the margin;
+// 0 when the stack cannot be inspected.
+std::size_t usable_stack_bytes() {
+  pthread_attr_t attr;
+  if (pthread_getattr_np(pthread_self(), &attr) != 0) {
+    return 0;
+  }
+  void* base = nullptr;
+  std::size_t size = 0;
+  const int error = pthread_attr_getstack(&attr, &base, &size);
+  pthread_attr_destroy(&attr);
+  if (error != 0 || base == nullptr) {
+    return 0;
+  }
+  volatile char here = 0;
+  const auto sp = reinterpret_cast<std::uintptr_t>(&here);
+  const auto low = reinterpret_cast<std::uintptr_t>(base);  // the stack grows down to `low`
+  if (sp <= low) {
+    return 0;
+  }
+  const std::size_t left = sp - low;
+  return left > kStackMarginBytes ? left - kStackMarginBytes : 0;
 }
 
 std::atomic<int> g_signal{0};
@@ -95,9 +123,20 @@ RtReport apply_realtime_setup(const config::RealtimeConfig& config) {
   }
 
   if (config.prefault_stack_bytes > 0) {
-    prefault_stack(static_cast<std::size_t>(config.prefault_stack_bytes));
-    report.steps.push_back(
-        {"prefault stack", true, true, std::to_string(config.prefault_stack_bytes) + " bytes"});
+    // Never more than this thread's stack holds: touching past its end is a SIGSEGV with the
+    // drives enabled. What is left of the stack, less a margin for the loop itself, bounds it.
+    const auto wanted = static_cast<std::size_t>(config.prefault_stack_bytes);
+    const std::size_t room = usable_stack_bytes();
+    const std::size_t bytes = std::min(wanted, room);
+    prefault_stack(bytes);
+    if (bytes == wanted) {
+      report.steps.push_back({"prefault stack", true, true, std::to_string(bytes) + " bytes"});
+    } else {
+      report.steps.push_back({"prefault stack", true, false,
+                              std::to_string(wanted) + " bytes asked, " + std::to_string(bytes) +
+                                  " pre-faulted: the thread's stack has no more room (" +
+                                  std::to_string(kStackMarginBytes) + " bytes kept for the loop)"});
+    }
   } else {
     report.steps.push_back({"prefault stack", false, false, "not requested"});
   }

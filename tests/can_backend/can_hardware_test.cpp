@@ -47,6 +47,9 @@ config::CanConfig test_config() {
   c.heartbeat_consumer_ms = 400;
   c.tpdo_timeout_cycles = 10;
   c.transition_timeout_ms = 1000;
+  // The drives' watchdog of the master: generous, as the guest stalls.
+  c.master_heartbeat_ms = 50;
+  c.drive_heartbeat_consumer_ms = 1000;
   return c;
 }
 
@@ -760,6 +763,233 @@ TEST(PickPlaceVcan, WholePickAndPlaceOnTheDriveBusTracksTheCommands) {
   EXPECT_GE(count("TPDO"), count("SYNC"));  // two TPDOs per drive per SYNC, minus losses
   EXPECT_GE(count("heartbeat"), 6u * 10u);
   EXPECT_EQ(count("EMCY"), 0u);
+}
+
+// ---- fail safe ---------------------------------------------------------------------------------
+
+TEST(CanHardware, StopReactionPerFaultClass) {
+  // Where the bus still carries commands, the controller's jerk-limited stop; where it does not,
+  // the drives' own quick stop.
+  for (const CanFault f :
+       {CanFault::emcy, CanFault::drive_fault, CanFault::drive_disabled, CanFault::nmt_state}) {
+    EXPECT_EQ(stop_reaction(f), StopReaction::controller_stop) << to_string(f);
+  }
+  for (const CanFault f :
+       {CanFault::heartbeat_lost, CanFault::tpdo_missing, CanFault::bus_off, CanFault::send_failed,
+        CanFault::receive_failed, CanFault::position_overflow}) {
+    EXPECT_EQ(stop_reaction(f), StopReaction::drive_quick_stop) << to_string(f);
+  }
+}
+
+cia402::State drive_state(EmulatedDrives& drives, int joint) {
+  return drives.with_drive(joint, [](const DriveEmulator& d) { return d.state(); });
+}
+
+bool none_enabled(EmulatedDrives& drives) {
+  for (int j = 0; j < 6; ++j) {
+    if (drive_state(drives, j) == cia402::State::operation_enabled) {
+      return false;
+    }
+  }
+  return true;
+}
+
+TEST(CanHardwareVcan, RefusedEnableLeavesNoDriveEnabled) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int joint) {
+    dc.faults.refuse_enable = joint == 3;  // joint A4
+  });
+  CanHardware hw(c);
+  ASSERT_TRUE(hw.configure().ok);
+  const hal::Status s = hw.activate();
+  ASSERT_FALSE(s.ok);
+  // The five drives that did enable got disable voltage before the NMT pre-operational.
+  EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 1000ms));
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_EQ(drive_state(drives, j), cia402::State::switch_on_disabled) << "joint " << j;
+  }
+}
+
+TEST(CanHardwareVcan, CorruptedSdoAnswersAreRetried) {
+  config::CanConfig c = test_config();
+  c.sdo_attempts = 5;
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int joint) {
+    dc.faults.corrupt_probability = 0.02;
+    dc.faults.seed = 500 + static_cast<std::uint64_t>(joint);
+  });
+  CanHardware hw(c);
+  const hal::Status s = hw.configure();
+  EXPECT_TRUE(s.ok) << s.message;
+  std::uint64_t corrupted = 0;
+  for (int j = 0; j < 6; ++j) {
+    corrupted +=
+        drives.with_drive(j, [](const DriveEmulator& d) { return d.counters().corrupted; });
+  }
+  EXPECT_GT(corrupted, 3u) << "the test needs corrupted answers to mean anything";
+}
+
+TEST(CanHardwareVcan, ExhaustedSdoRetriesNameTheRequest) {
+  config::CanConfig c = test_config();
+  c.sdo_attempts = 2;
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int joint) {
+    dc.faults.drop_probability = joint == 1 ? 1.0 : 0.0;  // joint A2 never answers
+  });
+  CanHardware hw(c);
+  const hal::Status s = hw.configure();
+  ASSERT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("node 2 (joint A2) does not answer"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("2 attempts"), std::string::npos) << s.message;
+}
+
+TEST(CanHardwareVcan, DelayedTpdosStillConfigureAndAreCountedLate) {
+  const config::CanConfig c = test_config();  // tpdo_timeout_cycles 10 > the delay
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int) { dc.faults.delay_cycles = 3; });
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  const LoopResult r = run_loop(hw, 100);
+  EXPECT_EQ(r.error_cycle, -1) << r.error;
+  EXPECT_GE(hw.stats().late_cycles, 1u);
+}
+
+TEST(CanHardwareVcan, FaultAtStartUpIsReportedNotReset) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int joint) {
+    if (joint == 1) {
+      dc.faults.fault_at = Duration{0};  // joint A2, before the master starts
+    }
+  });
+  std::this_thread::sleep_for(50ms);
+  CanHardware hw(c);
+  ASSERT_TRUE(hw.configure().ok);
+  const hal::Status s = hw.activate();
+  ASSERT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("node 2 (joint A2) is in fault at start-up"), std::string::npos)
+      << s.message;
+  EXPECT_NE(s.message.find("0x2310"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("fault_reset_at_startup"), std::string::npos) << s.message;
+  EXPECT_EQ(drive_state(drives, 1), cia402::State::fault);
+  EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 1000ms));
+}
+
+TEST(CanHardwareVcan, FaultAtStartUpIsResetWhenAllowedAndNoted) {
+  config::CanConfig c = test_config();
+  c.fault_reset_at_startup = true;
+  EmulatedDrives drives(c, [](DriveEmulatorConfig& dc, int joint) {
+    if (joint == 1) {
+      dc.faults.fault_at = Duration{0};
+    }
+  });
+  std::this_thread::sleep_for(50ms);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  EXPECT_NE(hw.start_up_notes().find("node 2 (joint A2) was in fault at start-up"),
+            std::string::npos)
+      << hw.start_up_notes();
+  EXPECT_NE(hw.start_up_notes().find("0x2310"), std::string::npos) << hw.start_up_notes();
+}
+
+TEST(CanHardwareVcan, TheMasterSendsItsHeartbeatAndTheDrivesStopWhenItStops) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  const LoopResult r = run_loop(hw, 150);  // 0.6 s
+  ASSERT_EQ(r.error_cycle, -1) << r.error;
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_EQ(drive_state(drives, j), cia402::State::operation_enabled);
+  }
+  // The loop stops (as on kill -9): no write(), no heartbeat. Each drive's consumer (1000 ms
+  // here) stops it: quick stop, then Switch on disabled (0x605A = 2).
+  const auto stopped = Clock::now();
+  EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 3000ms));
+  const auto took = Clock::now() - stopped;
+  std::printf("[bound] watchdog: loop stopped to every drive disabled %.0f ms (consumer %d ms)\n",
+              std::chrono::duration<double, std::milli>(took).count(),
+              c.drive_heartbeat_consumer_ms);
+  EXPECT_GE(took,
+            std::chrono::milliseconds(c.drive_heartbeat_consumer_ms - c.master_heartbeat_ms - 10));
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_EQ(drive_state(drives, j), cia402::State::switch_on_disabled);
+    EXPECT_EQ(
+        drives.with_drive(j, [](const DriveEmulator& d) { return d.counters().watchdog_trips; }),
+        1u);
+  }
+}
+
+TEST(CanHardwareVcan, LostFeedbackQuickStopsEveryDrive) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  const LoopResult r = run_loop(
+      hw, 200,
+      [&](int i, hal::Duration, hal::HardwareInterface&) {
+        if (i == 50) {
+          drives.mute_tpdo = 1u << 0;  // joint A1's feedback is gone
+        }
+      },
+      false);
+  EXPECT_EQ(hw.fault(), CanFault::tpdo_missing) << r.error;
+  // Every drive, not only A1, got quick stop and braked on its own ramp.
+  EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 1000ms));
+}
+
+TEST(CanHardwareVcan, OneDriveFaultLeavesTheOthersFollowingTheControllersStop) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  const LoopResult r = run_loop(
+      hw, 150,
+      [&](int i, hal::Duration, hal::HardwareInterface&) {
+        if (i == 50) {
+          drives.fault_request = 1u << 5;  // joint A6
+        }
+      },
+      false);
+  EXPECT_EQ(stop_reaction(hw.fault()), StopReaction::controller_stop) << r.error;
+  EXPECT_EQ(drive_state(drives, 5), cia402::State::fault);
+  for (int j = 0; j < 5; ++j) {
+    EXPECT_EQ(drive_state(drives, j), cia402::State::operation_enabled) << "joint " << j;
+  }
+  ASSERT_TRUE(hw.deactivate().ok);  // disable last
+  EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 1000ms));
+}
+
+TEST(CanHardwareVcan, EmergencyStopQuickStopsThenDisables) {
+  const config::CanConfig c = test_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  ASSERT_EQ(run_loop(hw, 50).error_cycle, -1);
+  EXPECT_TRUE(hw.emergency_stop());
+  EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 1000ms));
+  EXPECT_TRUE(hw.emergency_disable());
+  EXPECT_TRUE(eventually(
+      [&] {
+        return drives.with_drive(0, [](const DriveEmulator& d) {
+          return d.nmt_state() == canopen::NmtState::pre_operational;
+        });
+      },
+      1000ms));
+}
+
+TEST(CanHardwareVcan, DeactivateDoesNotWaitForDrivesThatAreGone) {
+  const config::CanConfig c = test_config();
+  auto drives = std::make_unique<EmulatedDrives>(c);
+  CanHardware hw(c);
+  configure_and_activate(hw);
+  ASSERT_EQ(run_loop(hw, 50).error_cycle, -1);
+  drives.reset();  // every drive gone at once, as kill -9 of kr210-drives
+  (void)run_loop(hw, 100, {}, false);
+  EXPECT_NE(hw.fault(), CanFault::none);
+  const auto t0 = Clock::now();
+  const hal::Status s = hw.deactivate();
+  const auto took = Clock::now() - t0;
+  EXPECT_TRUE(s.ok) << s.message;
+  EXPECT_LT(took, std::chrono::milliseconds(c.heartbeat_consumer_ms) + 500ms)
+      << "waited for drives that cannot answer (transition timeout " << c.transition_timeout_ms
+      << " ms)";
 }
 
 }  // namespace

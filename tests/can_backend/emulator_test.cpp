@@ -467,3 +467,132 @@ TEST(DriveEmulator, CyclicPathDoesNotAllocate) {
   EXPECT_EQ(guard.allocations(), 0u);
   EXPECT_GE(sent, 2000u);
 }
+
+// ---- fail safe: the drive's watchdog of the master, quick stop, delays without SYNC -----------
+
+namespace {
+
+Frame master_heartbeat(co::NodeId master) {
+  Frame f;
+  EXPECT_EQ(co::encode_heartbeat(master, co::NmtState::operational, f), co::Status::ok);
+  return f;
+}
+
+int emcy_count(const std::vector<Frame>& frames, co::NodeId node, std::uint16_t code) {
+  return static_cast<int>(std::count_if(frames.begin(), frames.end(), [&](const Frame& f) {
+    co::Emcy e;
+    return f.id == co::cob_emcy(node) && co::decode_emcy(f, e) == co::Status::ok &&
+           e.error_code == code;
+  }));
+}
+
+// Brings a drive to Operation enabled with the master's watchdog configured as the master does.
+void enable_with_watchdog(Harness& h, std::int16_t abort_option, std::int16_t quick_stop_option,
+                          std::uint16_t timeout_ms) {
+  (void)h.advance(0ms);
+  const std::uint32_t consumer = (127u << 16) | timeout_ms;
+  ASSERT_EQ(h.sdo(co::sdo_write(h.id, 0x1016, 1, 4, consumer))->kind,
+            co::SdoKind::download_response);
+  ASSERT_EQ(
+      h.sdo(co::sdo_write(h.id, 0x6007, 0, 2, static_cast<std::uint16_t>(abort_option)))->kind,
+      co::SdoKind::download_response);
+  ASSERT_EQ(
+      h.sdo(co::sdo_write(h.id, 0x605A, 0, 2, static_cast<std::uint16_t>(quick_stop_option)))->kind,
+      co::SdoKind::download_response);
+  EXPECT_EQ(h.sdo(co::sdo_read(h.id, 0x1016, 1))->value, consumer);
+  h.nmt(co::NmtCommand::start);
+  h.send(master_heartbeat(127));
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 20, 0), cia402::Progress::reached);
+}
+
+}  // namespace
+
+TEST(DriveEmulator, MissedMasterHeartbeatQuickStopsThenDisables) {
+  Harness h(shipped(2));
+  enable_with_watchdog(h, 3, 2, 100);
+  // The master's heartbeat every 40 ms keeps it enabled.
+  for (int i = 0; i < 20; ++i) {
+    (void)h.advance(40ms);
+    h.send(master_heartbeat(127));
+  }
+  EXPECT_EQ(h.drive.state(), cia402::State::operation_enabled);
+  EXPECT_EQ(h.drive.counters().watchdog_trips, 0u);
+  // The master dies: no heartbeat, no SYNC. After 100 ms the drive stops itself.
+  (void)h.advance(90ms);
+  EXPECT_EQ(h.drive.state(), cia402::State::operation_enabled);
+  (void)h.advance(20ms);
+  EXPECT_EQ(emcy_count(h.all, 2, 0x8130), 1);
+  (void)h.advance(1ms);
+  EXPECT_EQ(h.drive.state(), cia402::State::switch_on_disabled);  // 0x605A = 2: ramp, then SOD
+  EXPECT_EQ(h.drive.counters().watchdog_trips, 1u);
+  (void)h.advance(1s);
+  EXPECT_EQ(emcy_count(h.all, 2, 0x8130), 1) << "one EMCY per loss";
+}
+
+TEST(DriveEmulator, AbortConnectionOptionsDecideTheReaction) {
+  struct Case {
+    std::int16_t abort_option;
+    std::int16_t quick_stop_option;
+    cia402::State after;
+  };
+  for (const Case c :
+       {Case{0, 2, cia402::State::operation_enabled}, Case{1, 2, cia402::State::fault},
+        Case{2, 2, cia402::State::switch_on_disabled},
+        Case{3, 6, cia402::State::quick_stop_active}}) {
+    Harness h(shipped(3));
+    enable_with_watchdog(h, c.abort_option, c.quick_stop_option, 50);
+    (void)h.advance(60ms);
+    (void)h.advance(1ms);
+    (void)h.advance(1ms);
+    EXPECT_EQ(h.drive.state(), c.after) << "0x6007 = " << c.abort_option;
+    EXPECT_EQ(emcy_count(h.all, 3, 0x8130), 1);
+  }
+}
+
+TEST(DriveEmulator, WatchdogWaitsForTheFirstMasterHeartbeat) {
+  // Configured but never heard from the master: a drive nobody drives is not stopped for it, and
+  // an unconfigured drive (0x1016 = 0, the power-on value) watches nobody.
+  Harness h(shipped(1));
+  (void)h.advance(0ms);
+  ASSERT_TRUE(h.sdo(co::sdo_write(1, 0x1016, 1, 4, (127u << 16) | 50u)));
+  h.nmt(co::NmtCommand::start);
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 20, 0), cia402::Progress::reached);
+  (void)h.advance(500ms);
+  EXPECT_EQ(h.drive.state(), cia402::State::operation_enabled);
+  Harness fresh(shipped(1));
+  (void)fresh.advance(0ms);
+  EXPECT_EQ(fresh.sdo(co::sdo_read(1, 0x1016, 1))->value, 0u);
+  EXPECT_EQ(fresh.sdo(co::sdo_read(1, 0x6007, 0))->value, 0u);
+}
+
+TEST(DriveEmulator, DelayedSdoResponsesComeWithoutSync) {
+  // An SDO configuration runs before any SYNC: with --delay-cycles N the answer comes N
+  // interpolation periods (0x60C2, 4 ms here) late instead of never.
+  DriveEmulatorConfig cfg = shipped(1);
+  cfg.faults.delay_cycles = 3;
+  Harness h(cfg);
+  (void)h.advance(0ms);
+  Frame req;
+  ASSERT_EQ(co::encode_sdo_request(co::sdo_read(1, 0x1000, 0), req), co::Status::ok);
+  h.send(req);
+  (void)h.advance(11ms);
+  EXPECT_EQ(h.count(0x581), 0);
+  (void)h.advance(1ms);
+  EXPECT_EQ(h.count(0x581), 1);
+}
+
+TEST(DriveEmulator, FaultAfterEnableFiresDuringMotion) {
+  DriveEmulatorConfig cfg = shipped(2);
+  cfg.faults.fault_after_enabled = 100ms;
+  Harness h(cfg);
+  (void)h.advance(0ms);
+  h.nmt(co::NmtCommand::start);
+  (void)h.advance(500ms);  // long before enabling: nothing
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 20, 0), cia402::Progress::reached);
+  EXPECT_EQ(h.drive.state(), cia402::State::operation_enabled);
+  for (int i = 0; i < 30; ++i) {
+    (void)h.cycle(cia402::cw::kEnableOperation, 0);
+  }
+  EXPECT_EQ(h.drive.state(), cia402::State::fault);
+  EXPECT_EQ(emcy_count(h.all, 2, 0x2310), 1);
+}

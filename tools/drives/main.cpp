@@ -2,12 +2,16 @@
 //
 //   kr210-drives --interface vcan0 [--nodes 1-6] [--config config/can.yaml] [--drop P]
 //                [--delay-cycles N] [--fault NODE@T] [--silence NODE@T] [--corrupt P]
-//                [--refuse-enable NODE] [--log FILE] [--duration S] [--seed N] [--fifo PRIO]
+//                [--refuse-enable NODE] [--fault-after-enable NODE@T] [--log FILE]
+//                [--duration S] [--seed N] [--fifo PRIO]
 //
 // Every frame on the bus goes to every emulated node; what the nodes send goes out on the same
 // socket. T is seconds since start. --log writes every frame received and sent in candump -L
 // format ("(sec.usec) vcan0 123#DEADBEEF", FD as "123##<flags>DATA"). Exits cleanly on SIGINT
-// and SIGTERM with a per-node summary on stderr. Exit status: 0 ok, 1 bus error, 2 bad arguments.
+// and SIGTERM with a per-node summary on stderr (its CiA 402 state, NMT state, watchdog trips).
+// Each drive watches the master's heartbeat as the master configured it (0x1016, 0x6007, 0x605A):
+// a master that dies leaves the drives stopped by that watchdog, as real drives are.
+// Exit status: 0 ok, 1 bus error, 2 bad arguments.
 #include "kr210/can_backend/drive_emulator.hpp"
 #include "kr210/can_backend/socketcan.hpp"
 #include "kr210/config/can.hpp"
@@ -137,6 +141,7 @@ struct Options {
   std::vector<std::string> faults;
   std::vector<std::string> silences;
   std::vector<int> refuse_enable;
+  std::vector<std::string> faults_after_enable;
   std::string log;
   double duration_s = 0.0;
   std::uint64_t seed = 1;
@@ -155,6 +160,10 @@ int run(const Options& opt) {
   std::vector<NodeAtTime> silences;
   for (const auto& s : opt.silences) {
     silences.push_back(parse_node_at(s, "--silence"));
+  }
+  std::vector<NodeAtTime> faults_after_enable;
+  for (const auto& s : opt.faults_after_enable) {
+    faults_after_enable.push_back(parse_node_at(s, "--fault-after-enable"));
   }
 
   std::vector<std::unique_ptr<cb::DriveEmulator>> drives;
@@ -182,6 +191,12 @@ int run(const Options& opt) {
             std::chrono::duration_cast<cb::Duration>(std::chrono::duration<double>(s.t_s));
       }
     }
+    for (const auto& f : faults_after_enable) {
+      if (f.node == id) {
+        dc.faults.fault_after_enabled =
+            std::chrono::duration_cast<cb::Duration>(std::chrono::duration<double>(f.t_s));
+      }
+    }
     for (int n : opt.refuse_enable) {
       dc.faults.refuse_enable = dc.faults.refuse_enable || n == id;
     }
@@ -202,6 +217,8 @@ int run(const Options& opt) {
     check_node(f.node, "--fault");
   for (const auto& s : silences)
     check_node(s.node, "--silence");
+  for (const auto& f : faults_after_enable)
+    check_node(f.node, "--fault-after-enable");
   for (int n : opt.refuse_enable)
     check_node(n, "--refuse-enable");
 
@@ -293,13 +310,14 @@ int run(const Options& opt) {
     std::fprintf(
         stderr,
         "node %d: %s, nmt 0x%02X, position %d, rx %llu, tx %llu, dropped %llu, corrupted "
-        "%llu, sdo %llu (aborts %llu), syncs %llu\n",
+        "%llu, sdo %llu (aborts %llu), syncs %llu, watchdog trips %llu\n",
         d->node(), cb::cia402::to_string(d->state()), static_cast<unsigned>(d->nmt_state()),
         d->position_counts(), static_cast<unsigned long long>(c.received),
         static_cast<unsigned long long>(c.sent), static_cast<unsigned long long>(c.dropped),
         static_cast<unsigned long long>(c.corrupted),
         static_cast<unsigned long long>(c.sdo_requests),
-        static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.syncs));
+        static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.syncs),
+        static_cast<unsigned long long>(c.watchdog_trips));
   }
   if (tx_failures > 0) {
     std::fprintf(stderr, "kr210-drives: %llu frame(s) could not be sent\n",
@@ -322,11 +340,13 @@ int main(int argc, char** argv) {
   app.add_option("--corrupt", opt.corrupt, "fraction of sent frames to corrupt")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--delay-cycles", opt.delay_cycles,
-                 "send SDO responses and TPDOs this many SYNCs late");
+                 "send TPDOs this many SYNCs late (SDO responses as many interpolation periods)");
   app.add_option("--fault", opt.faults, "NODE@T: node enters fault T seconds after start");
   app.add_option("--silence", opt.silences, "NODE@T: node's heartbeat stops at T seconds");
   app.add_option("--refuse-enable", opt.refuse_enable,
                  "NODE: stays in switch on disabled whatever it is told");
+  app.add_option("--fault-after-enable", opt.faults_after_enable,
+                 "NODE@T: node enters fault T seconds after it first reached Operation enabled");
   app.add_option("--log", opt.log, "candump -L log of every frame received and sent");
   app.add_option("--duration", opt.duration_s, "stop after S seconds (default: until a signal)")
       ->check(CLI::NonNegativeNumber);

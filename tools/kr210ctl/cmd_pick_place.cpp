@@ -17,15 +17,18 @@
 // placement_measured false and reason "not measured: ...".
 // With several targets and --telemetry FILE, the runs are written one after the other into FILE
 // (time and cycle continue across runs). Exit status: 0 every target placed (or, without ground
-// truth, every sequence completed), 1 otherwise, 2 bad arguments or configuration.
+// truth, every sequence completed), 1 otherwise (also after SIGINT/SIGTERM, which stop the job in a
+// controlled way: the job was not done), 2 bad arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
+#include "fail_safe.hpp"
 #include "kr210/config/can.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/pick_place.hpp"
+#include "kr210/control/rt_setup.hpp"
 #include "kr210/sim_backend/sim.hpp"
 
 #include <atomic>
@@ -190,8 +193,11 @@ int run(const PickPlaceCli& opt) {
     }
   }
 
+  // SIGINT/SIGTERM stop the running target in a controlled way and skip the rest: the job was not
+  // done, so the run fails (exit 1) with the signal as its reason. A crash stops the drives.
+  FailSafe fail_safe;
   std::vector<control::PickPlaceResult> results;
-  for (std::size_t i = 0; i < targets.size(); ++i) {
+  for (std::size_t i = 0; i < targets.size() && control::stop_signal_received() == 0; ++i) {
     const Eigen::Vector3d& target = targets[i];
     BackendContext context;
     context.robot = &robot;
@@ -214,6 +220,7 @@ int run(const PickPlaceCli& opt) {
     context.options["initial_q"] = home.str();
     context.options["can_gripper"] = "ideal";
     auto hw = make_backend(opt.backend, context);
+    const FailSafe::Armed armed = fail_safe.arm(*hw);
 
     std::unique_ptr<RemoveObjectAt> remover;
     if (opt.remove_object_at_s >= 0.0) {
@@ -253,7 +260,7 @@ int run(const PickPlaceCli& opt) {
     }
   }
 
-  bool all_ok = true;
+  bool all_ok = results.size() == targets.size();  // a signal skipped the rest
   for (const auto& r : results) {
     all_ok &= r.placement_measured ? r.placed : (r.sequence_done && !r.refused);
   }

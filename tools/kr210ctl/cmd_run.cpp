@@ -11,6 +11,7 @@
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
+#include "fail_safe.hpp"
 #include "kr210/config/can.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
@@ -65,10 +66,11 @@ int run_run(const RunOptions& opt) {
   context.period_s = cfg.period_s();
   context.scene_path = config::default_scene_path();
   context.can_path = opt.can_path;
+  FailSafe fail_safe;  // SIGINT/SIGTERM: controlled stop; a crash: the drives are stopped
   auto hw = make_backend(cfg.backend, context);
+  const FailSafe::Armed armed = fail_safe.arm(*hw);
 
   control::Controller controller(robot, cfg, *hw);
-  control::install_stop_signal_handlers();
   controller.configure();
   controller.activate();
   const kinematics::JointVector origin = controller.status().q_cmd;

@@ -1,5 +1,6 @@
 // kr210ctl: the command line of the KR210 controller. Subcommands register themselves.
 #include "command.hpp"
+#include "kr210/control/controller.hpp"
 
 #include <cstdio>
 #include <exception>
@@ -40,6 +41,11 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "kr210ctl: %s\n", e.what());
     return kExitUsage;
+  } catch (const kr210::control::HardwareError& e) {
+    // The drives failed set-up or teardown (refused enable, a drive in fault, no SDO answer):
+    // the command ran and failed.
+    std::fprintf(stderr, "kr210ctl: error: %s\n", e.what());
+    return kExitFailure;
   } catch (const std::exception& e) {
     // Configuration and set-up errors carry a message a user can act on; no stack trace.
     std::fprintf(stderr, "kr210ctl: error: %s\n", e.what());

@@ -5,12 +5,20 @@
 ///   configure  bus-load check (refused above 100 %), socket open, NMT pre-operational, then per
 ///              drive SDO writes, each read back and checked: mode of operation 8 (CSP), the
 ///              interpolation period (0x60C2), RPDO/TPDO COB-IDs, transmission types and
-///              mappings (unused PDOs disabled), heartbeat producer time (0x1017). A drive that
-///              does not answer, aborts, or reads back another value is named in the error.
+///              mappings (unused PDOs disabled), heartbeat producer time (0x1017), the drive's
+///              watchdog of the master: heartbeat consumer 0x1016 sub 1 (master_node_id,
+///              drive_heartbeat_consumer_ms), abort connection option 0x6007 and quick stop
+///              option 0x605A. Each SDO request is tried sdo_attempts times (lost, corrupted and
+///              refused answers, and a read-back that differs, are retried). A drive that does
+///              not answer, aborts every try, or reads back another value is named in the error.
 ///   activate   NMT start, then every drive through the CiA 402 state machine to Operation
 ///              enabled (one timeout per transition; the error names the drive and the state it
-///              stayed in). Targets sent meanwhile equal the measured positions, and afterwards
-///              command() = state() = the measured position: nothing jumps.
+///              stayed in). A drive found in fault is reset only with fault_reset_at_startup
+///              (the reset is then reported by start_up_notes()); otherwise the activation fails
+///              naming its error code (EMCY seen, else 0x603F read by SDO). Every failure path
+///              sends every drive "disable voltage" (0x0000) for a few cycles, then NMT
+///              pre-operational. Targets sent meanwhile equal the measured positions, and
+///              afterwards command() = state() = the measured position: nothing jumps.
 ///   read       takes the TPDOs received since the last cycle (statusword, position actual,
 ///              velocity actual, as mapped) and checks each drive: heartbeat within its consumer
 ///              time, no EMCY, no statusword fault bit, still Operation enabled, NMT
@@ -18,9 +26,20 @@
 ///              violation is latched: read returns error and error_message() names the node, the
 ///              joint and the reason. Malformed and unknown frames are counted and ignored.
 ///   write      sends each drive's RPDOs (controlword "enable operation", target position in
-///              counts, target velocity if mapped), then SYNC. On a latched fault it keeps
-///              sending the last command (the drives hold) and returns error.
-///   deactivate every drive to Switch on disabled, NMT pre-operational.   shutdown: also closes.
+///              counts, target velocity if mapped), then SYNC, and every master_heartbeat_ms the
+///              master's heartbeat (0x700 + master_node_id, state 0x05): it stops when the loop
+///              stops, and the drives' own watchdog then stops them. On a latched fault the
+///              reaction depends on the class (stop_reaction()): where the bus still carries
+///              commands (one drive's EMCY, fault, disable or NMT change) the other drives keep
+///              following the controller's jerk-limited stop and the faulted one gets quick stop;
+///              where the master cannot rely on the bus any more (heartbeat or feedback lost, bus
+///              off, send/receive failure, a command out of range) every drive gets quick stop
+///              (controlword 0x0002: it brakes on its own ramp, 0x605A). write returns error.
+///   deactivate every drive that still answers to Switch on disabled, then NMT pre-operational.
+///              A drive silent for heartbeat_consumer_ms is not waited for (its own watchdog has
+///              stopped it; the latched fault names it).            shutdown: also closes.
+///   emergency_stop  async-signal-safe: quick stop + SYNC to every drive on the open socket,
+///              for a crash handler (see tools/kr210ctl/fail_safe.hpp).
 ///
 /// The drive bus has no gripper: by default a gripper command is reported done at once and
 /// holding false; CanGripper::ideal reports an ideal gripper instead (for sequences that need
@@ -66,6 +85,14 @@ enum class CanFault : std::uint8_t {
 };
 [[nodiscard]] const char* to_string(CanFault f) noexcept;
 
+/// How the backend stops the drives after a fault of this class.
+enum class StopReaction : std::uint8_t {
+  controller_stop,   ///< the bus works: the drives follow the controller's jerk-limited stop
+  drive_quick_stop,  ///< it does not: every drive gets quick stop (0x0002) and brakes itself
+};
+[[nodiscard]] StopReaction stop_reaction(CanFault f) noexcept;
+[[nodiscard]] const char* to_string(StopReaction r) noexcept;
+
 /// What the backend saw of one drive (control thread).
 struct CanNodeStats {
   int node_id = 0;
@@ -109,7 +136,7 @@ struct CanHardwareOptions {
   /// period longer than the bus period makes the bus run at the control rate.
   std::chrono::nanoseconds control_period{0};
   CanGripper gripper = CanGripper::none;
-  int sdo_attempts = 3;  ///< tries per SDO request before a drive counts as not answering
+  int sdo_attempts = 0;  ///< tries per SDO request (0 = can.yaml's sdo_attempts)
   /// Longest wait for a drive's first TPDO after NMT start.
   std::chrono::milliseconds first_tpdo_timeout{2000};
   /// Socket receive buffer [byte] (0 = kernel default).
@@ -142,6 +169,23 @@ class CanHardware final : public hal::HardwareInterface {
   }
   [[nodiscard]] const config::CanConfig& config() const noexcept { return config_; }
 
+  /// Quick stop (0x0002, last target) and a SYNC to every drive, then disable voltage for the ones
+  /// already stopped; async-signal-safe (send(2) on the open socket, no allocation, no lock): for
+  /// a crash handler while the control thread may be anywhere. Returns false without a socket.
+  bool emergency_stop() noexcept;
+  /// Disable voltage (0x0000) and a SYNC to every drive, then NMT pre-operational; as
+  /// async-signal-safe as emergency_stop(), for after it.
+  bool emergency_disable() noexcept;
+  /// Set-up thread, after activate(): what the activation did that a user should know (a fault
+  /// reset allowed by fault_reset_at_startup, with the node and its error code); empty if nothing.
+  [[nodiscard]] const std::string& start_up_notes() const noexcept { return start_up_notes_; }
+  /// Test only: KR210_TEST_CRASH ("segv", "abort" or "throw", optionally "@SECONDS") makes the
+  /// control thread crash in write() that long after activation, as a fault in the loop would.
+  void set_test_crash(int kind, double after_s) noexcept {
+    test_crash_kind_ = kind;
+    test_crash_after_s_ = after_s;
+  }
+
  private:
   /// What a mapped PDO entry carries.
   enum class Field : std::uint8_t {
@@ -172,6 +216,7 @@ class CanHardware final : public hal::HardwareInterface {
     bool have_status = false;
     bool have_position = false;
     hal::Duration last_heartbeat{0};
+    std::chrono::steady_clock::time_point last_rx{};  // any frame of this node (deactivate)
     cia402::DriveStateMachine machine{std::chrono::seconds(5)};
     CanNodeStats stats;
   };
@@ -182,6 +227,9 @@ class CanHardware final : public hal::HardwareInterface {
   void sdo_write(const Node& node, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
                  std::uint32_t value, bool check_readback = true);
   std::uint32_t sdo_read(const Node& node, std::uint16_t index, std::uint8_t sub);
+  [[nodiscard]] int sdo_attempts() const noexcept {
+    return options_.sdo_attempts > 0 ? options_.sdo_attempts : config_.sdo_attempts;
+  }
   canopen::SdoMessage sdo_transfer(const Node& node, const canopen::SdoMessage& request);
   void send_or_throw(const Frame& frame, const char* what);
   void send_nmt(canopen::NmtCommand command, canopen::NodeId node);
@@ -198,6 +246,13 @@ class CanHardware final : public hal::HardwareInterface {
                   std::int32_t velocity) noexcept;
   bool send_sync() noexcept;
   void update_gripper() noexcept;
+  void send_master_heartbeat_if_due() noexcept;
+  /// Set-up thread: disable voltage to every drive for `cycles` set-up cycles, then NMT
+  /// pre-operational; never throws (the failure paths call it).
+  void disable_all_best_effort(int cycles) noexcept;
+  void read_error_code_into(Node& node, std::string& text);
+  void maybe_test_crash() noexcept;
+  void emergency_send(std::uint16_t controlword) noexcept;
   template <typename... Args>
   void latch(CanFault fault, int joint, const char* format, Args... args) noexcept;
   [[nodiscard]] std::string node_name(const Node& node) const;
@@ -219,6 +274,11 @@ class CanHardware final : public hal::HardwareInterface {
   CanFault fault_ = CanFault::none;
   int fault_joint_ = -1;
   CanBusStats stats_{};
+  std::chrono::steady_clock::time_point next_master_heartbeat_{};
+  std::chrono::steady_clock::time_point active_since_{};
+  std::string start_up_notes_;
+  int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw
+  double test_crash_after_s_ = 0.0;
 };
 
 }  // namespace kr210::can_backend

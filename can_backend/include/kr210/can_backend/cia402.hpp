@@ -24,6 +24,9 @@ inline constexpr std::uint16_t kObjTargetPosition = 0x607A;
 inline constexpr std::uint16_t kObjInterpolationPeriod = 0x60C2;
 inline constexpr std::uint16_t kObjErrorCode = 0x603F;
 inline constexpr std::uint16_t kObjSupportedModes = 0x6502;
+inline constexpr std::uint16_t kObjAbortConnectionOption = 0x6007;  ///< INTEGER16, 0..3
+inline constexpr std::uint16_t kObjQuickStopOption = 0x605A;        ///< INTEGER16, 0..8
+inline constexpr std::uint16_t kEmcyHeartbeatLost = 0x8130;  ///< life guard / heartbeat error
 
 /// Statusword bits.
 namespace sw {

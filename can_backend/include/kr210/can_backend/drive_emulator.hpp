@@ -10,9 +10,16 @@
 /// mode: the position follows the target with a first-order lag under a velocity limit.
 ///
 /// Fault injection (all seeded, deterministic): drop a fraction of the frames it sends, corrupt a
-/// fraction (one payload bit flipped, or the length cut by one byte), release SDO responses and
-/// TPDOs N SYNC cycles late, enter fault at time T (EMCY 0x80 + id, 0x603F, 0x1001, statusword
-/// fault bit), stop the heartbeat at time T, refuse to leave switch on disabled.
+/// fraction (one payload bit flipped, or the length cut by one byte), release TPDOs N SYNC cycles
+/// late and SDO responses N interpolation periods (0x60C2) late (there are no SYNCs during an SDO
+/// configuration), enter fault at time T or T after first enabling (EMCY 0x80 + id, 0x603F,
+/// 0x1001, statusword fault bit), stop the heartbeat at time T, refuse to leave switch on disabled.
+///
+/// Watchdog of the master (CiA 301 heartbeat consumer, CiA 402 abort connection): with 0x1016
+/// sub 1 = (node << 16) | ms set, the consumer arms at the first heartbeat of that node; while NMT
+/// operational, a silence longer than ms sends EMCY 0x8130 once and reacts per 0x6007 (1 fault,
+/// 2 disable voltage, 3 quick stop: Quick stop active, then per 0x605A Switch on disabled or stay).
+/// A new heartbeat re-arms it.
 ///
 /// Construction is set-up code (throws std::invalid_argument); on_frame and poll are noexcept and
 /// allocation free. One thread uses an emulator at a time.
@@ -35,11 +42,13 @@ namespace kr210::can_backend {
 using Duration = std::chrono::nanoseconds;
 
 struct FaultPlan {
-  double drop_probability = 0.0;            ///< each frame sent is lost with this probability
-  double corrupt_probability = 0.0;         ///< each frame sent is corrupted with this probability
-  std::uint32_t delay_cycles = 0;           ///< SDO responses and TPDOs go out this many SYNCs late
-  std::optional<Duration> fault_at;         ///< enter fault at this time (once)
-  std::optional<Duration> silence_at;       ///< no heartbeat from this time on
+  double drop_probability = 0.0;       ///< each frame sent is lost with this probability
+  double corrupt_probability = 0.0;    ///< each frame sent is corrupted with this probability
+  std::uint32_t delay_cycles = 0;      ///< SDO responses and TPDOs go out this many SYNCs late
+  std::optional<Duration> fault_at;    ///< enter fault at this time (once)
+  std::optional<Duration> silence_at;  ///< no heartbeat from this time on
+  /// Enter fault this long after first reaching Operation enabled (a fault during motion).
+  std::optional<Duration> fault_after_enabled;
   bool refuse_enable = false;               ///< ignore shutdown: stay in switch on disabled
   std::uint16_t fault_error_code = 0x2310;  ///< EMCY / 0x603F code of the injected fault
   std::uint64_t seed = 1;                   ///< for drop and corrupt
@@ -86,6 +95,7 @@ struct EmulatorCounters {
   std::uint64_t sdo_aborts = 0;
   std::uint64_t rpdo_errors = 0;  ///< RPDOs of the wrong length (EMCY 0x8210 sent)
   std::uint64_t syncs = 0;
+  std::uint64_t watchdog_trips = 0;  ///< the master's heartbeat missed (0x1016): EMCY 0x8130
 };
 
 class DriveEmulator {
@@ -121,11 +131,13 @@ class DriveEmulator {
   struct Pending {
     Frame frame;
     std::uint64_t release_sync = 0;  // sent once syncs >= this
+    Duration release_at{0};          // or once now >= this (0: only by SYNC)
   };
   class Outbox {
    public:
-    [[nodiscard]] bool push(const Frame& f, std::uint64_t release) noexcept;
-    [[nodiscard]] bool front_ready(std::uint64_t syncs) const noexcept;
+    [[nodiscard]] bool push(const Frame& f, std::uint64_t release,
+                            Duration release_at = Duration{0}) noexcept;
+    [[nodiscard]] bool front_ready(std::uint64_t syncs, Duration now) const noexcept;
     [[nodiscard]] const Frame& front() const noexcept { return items_[head_].frame; }
     void pop() noexcept;
     [[nodiscard]] bool empty() const noexcept { return size_ == 0; }
@@ -144,7 +156,7 @@ class DriveEmulator {
   void handle_nmt(const Frame& frame, Duration now) noexcept;
   void handle_sync(Duration now) noexcept;
   void handle_rpdo(const Frame& frame, int pdo) noexcept;
-  void handle_sdo(const Frame& frame) noexcept;
+  void handle_sdo(const Frame& frame, Duration now) noexcept;
   [[nodiscard]] canopen::SdoAbort sdo_download(const canopen::SdoMessage& m) noexcept;
   void apply_controlword(std::uint16_t controlword) noexcept;
   void enter_state(cia402::State s) noexcept;
@@ -152,6 +164,8 @@ class DriveEmulator {
   void update_objects() noexcept;
   void send_now(const Frame& f) noexcept;
   void send_delayed(const Frame& f) noexcept;
+  void send_sdo_response(const Frame& f, Duration now) noexcept;
+  void check_watchdog(Duration now) noexcept;
   void send_emcy(std::uint16_t code, std::uint8_t error_register) noexcept;
 
   DriveEmulatorConfig config_;
@@ -166,6 +180,12 @@ class DriveEmulator {
   double velocity_ = 0.0;  // [counts/s]
   double target_ = 0.0;    // [counts]
   bool fault_fired_ = false;
+  std::optional<Duration> enabled_at_;
+  Duration now_{0};  // the latest time seen by poll  // first time in Operation enabled
+  // Heartbeat consumer of the master (0x1016 sub 1).
+  bool watchdog_armed_ = false;
+  bool watchdog_tripped_ = false;
+  Duration master_heartbeat_at_{0};
   Duration next_heartbeat_{0};
   std::optional<Duration> last_sync_;
   // PDOs as configured in the dictionary (rebuilt when it changes).

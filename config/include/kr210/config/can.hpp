@@ -52,8 +52,26 @@ struct CanConfig {
   int tpdo_timeout_cycles = 3;               ///< feedback missing this many cycles is a fault
   int sdo_timeout_ms = 20;                   ///< one SDO request to its response
   int transition_timeout_ms = 5000;          ///< longest stay in one CiA 402 state while commanded
-  std::vector<CanPdoConfig> rpdo;            ///< master -> drive (same mapping on every drive)
-  std::vector<CanPdoConfig> tpdo;            ///< drive -> master
+  /// SDO tries per request (each waits sdo_timeout_ms); a corrupted, lost or refused answer is
+  /// retried, a write whose read-back differs is written again.
+  int sdo_attempts = 3;
+  /// The master's own node id: its heartbeat is 0x700 + this id, the drives' consumer watches it.
+  int master_node_id = 127;
+  /// The master's heartbeat period [ms], sent from the control loop's cycle (0 = none).
+  int master_heartbeat_ms = 100;
+  /// Written to each drive's heartbeat consumer 0x1016 sub 1: a drive that misses the master's
+  /// heartbeat this long raises EMCY 0x8130 and reacts per abort_connection_option (0 = off).
+  int drive_heartbeat_consumer_ms = 300;
+  /// 0x6007 abort connection option: 0 none, 1 fault, 2 disable voltage, 3 quick stop.
+  int abort_connection_option = 3;
+  /// 0x605A quick stop option: 0 disable, 1/2 slow-down/quick-stop ramp then disable, 5/6 the
+  /// same and stay in Quick stop active.
+  int quick_stop_option = 2;
+  /// A drive found in fault at activation is reset (logged) only when this is true; otherwise the
+  /// activation fails naming its error code.
+  bool fault_reset_at_startup = false;
+  std::vector<CanPdoConfig> rpdo;                 ///< master -> drive (same mapping on every drive)
+  std::vector<CanPdoConfig> tpdo;                 ///< drive -> master
   std::array<CanNodeConfig, kCanJoints> nodes{};  ///< indexed by joint - 1
 };
 

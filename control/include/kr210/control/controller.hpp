@@ -54,6 +54,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 namespace kr210::control {
@@ -153,6 +154,13 @@ class CycleHook {
   virtual ~CycleHook() = default;
   virtual void on_cycle(double t_s, const hal::JointState& measured,
                         JointState& setpoint) noexcept = 0;
+};
+
+/// A lifecycle call of the backend failed (configure, activate, deactivate): the hardware, not
+/// the input, is at fault, so a command reports it with exit status 1, not the usage code 2.
+class HardwareError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 class Controller {
