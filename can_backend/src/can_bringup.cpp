@@ -462,12 +462,50 @@ hal::Status CanHardware::activate() {
   gripper_action_ = hal::GripperAction::hold;
   first_read_ = true;
   monitoring_ = true;
+  if (!start_up_notes_.empty()) {
+    // Set-up thread: a fault reset is something the operator must see (logs go to stderr).
+    std::fprintf(stderr, "can: warning: %s\n", start_up_notes_.c_str());
+  }
   active_since_ = Clock::now();
   active_ = true;
+  start_heartbeat_bridge();
   return hal::Status::success();
 }
 
+void CanHardware::start_heartbeat_bridge() {
+  stop_heartbeat_bridge();
+  if (config_.master_heartbeat_ms <= 0) {
+    return;
+  }
+  cycle_started_.store(false);
+  const auto period = std::chrono::milliseconds(config_.master_heartbeat_ms);
+  Frame f;
+  if (canopen::encode_heartbeat(static_cast<canopen::NodeId>(config_.master_node_id),
+                                NmtState::operational, f) != canopen::Status::ok) {
+    return;
+  }
+  heartbeat_bridge_ = std::thread([this, period, f] {
+    // Only the socket's send (thread safe) is shared with the control thread.
+    auto next = Clock::now();
+    while (!cycle_started_.load(std::memory_order_acquire)) {
+      if (Clock::now() >= next) {
+        (void)bus_->send(f);
+        next += period;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+}
+
+void CanHardware::stop_heartbeat_bridge() noexcept {
+  cycle_started_.store(true, std::memory_order_release);
+  if (heartbeat_bridge_.joinable()) {
+    heartbeat_bridge_.join();
+  }
+}
+
 hal::Status CanHardware::deactivate() {
+  stop_heartbeat_bridge();
   monitoring_ = false;
   active_ = false;
   if (!bus_) {
@@ -501,8 +539,13 @@ hal::Status CanHardware::deactivate() {
       failure = "can: not every drive reached Switch on disabled:";
       for (const Node& node : nodes_) {
         if (!silent(node) && node.machine.state() != cia402::State::switch_on_disabled) {
-          failure +=
-              " " + node_name(node) + " in '" + cia402::to_string(node.machine.state()) + "'";
+          // Appended piece by piece: GCC 12 at -O3 reports a false -Wrestrict (GCC PR 105329)
+          // for `" " + std::string&&` inlined here.
+          failure += ' ';
+          failure += node_name(node);
+          failure += " in '";
+          failure += cia402::to_string(node.machine.state());
+          failure += '\'';
         }
       }
     }

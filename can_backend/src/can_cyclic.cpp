@@ -323,6 +323,11 @@ hal::ReturnType CanHardware::write(hal::Duration /*time*/, hal::Duration /*perio
     return hal::ReturnType::error;
   }
   maybe_test_crash();
+  if (!cycle_started_.load(std::memory_order_relaxed)) {
+    // The cycle takes the heartbeat over from the set-up bridge (which ends at this store).
+    cycle_started_.store(true, std::memory_order_release);
+    next_master_heartbeat_ = Clock::now();
+  }
   // The master's heartbeat comes from the cycle itself: when the loop stops (crash, hang,
   // kill -9), it stops, and the drives' consumer (0x1016) stops them.
   send_master_heartbeat_if_due();

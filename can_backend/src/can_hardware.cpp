@@ -258,6 +258,7 @@ CanHardware::~CanHardware() {
   if (active_) {
     (void)deactivate();
   }
+  stop_heartbeat_bridge();
 }
 
 std::string CanHardware::node_name(const Node& node) const {

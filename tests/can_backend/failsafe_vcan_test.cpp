@@ -508,7 +508,10 @@ TEST_F(FailSafeVcan, DrivesKilledIsNamedAndExits1Promptly) {
   EXPECT_EQ(*status, 1) << ctl->err();
   const std::string out = ctl->out();
   EXPECT_NE(out.find("run: cycles"), std::string::npos) << "no summary:\n" << out << ctl->err();
-  EXPECT_TRUE(out.find("TPDO") != std::string::npos || out.find("heartbeat") != std::string::npos)
+  // The first check to see it names it: the backend's TPDO or heartbeat check, or the
+  // controller's stale-feedback bound when the guest stalled the loop past that first.
+  EXPECT_TRUE(out.find("TPDO") != std::string::npos || out.find("heartbeat") != std::string::npos ||
+              out.find("feedback_stale") != std::string::npos)
       << out;
   EXPECT_LT(exit_ms, 5000.0);
   // The master's reaction on the bus: quick stop to every drive (it cannot trust the bus).

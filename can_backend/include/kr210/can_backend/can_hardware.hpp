@@ -61,10 +61,12 @@
 #include "kr210/hal/hardware.hpp"
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <thread>
 
 namespace kr210::can_backend {
 
@@ -178,6 +180,7 @@ class CanHardware final : public hal::HardwareInterface {
   bool emergency_disable() noexcept;
   /// Set-up thread, after activate(): what the activation did that a user should know (a fault
   /// reset allowed by fault_reset_at_startup, with the node and its error code); empty if nothing.
+  /// activate() also writes it to stderr as "can: warning: ...".
   [[nodiscard]] const std::string& start_up_notes() const noexcept { return start_up_notes_; }
   /// Test only: KR210_TEST_CRASH ("segv", "abort" or "throw", optionally "@SECONDS") makes the
   /// control thread crash in write() that long after activation, as a fault in the loop would.
@@ -275,6 +278,13 @@ class CanHardware final : public hal::HardwareInterface {
   int fault_joint_ = -1;
   CanBusStats stats_{};
   std::chrono::steady_clock::time_point next_master_heartbeat_{};
+  // Between activate() and the first write() (the caller may plan for seconds before it starts
+  // its loop) a set-up thread keeps the master's heartbeat going; the cycle takes over at its
+  // first write() and the thread ends. A process that dies in that window stops both.
+  std::thread heartbeat_bridge_;
+  std::atomic<bool> cycle_started_{false};
+  void start_heartbeat_bridge();
+  void stop_heartbeat_bridge() noexcept;
   std::chrono::steady_clock::time_point active_since_{};
   std::string start_up_notes_;
   int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw
