@@ -3,7 +3,9 @@
 
 #include "kr210/config/yaml_reader.hpp"
 
+#include <cmath>
 #include <set>
+#include <sstream>
 
 namespace kr210::config {
 namespace {
@@ -11,7 +13,46 @@ namespace {
 constexpr std::int64_t kInt32Min = -2147483648LL;
 constexpr std::int64_t kInt32Max = 2147483647LL;
 
-CanPdoConfig read_pdo(const YamlNode& node, bool fd) {
+// CiA 402 objects the master maps, with their size [bits] and the direction they may travel
+// (true: drive -> master, a TPDO). A drive refuses a mapping of the wrong length or direction
+// (SDO abort 0x06040041) at bring-up; the loader says so first, with the line.
+struct KnownObject {
+  std::uint16_t index;
+  std::uint8_t bits;
+  bool transmit;
+  const char* name;
+};
+constexpr KnownObject kKnownObjects[] = {
+    {0x6040, 16, false, "controlword"},     {0x6041, 16, true, "statusword"},
+    {0x603F, 16, true, "error code"},       {0x6061, 8, true, "modes of operation display"},
+    {0x6064, 32, true, "position actual"},  {0x606C, 32, true, "velocity actual"},
+    {0x607A, 32, false, "target position"}, {0x60FF, 32, false, "target velocity"},
+};
+
+std::string hex4(std::uint16_t v) {
+  std::ostringstream out;
+  out << "0x" << std::hex << std::uppercase << v;
+  return out.str();
+}
+
+void check_known_object(const YamlNode& item, const CanPdoEntry& e, bool transmit) {
+  for (const KnownObject& k : kKnownObjects) {
+    if (k.index != e.index || e.sub != 0) {
+      continue;
+    }
+    if (k.bits != e.bits) {
+      item["bits"].fail(std::to_string(e.bits) + " bits for " + hex4(e.index) + " (" + k.name + ")",
+                        std::to_string(k.bits) + " bits, the size of " + k.name);
+    }
+    if (k.transmit != transmit) {
+      item["index"].fail(hex4(e.index) + " (" + k.name + ") in a " + (transmit ? "TPDO" : "RPDO"),
+                         std::string(k.name) + " only in a" + (k.transmit ? " TPDO" : "n RPDO") +
+                             " (" + (k.transmit ? "drive -> master" : "master -> drive") + ")");
+    }
+  }
+}
+
+CanPdoConfig read_pdo(const YamlNode& node, bool fd, bool transmit) {
   node.expect_keys({"number", "transmission_type", "entries"});
   CanPdoConfig pdo;
   pdo.number = static_cast<int>(node["number"].as_int(1, 4));
@@ -39,6 +80,7 @@ CanPdoConfig read_pdo(const YamlNode& node, bool fd) {
       b.fail(b.text(), "8, 16 or 32");
     }
     e.bits = static_cast<std::uint8_t>(value);
+    check_known_object(item, e, transmit);
     bits += e.bits;
     pdo.entries.push_back(e);
   }
@@ -50,7 +92,30 @@ CanPdoConfig read_pdo(const YamlNode& node, bool fd) {
   return pdo;
 }
 
-std::vector<CanPdoConfig> read_pdos(const YamlNode& node, bool fd) {
+// The objects the cyclic exchange cannot run without, each mapped exactly once in `pdos`.
+void check_required_objects(const YamlNode& node, const std::vector<CanPdoConfig>& pdos,
+                            bool transmit) {
+  const std::uint16_t required[2] = {transmit ? std::uint16_t{0x6041} : std::uint16_t{0x6040},
+                                     transmit ? std::uint16_t{0x6064} : std::uint16_t{0x607A}};
+  const char* names[2] = {transmit ? "statusword" : "controlword",
+                          transmit ? "position actual" : "target position"};
+  for (int r = 0; r < 2; ++r) {
+    int count = 0;
+    for (const CanPdoConfig& pdo : pdos) {
+      for (const CanPdoEntry& e : pdo.entries) {
+        count += e.index == required[r] && e.sub == 0 ? 1 : 0;
+      }
+    }
+    if (count != 1) {
+      node.fail(
+          hex4(required[r]) + " (" + names[r] + ") mapped " + std::to_string(count) + " times",
+          hex4(required[r]) + " sub 0 mapped exactly once in the " +
+              (transmit ? "TPDOs" : "RPDOs") + " (the cyclic exchange needs it)");
+    }
+  }
+}
+
+std::vector<CanPdoConfig> read_pdos(const YamlNode& node, bool fd, bool transmit) {
   const auto items = node.items();
   if (items.empty() || items.size() > 4) {
     node.fail(std::to_string(items.size()) + " PDOs", "1..4 PDOs");
@@ -58,11 +123,12 @@ std::vector<CanPdoConfig> read_pdos(const YamlNode& node, bool fd) {
   std::vector<CanPdoConfig> out;
   std::set<int> numbers;
   for (const YamlNode& item : items) {
-    out.push_back(read_pdo(item, fd));
+    out.push_back(read_pdo(item, fd, transmit));
     if (!numbers.insert(out.back().number).second) {
       item["number"].fail(std::to_string(out.back().number), "each PDO number once");
     }
   }
+  check_required_objects(node, out, transmit);
   return out;
 }
 
@@ -83,17 +149,39 @@ CanNodeConfig read_node(const YamlNode& node) {
   return n;
 }
 
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kCanKeys[] = {"interface",
+                                         "rate_hz",
+                                         "bitrate",
+                                         "fd",
+                                         "fd_data_bitrate",
+                                         "heartbeat_producer_ms",
+                                         "heartbeat_consumer_ms",
+                                         "tpdo_timeout_cycles",
+                                         "sdo_timeout_ms",
+                                         "transition_timeout_ms",
+                                         "pdo",
+                                         "nodes"};
+
 CanConfig read_can(const YamlNode& root) {
-  root.expect_keys({"interface", "rate_hz", "bitrate", "fd", "fd_data_bitrate",
-                    "heartbeat_producer_ms", "heartbeat_consumer_ms", "tpdo_timeout_cycles",
-                    "sdo_timeout_ms", "transition_timeout_ms", "pdo", "nodes"});
+  root.expect_keys(kCanKeys);
   CanConfig c;
   const YamlNode iface = root["interface"];
   c.interface = iface.as_string();
   if (c.interface.empty() || c.interface.size() > 15) {
     iface.fail("'" + c.interface + "'", "a network interface name of 1..15 characters");
   }
-  c.rate_hz = root["rate_hz"].as_double(1.0, 4000.0);
+  const YamlNode rate = root["rate_hz"];
+  c.rate_hz = rate.as_double(1.0, 4000.0);
+  if (!interpolation_period(c.rate_hz)) {
+    std::ostringstream found;
+    found << rate.text() << " (a period of " << 1e6 / c.rate_hz << " us)";
+    rate.fail(
+        found.str(),
+        "a rate whose period 0x60C2 can express: 1..255 x 10^-3..10^-6 s (e.g. 250 Hz = 4 ms, "
+        "400 Hz = 2.5 ms, 1000 Hz = 1 ms; 333 Hz is 3.003 ms and is not)");
+  }
   c.bitrate = root["bitrate"].as_int(10'000, 1'000'000);
   c.fd = root["fd"].as_bool();
   if (auto v = root.get("fd_data_bitrate")) {
@@ -116,8 +204,8 @@ CanConfig read_can(const YamlNode& root) {
 
   const YamlNode pdo = root["pdo"];
   pdo.expect_keys({"rpdo", "tpdo"});
-  c.rpdo = read_pdos(pdo["rpdo"], c.fd);
-  c.tpdo = read_pdos(pdo["tpdo"], c.fd);
+  c.rpdo = read_pdos(pdo["rpdo"], c.fd, false);
+  c.tpdo = read_pdos(pdo["tpdo"], c.fd, true);
 
   const YamlNode nodes = root["nodes"];
   const auto items = nodes.items(kCanJoints);
@@ -138,6 +226,22 @@ CanConfig read_can(const YamlNode& root) {
 
 }  // namespace
 
+std::optional<InterpolationPeriod> interpolation_period(double rate_hz) noexcept {
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) {
+    return std::nullopt;
+  }
+  const double period_s = 1.0 / rate_hz;
+  double scale = 1e3;
+  for (int exponent = -3; exponent >= -6; --exponent, scale *= 10.0) {
+    const double v = period_s * scale;
+    const double r = std::round(v);
+    if (r >= 1.0 && r <= 255.0 && std::abs(v - r) < 1e-6 * r) {
+      return InterpolationPeriod{static_cast<std::uint8_t>(r), static_cast<std::int8_t>(exponent)};
+    }
+  }
+  return std::nullopt;
+}
+
 std::size_t CanPdoConfig::byte_length() const noexcept {
   std::size_t bits = 0;
   for (const CanPdoEntry& e : entries) {
@@ -147,11 +251,11 @@ std::size_t CanPdoConfig::byte_length() const noexcept {
 }
 
 CanConfig load_can_config(const std::string& path) {
-  return read_can(YamlNode::load_file(path));
+  return read_can(YamlNode::load_file(path, kCanKeys));
 }
 
 CanConfig parse_can_config(const std::string& text, const std::string& name) {
-  return read_can(YamlNode::load_string(text, name));
+  return read_can(YamlNode::load_string(text, name, kCanKeys));
 }
 
 std::string default_can_config_path() {

@@ -71,12 +71,17 @@ void read_stats(const YamlNode& node, StatsConfig& out) {
   }
 }
 
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kControllerKeys[] = {"backend", "rate_hz",   "realtime", "overrun",
+                                                "safety",  "telemetry", "stats"};
+
 ControllerConfig read_controller(const YamlNode& root) {
   ControllerConfig out;
-  if (root.text() == "null") {
+  if (root.is_null()) {
     return out;  // an empty file: every default
   }
-  root.expect_keys({"backend", "rate_hz", "realtime", "overrun", "safety", "telemetry", "stats"});
+  root.expect_keys(kControllerKeys);
   if (auto v = root.get("backend"))
     out.backend = v->as_choice({"sim", "can", "loopback"});
   if (auto v = root.get("rate_hz"))
@@ -97,11 +102,11 @@ ControllerConfig read_controller(const YamlNode& root) {
 }  // namespace
 
 ControllerConfig load_controller(const std::string& path) {
-  return read_controller(YamlNode::load_file(path));
+  return read_controller(YamlNode::load_file(path, kControllerKeys));
 }
 
 ControllerConfig load_controller_from_string(const std::string& text, const std::string& name) {
-  return read_controller(YamlNode::load_string(text, name));
+  return read_controller(YamlNode::load_string(text, name, kControllerKeys));
 }
 
 std::string default_controller_path() {

@@ -253,8 +253,13 @@ void check_chains_agree(const YamlNode& urdf_node, const RobotConfig& robot) {
   }
 }
 
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kRobotKeys[] = {"kinematics", "limits",      "ik",
+                                           "links",      "urdf_joints", "gripper"};
+
 RobotConfig read_robot(const YamlNode& root) {
-  root.expect_keys({"kinematics", "limits", "ik", "links", "urdf_joints", "gripper"});
+  root.expect_keys(kRobotKeys);
   RobotConfig robot;
   read_kinematics(root["kinematics"], robot.model);
   read_limits(root["limits"], robot.model.limits);
@@ -270,11 +275,11 @@ RobotConfig read_robot(const YamlNode& root) {
 }  // namespace
 
 RobotConfig load_robot(const std::string& path) {
-  return read_robot(YamlNode::load_file(path));
+  return read_robot(YamlNode::load_file(path, kRobotKeys));
 }
 
 RobotConfig load_robot_from_string(const std::string& text, const std::string& name) {
-  return read_robot(YamlNode::load_string(text, name));
+  return read_robot(YamlNode::load_string(text, name, kRobotKeys));
 }
 
 std::string default_robot_path() {

@@ -1,6 +1,10 @@
 #include "kr210/config/scene.hpp"
 
+#include "kr210/config/robot.hpp"
 #include "kr210/config/yaml_reader.hpp"
+
+#include <numbers>
+#include <sstream>
 
 namespace kr210::config {
 namespace {
@@ -92,7 +96,28 @@ TargetConfig read_target(const YamlNode& node) {
   return target;
 }
 
-TaskConfig read_task(const YamlNode& node) {
+// home_joints is where every run starts and ends: outside the robot's limits the first move is
+// refused only once the backend is up, so the scene is checked against the robot here.
+void check_home_within_limits(const YamlNode& home, const TaskConfig& task,
+                              const kinematics::JointLimits& limits) {
+  const auto items = home.items(6);
+  for (int i = 0; i < 6; ++i) {
+    const double q = task.home_joints_rad[i];
+    if (q < limits.lower_rad[i] || q > limits.upper_rad[i]) {
+      constexpr double kDeg = 180.0 / std::numbers::pi;
+      std::ostringstream found;
+      found << items[static_cast<std::size_t>(i)].text() << " rad for joint_" << (i + 1) << " ("
+            << q * kDeg << " deg)";
+      std::ostringstream range;
+      range << "joint_" << (i + 1) << " within its limits [" << limits.lower_rad[i] << ", "
+            << limits.upper_rad[i] << "] rad ([" << limits.lower_rad[i] * kDeg << ", "
+            << limits.upper_rad[i] * kDeg << "] deg, limits in the robot file)";
+      items[static_cast<std::size_t>(i)].fail(found.str(), range.str());
+    }
+  }
+}
+
+TaskConfig read_task(const YamlNode& node, const kinematics::JointLimits* limits) {
   node.expect_keys({"home_joints", "grasp_offset", "pregrasp_backoff", "lift", "withdraw",
                     "drop_position", "bin_via_offset", "via_blend", "release_retreat", "clearance",
                     "check_step", "grasp_timeout", "settle_time"});
@@ -100,6 +125,9 @@ TaskConfig read_task(const YamlNode& node) {
   const auto home = node["home_joints"].items(6);
   for (int i = 0; i < 6; ++i) {
     task.home_joints_rad[i] = home[static_cast<std::size_t>(i)].as_double(-7.0, 7.0);
+  }
+  if (limits != nullptr) {
+    check_home_within_limits(node["home_joints"], task, *limits);
   }
   task.grasp_offset_m = read_vector3(node["grasp_offset"], -1.0, 1.0);
   task.pregrasp_backoff_m = node["pregrasp_backoff"].as_double(0.0, 2.0);
@@ -137,13 +165,17 @@ PhysicsConfig read_physics(const YamlNode& node) {
   return physics;
 }
 
-SceneConfig read_scene(const YamlNode& root) {
-  root.expect_keys({"shelf", "bin", "target", "task", "simulation"});
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kSceneKeys[] = {"shelf", "bin", "target", "task", "simulation"};
+
+SceneConfig read_scene(const YamlNode& root, const kinematics::JointLimits* limits) {
+  root.expect_keys(kSceneKeys);
   SceneConfig scene;
   scene.shelf = read_shelf(root["shelf"]);
   scene.bin = read_bin(root["bin"]);
   scene.target = read_target(root["target"]);
-  scene.task = read_task(root["task"]);
+  scene.task = read_task(root["task"], limits);
   scene.physics = read_physics(root["simulation"]);
   return scene;
 }
@@ -181,11 +213,20 @@ std::vector<ShelfBay> shelf_bays(const ShelfConfig& shelf) {
 }
 
 SceneConfig load_scene(const std::string& path) {
-  return read_scene(YamlNode::load_file(path));
+  return read_scene(YamlNode::load_file(path, kSceneKeys), nullptr);
 }
 
 SceneConfig load_scene_from_string(const std::string& text, const std::string& name) {
-  return read_scene(YamlNode::load_string(text, name));
+  return read_scene(YamlNode::load_string(text, name, kSceneKeys), nullptr);
+}
+
+SceneConfig load_scene(const std::string& path, const RobotConfig& robot) {
+  return read_scene(YamlNode::load_file(path, kSceneKeys), &robot.model.limits);
+}
+
+SceneConfig load_scene_from_string(const std::string& text, const std::string& name,
+                                   const RobotConfig& robot) {
+  return read_scene(YamlNode::load_string(text, name, kSceneKeys), &robot.model.limits);
 }
 
 std::string default_scene_path() {

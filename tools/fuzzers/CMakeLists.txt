@@ -28,3 +28,20 @@ foreach(target IN ITEMS codec emulator)
   target_link_options(kr210_fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(kr210_fuzz_${target} PRIVATE kr210_fuzz_canopen kr210_warnings)
 endforeach()
+
+# Every config loader (fuzz/config_fuzz.cpp): the config sources instrumented, kinematics not
+# (the robot loader only calls into it once the file has been read).
+file(GLOB fuzz_config_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/config/src/*.cpp)
+add_library(kr210_fuzz_config_lib STATIC ${fuzz_config_sources})
+target_include_directories(kr210_fuzz_config_lib PUBLIC ${PROJECT_SOURCE_DIR}/config/include)
+target_compile_definitions(kr210_fuzz_config_lib
+                           PUBLIC KR210_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+target_compile_options(kr210_fuzz_config_lib PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                                     -fno-sanitize-recover=all -g -O1)
+target_link_libraries(kr210_fuzz_config_lib PUBLIC kr210::kinematics Eigen3::Eigen yaml-cpp
+                                            PRIVATE kr210_warnings)
+
+add_executable(kr210_fuzz_config ${PROJECT_SOURCE_DIR}/fuzz/config_fuzz.cpp)
+target_compile_options(kr210_fuzz_config PRIVATE ${fuzz_flags})
+target_link_options(kr210_fuzz_config PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(kr210_fuzz_config PRIVATE kr210_fuzz_config_lib kr210_warnings)

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,18 @@ struct CanConfig {
   std::vector<CanPdoConfig> tpdo;            ///< drive -> master
   std::array<CanNodeConfig, kCanJoints> nodes{};  ///< indexed by joint - 1
 };
+
+/// The CiA 402 interpolation period (0x60C2) the master writes to every drive: the cycle as
+/// value * 10^exponent s.
+struct InterpolationPeriod {
+  std::uint8_t value = 0;    ///< 0x60C2 sub 1, 1..255
+  std::int8_t exponent = 0;  ///< 0x60C2 sub 2, -3 (ms) .. -6 (us)
+};
+/// The 0x60C2 encoding of the period 1 / rate_hz (to 1e-6 of it), or nullopt when no value
+/// 1..255 with an exponent -3..-6 gives it: then the drives cannot be told the cycle (333 Hz,
+/// 3.003 ms, is such a rate; below 3.92 Hz the period is over 255 ms). Every period it accepts is
+/// also a whole number of microseconds (the SYNC period 0x1006). noexcept, no allocation.
+[[nodiscard]] std::optional<InterpolationPeriod> interpolation_period(double rate_hz) noexcept;
 
 /// Loads and validates a can.yaml. Every key is required except fd_data_bitrate (needed with
 /// fd: true); an unknown key is an error naming the nearest allowed one.

@@ -12,6 +12,8 @@
 
 namespace kr210::config {
 
+struct RobotConfig;  // robot.hpp
+
 /// An axis-aligned box in base_link.
 struct AlignedBox {
   Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
@@ -110,6 +112,12 @@ struct SceneConfig {
 SceneConfig load_scene(const std::string& path);
 /// The same from YAML text; `name` stands for the file in messages.
 SceneConfig load_scene_from_string(const std::string& text, const std::string& name);
+/// The same, also checking the scene against the robot that will run it: task.home_joints within
+/// the joint limits (the error names the joint, the value and the range). Use these wherever the
+/// robot is known.
+SceneConfig load_scene(const std::string& path, const RobotConfig& robot);
+SceneConfig load_scene_from_string(const std::string& text, const std::string& name,
+                                   const RobotConfig& robot);
 /// Path of the default scene file shipped in config/.
 std::string default_scene_path();
 
