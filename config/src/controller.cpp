@@ -5,6 +5,8 @@
 namespace kr210::config {
 namespace {
 
+constexpr std::int64_t kMaxPrefaultStackBytes = 1024 * 1024;
+
 void read_realtime(const YamlNode& node, RealtimeConfig& out) {
   node.expect_keys({"lock_memory", "fifo_priority", "cpu", "prefault_stack_bytes"});
   if (auto v = node.get("lock_memory"))
@@ -14,7 +16,16 @@ void read_realtime(const YamlNode& node, RealtimeConfig& out) {
   if (auto v = node.get("cpu"))
     out.cpu = static_cast<int>(v->as_int(-1, 1023));
   if (auto v = node.get("prefault_stack_bytes")) {
-    out.prefault_stack_bytes = v->as_int(0, 64 * 1024 * 1024);
+    // Touched by alloca on the control thread, whose stack is the default one (8 MiB from
+    // RLIMIT_STACK, 2 MiB where that is unlimited): 8 MiB crashed there with the drives enabled.
+    // 1 MiB leaves room on the smallest of them for the frames around it.
+    const std::int64_t bytes = v->as_int();
+    if (bytes < 0 || bytes > kMaxPrefaultStackBytes) {
+      v->fail(v->text(),
+              "an integer in [0, 1048576] (1 MiB: it is touched on the control "
+              "thread's own stack, which is 2 to 8 MiB)");
+    }
+    out.prefault_stack_bytes = bytes;
   }
 }
 

@@ -1,6 +1,7 @@
 // Values each fine on their own that the rest of the system cannot use: refused by the loader,
 // with the line, instead of later at bring-up or on the first move.
 #include "kr210/config/can.hpp"
+#include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/config/yaml_reader.hpp"
@@ -111,8 +112,8 @@ TEST(CrossFieldConfig, InterpolationPeriodOfTheCanCycle) {
   EXPECT_EQ(p255us->exponent, -6);
   EXPECT_FALSE(interpolation_period(1e6 / 977.0));   // 977 us: a whole us, but over 255 of them
   EXPECT_FALSE(interpolation_period(1e6 / 2560.0));  // 2560 us: no value <= 255 of any unit
-  EXPECT_FALSE(interpolation_period(333.0));  // 3003.003 us
-  EXPECT_FALSE(interpolation_period(3.0));    // 333 ms > 255 ms
+  EXPECT_FALSE(interpolation_period(333.0));         // 3003.003 us
+  EXPECT_FALSE(interpolation_period(3.0));           // 333 ms > 255 ms
   EXPECT_FALSE(interpolation_period(0.0));
   ASSERT_TRUE(interpolation_period(1000.0 / 3.0));  // exactly 3 ms
   EXPECT_EQ(interpolation_period(1000.0 / 3.0)->value, 3);
@@ -157,6 +158,22 @@ TEST(CrossFieldConfig, PdoObjectsOfTheWrongSizeOrDirectionAreRefused) {
   EXPECT_EQ(missing->key_path(), "pdo.rpdo");
   EXPECT_NE(missing->found().find("0x607A (target position) mapped 0 times"), std::string::npos)
       << missing->what();
+}
+
+// The case: 8388608 passed the loader (up to 64 MiB) and crashed the control thread, whose
+// own stack it is, with the drives enabled.
+TEST(CrossFieldConfig, PrefaultStackBeyondTheControlThreadsStackIsRefused) {
+  try {
+    (void)load_controller_from_string("realtime:\n  prefault_stack_bytes: 8388608\n", "c.yaml");
+    FAIL() << "8 MiB of stack prefault accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key_path(), "realtime.prefault_stack_bytes");
+    EXPECT_EQ(e.line(), 2);
+    EXPECT_NE(e.expected().find("[0, 1048576]"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(load_controller_from_string("realtime: {prefault_stack_bytes: 1048576}\n", "c.yaml")
+                .realtime.prefault_stack_bytes,
+            1048576);
 }
 
 }  // namespace

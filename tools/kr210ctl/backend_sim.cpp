@@ -29,7 +29,7 @@ const BackendRegistrar backend_sim_registrar("sim", [](const BackendContext& con
   }
   const std::string path =
       context.scene_path.empty() ? config::default_scene_path() : context.scene_path;
-  const config::SceneConfig scene = config::load_scene(path);
+  const config::SceneConfig scene = config::load_scene(path, *context.robot);
   sim::SimOptions options;
   options.clock =
       context.clock == ClockMode::stepped ? sim::ClockMode::stepped : sim::ClockMode::realtime;

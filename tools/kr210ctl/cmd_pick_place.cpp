@@ -154,7 +154,7 @@ int run(const PickPlaceCli& opt) {
   }
   const config::RobotConfig robot =
       config::load_robot(opt.robot_path.empty() ? config::default_robot_path() : opt.robot_path);
-  const config::SceneConfig scene = config::load_scene(opt.scene_path);
+  const config::SceneConfig scene = config::load_scene(opt.scene_path, robot);
   config::ControllerConfig cfg = config::load_controller(opt.controller_path);
   cfg.backend = opt.backend;
 

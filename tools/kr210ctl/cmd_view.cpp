@@ -380,8 +380,8 @@ int run_view(const ViewOptions& options) {
   const auto table = telemetry::read(options.telemetry);
   const auto robot =
       config::load_robot(options.config.empty() ? config::default_robot_path() : options.config);
-  const auto scene =
-      config::load_scene(options.scene.empty() ? config::default_scene_path() : options.scene);
+  const auto scene = config::load_scene(
+      options.scene.empty() ? config::default_scene_path() : options.scene, robot);
   const fs::path page_path = find_page(options.page);
   const std::string html =
       fill_page(read_text(page_path), page_path, build_data(options, table, robot, scene));

@@ -12,7 +12,8 @@ struct RealtimeConfig {
   bool lock_memory = true;  ///< mlockall(MCL_CURRENT | MCL_FUTURE)
   int fifo_priority = 80;   ///< SCHED_FIFO priority 1..99; 0 keeps SCHED_OTHER
   int cpu = -1;             ///< CPU to pin the control thread to; -1 leaves it free
-  std::int64_t prefault_stack_bytes = 256 * 1024;  ///< stack touched before the first cycle
+  /// Stack touched before the first cycle, 0 .. 1 MiB (it lives on the control thread's stack).
+  std::int64_t prefault_stack_bytes = 256 * 1024;
 };
 
 struct OverrunConfig {
