@@ -9,6 +9,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+option(KR210_WERROR "Treat compiler warnings as errors (the presets and CI turn it on)" OFF)
 option(KR210_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(KR210_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 # The sanitizer build runs the unit tests only: it leaves out the benchmarks and the drive

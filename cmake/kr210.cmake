@@ -2,9 +2,13 @@
 include(GoogleTest)
 
 # Warnings live on one INTERFACE target that our targets link PRIVATE, so they never leak into
-# exported flags.
+# exported flags. -Werror only with KR210_WERROR (the presets and CI): a packager's or a user's
+# plain build with another compiler version must not fail on a new or a false warning.
 add_library(kr210_warnings INTERFACE)
-target_compile_options(kr210_warnings INTERFACE -Wall -Wextra -Wpedantic -Werror)
+target_compile_options(kr210_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(KR210_WERROR)
+  target_compile_options(kr210_warnings INTERFACE -Werror)
+endif()
 
 add_library(kr210_sanitizers INTERFACE)
 if(KR210_SANITIZE)
