@@ -1,0 +1,4 @@
+# Tests of the scripts in tools/ (shell, no GoogleTest): label unit.
+add_test(NAME ScriptsHelp.EveryScriptAnswersHelp
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts_help_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(ScriptsHelp.EveryScriptAnswersHelp PROPERTIES LABELS unit TIMEOUT 120)
