@@ -189,10 +189,10 @@ ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
   for (int s = 0; s < planned.size(); ++s) {
     const auto& step = planned.step(s);
     if (step.kind == MotionSequence::StepKind::gripper) {
-      if (step.gripper == hal::GripperAction::close) {
+      if (step.gripper == motion::GripperAction::close) {
         holding = true;
         lifted = false;
-      } else if (step.gripper == hal::GripperAction::open) {
+      } else if (step.gripper == motion::GripperAction::open) {
         holding = false;
       }
       continue;
@@ -258,17 +258,17 @@ bool plan_route(const config::RobotConfig& robot, const config::SceneConfig& sce
   const auto& p = plan.poses;
   auto& seq = plan.sequence;
   seq.clear();
-  seq.add_gripper(hal::GripperAction::open, Phase::to_pregrasp);
+  seq.add_gripper(motion::GripperAction::open, Phase::to_pregrasp);
   seq.add_ptp_to_pose(p.pregrasp, Phase::to_pregrasp);
   seq.add_lin(p.grasp, Phase::approach);
-  seq.add_gripper(hal::GripperAction::close, Phase::grasp);
+  seq.add_gripper(motion::GripperAction::close, Phase::grasp);
   seq.add_lin(p.lifted, Phase::lift);
   seq.add_lin(p.withdrawn, Phase::lift);
   if (via) {
     seq.add_ptp_to_pose(p.bin_via, Phase::to_bin, scene.task.via_blend_s);
   }
   seq.add_ptp_to_pose(p.drop, Phase::to_bin);
-  seq.add_gripper(hal::GripperAction::open, Phase::release);
+  seq.add_gripper(motion::GripperAction::open, Phase::release);
   seq.add_lin(p.retreat, Phase::retreat);
   seq.add_ptp(scene.task.home_joints_rad, Phase::home);
 

@@ -163,9 +163,9 @@ TEST(ControllerStepped, PickAndPlaceSequenceWithGripperStepsCompletes) {
   rig.start();
   MotionSequence seq;
   seq.add_ptp(target_a(), Phase::to_pregrasp);
-  seq.add_gripper(hal::GripperAction::close, Phase::grasp);
+  seq.add_gripper(motion::GripperAction::close, Phase::grasp);
   seq.add_ptp(home(), Phase::to_bin);
-  seq.add_gripper(hal::GripperAction::open, Phase::release);
+  seq.add_gripper(motion::GripperAction::open, Phase::release);
   seq.add_wait(0.05, Phase::retreat);
   seq.add_ptp(target_a(), Phase::home);
   ASSERT_TRUE(seq.plan(rig.robot_config.model, rig.controller.status().q_cmd, 1.0, 0.001).ok());

@@ -3,7 +3,7 @@
 
 #include "../support/alloc_guard.hpp"
 #include "kr210/config/scene.hpp"
-#include "kr210/control/trajectory.hpp"
+#include "kr210/motion/trajectory.hpp"
 
 #include <gtest/gtest.h>
 
@@ -35,14 +35,14 @@ void cycles(kr210::sim::SimBackend& sim, int n) {
 
 // Follows a PTP; returns the largest |measured - last commanded| during the move and after.
 double follow_ptp(kr210::sim::SimBackend& sim, const JointVector& target, double speed) {
-  kr210::control::JointState start;
+  kr210::motion::JointState start;
   start.q = sim.state().position_rad;
-  kr210::control::Trajectory trajectory;
-  EXPECT_EQ(kr210::control::plan_ptp(robot().model.limits, start, target, speed, trajectory),
-            kr210::control::PlanStatus::ok);
+  kr210::motion::Trajectory trajectory;
+  EXPECT_EQ(kr210::motion::plan_ptp(robot().model.limits, start, target, speed, trajectory),
+            kr210::motion::PlanStatus::ok);
   double max_error = 0.0;
   const int n = static_cast<int>(trajectory.duration_s() * 1000) + 500;
-  kr210::control::JointState sample;
+  kr210::motion::JointState sample;
   for (int i = 0; i < n; ++i) {
     EXPECT_EQ(sim.read(i * 1ms, 1ms), ReturnType::ok);
     max_error = std::max(

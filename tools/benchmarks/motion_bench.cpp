@@ -1,7 +1,7 @@
 // Motion planning and sampling costs: 6-axis PTP plan (goal <= 5 us), one sample (goal <= 100 ns),
 // a stop plan, and a 1 m LIN with all its IK checks.
-#include "kr210/control/motion.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "kr210/motion/motion.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -10,9 +10,9 @@
 
 namespace {
 
-using kr210::control::JointState;
-using kr210::control::JointVector;
-using kr210::control::Trajectory;
+using kr210::motion::JointState;
+using kr210::motion::JointVector;
+using kr210::motion::Trajectory;
 
 struct PtpCase {
   JointState start;
@@ -46,7 +46,7 @@ void BM_PlanPtp6AxisFromRest(benchmark::State& state) {
   std::size_t k = 0;
   for (auto _ : state) {
     const auto& c = cases[k++ % cases.size()];
-    benchmark::DoNotOptimize(kr210::control::plan_ptp(limits, c.start, c.target, 1.0, traj));
+    benchmark::DoNotOptimize(kr210::motion::plan_ptp(limits, c.start, c.target, 1.0, traj));
     benchmark::ClobberMemory();
   }
 }
@@ -59,7 +59,7 @@ void BM_PlanPtp6AxisFromMotion(benchmark::State& state) {
   std::size_t k = 0;
   for (auto _ : state) {
     const auto& c = cases[k++ % cases.size()];
-    benchmark::DoNotOptimize(kr210::control::plan_ptp(limits, c.start, c.target, 0.8, traj));
+    benchmark::DoNotOptimize(kr210::motion::plan_ptp(limits, c.start, c.target, 0.8, traj));
     benchmark::ClobberMemory();
   }
 }
@@ -72,7 +72,7 @@ void BM_PlanStop(benchmark::State& state) {
   std::size_t k = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(
-        kr210::control::plan_stop(limits, cases[k++ % cases.size()].start, traj));
+        kr210::motion::plan_stop(limits, cases[k++ % cases.size()].start, traj));
     benchmark::ClobberMemory();
   }
 }
@@ -82,8 +82,8 @@ void BM_SamplePtpOneCycle(benchmark::State& state) {
   const auto limits = kr210::kinematics::kr210_defaults().limits;
   const auto cases = ptp_cases(false);
   Trajectory traj;
-  if (kr210::control::plan_ptp(limits, cases[0].start, cases[0].target, 1.0, traj) !=
-      kr210::control::PlanStatus::ok) {
+  if (kr210::motion::plan_ptp(limits, cases[0].start, cases[0].target, 1.0, traj) !=
+      kr210::motion::PlanStatus::ok) {
     state.SkipWithError("plan failed");
     return;
   }
@@ -107,8 +107,8 @@ JointVector lin_start() {
   return q;
 }
 
-kr210::control::Pose lin_target(const kr210::kinematics::RobotModel& model) {
-  kr210::control::Pose target = kr210::kinematics::forward(model, lin_start());
+kr210::motion::Pose lin_target(const kr210::kinematics::RobotModel& model) {
+  kr210::motion::Pose target = kr210::kinematics::forward(model, lin_start());
   target.translation() += Eigen::Vector3d(0.3, 0.6, -0.7).normalized();  // 1 m
   return target;
 }
@@ -117,8 +117,8 @@ void BM_PlanLin1m(benchmark::State& state) {
   const auto model = kr210::kinematics::kr210_defaults();
   const auto target = lin_target(model);
   for (auto _ : state) {
-    auto plan = kr210::control::plan_lin(model, lin_start(), target, 1.0, 1e-3);
-    if (plan.status != kr210::control::PlanStatus::ok) {
+    auto plan = kr210::motion::plan_lin(model, lin_start(), target, 1.0, 1e-3);
+    if (plan.status != kr210::motion::PlanStatus::ok) {
       state.SkipWithError(plan.reason.c_str());
       return;
     }
@@ -129,7 +129,7 @@ BENCHMARK(BM_PlanLin1m)->Unit(benchmark::kMillisecond);
 
 void BM_SampleLinOneCycle(benchmark::State& state) {
   const auto model = kr210::kinematics::kr210_defaults();
-  const auto plan = kr210::control::plan_lin(model, lin_start(), lin_target(model), 1.0, 1e-3);
+  const auto plan = kr210::motion::plan_lin(model, lin_start(), lin_target(model), 1.0, 1e-3);
   JointState s;
   double t = 0.0;
   const double T = plan.trajectory.duration_s();

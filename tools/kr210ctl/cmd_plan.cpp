@@ -10,8 +10,8 @@
 // printed to stderr), 2 bad arguments or configuration.
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
-#include "kr210/control/motion.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "kr210/motion/motion.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -22,8 +22,8 @@
 namespace kr210::cli {
 namespace {
 
-using control::JointVector;
-using control::Pose;
+using motion::JointVector;
+using motion::Pose;
 
 struct PlanOptions {
   std::vector<double> values;  // 6 joints (ptp) or x y z roll pitch yaw (lin)
@@ -41,7 +41,7 @@ JointVector to_joints(const std::vector<double>& v) {
   return q;
 }
 
-void print_csv(const control::Trajectory& traj, double period_s) {
+void print_csv(const motion::Trajectory& traj, double period_s) {
   std::printf("t");
   for (const char* name : {"q", "qd", "qdd"}) {
     for (int i = 1; i <= 6; ++i) {
@@ -50,7 +50,7 @@ void print_csv(const control::Trajectory& traj, double period_s) {
   }
   std::printf("\n");
   const auto n = static_cast<long>(std::ceil(traj.duration_s() / period_s - 1e-9));
-  control::JointState s;
+  motion::JointState s;
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * period_s;
     traj.sample(t, s);
@@ -75,14 +75,14 @@ int run_plan(const PlanOptions& opt, bool lin) {
   const kinematics::RobotModel& model = robot.model;
   const JointVector from = to_joints(opt.from);
   const double speed = opt.speed_pct / 100.0;
-  control::Trajectory traj;
+  motion::Trajectory traj;
   if (lin) {
     Pose target = Pose::Identity();
     target.translation() = Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]);
     target.linear() = kinematics::rotation_from_rpy(opt.values[3], opt.values[4], opt.values[5]);
-    const control::LinPlan plan = control::plan_lin(model, from, target, speed, opt.period_s);
-    if (plan.status != control::PlanStatus::ok) {
-      std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", control::to_string(plan.status),
+    const motion::LinPlan plan = motion::plan_lin(model, from, target, speed, opt.period_s);
+    if (plan.status != motion::PlanStatus::ok) {
+      std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", motion::to_string(plan.status),
                    plan.reason.c_str());
       return kExitFailure;
     }
@@ -92,12 +92,12 @@ int run_plan(const PlanOptions& opt, bool lin) {
     }
     traj = plan.trajectory;
   } else {
-    control::JointState start;
+    motion::JointState start;
     start.q = from;
     const JointVector target = to_joints(opt.values);
-    const control::PlanStatus status = control::plan_ptp(model.limits, start, target, speed, traj);
-    if (status != control::PlanStatus::ok) {
-      std::string why = control::to_string(status);
+    const motion::PlanStatus status = motion::plan_ptp(model.limits, start, target, speed, traj);
+    if (status != motion::PlanStatus::ok) {
+      std::string why = motion::to_string(status);
       for (int i = 0; i < 6; ++i) {
         const auto& l = model.limits;
         for (const auto& [name, q] :

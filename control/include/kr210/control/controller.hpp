@@ -44,11 +44,11 @@
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/control/loop.hpp"
+#include "kr210/control/motion.hpp"
 #include "kr210/control/phase.hpp"
 #include "kr210/control/safety.hpp"
 #include "kr210/control/sequence.hpp"
 #include "kr210/control/stats.hpp"
-#include "kr210/control/trajectory.hpp"
 #include "kr210/hal/hardware.hpp"
 
 #include <array>

@@ -1,18 +1,32 @@
 #pragma once
-/// kr210::control motion, the front door.
-///
-/// - plan_ptp:  synchronised jerk-limited joint move from any state to a target at rest
-///              (noexcept, allocation free: may run on the control thread).
-/// - plan_stop: jerk-limited stop to rest in the shortest time the limits allow
-///              (noexcept, allocation free: the safety layer plans it on the control thread).
-/// - plan_lin:  straight-line Cartesian move, every sample IK-checked at plan time (allocates).
-/// - Trajectory::sample: the setpoint at time t (noexcept, allocation free).
-/// - MotionSequence / SequenceRunner: queue and plan a pick-and-place up front, run it per cycle.
-///
-/// Units: rad, rad/s, rad/s^2, rad/s^3, m, s. Limits come from kinematics::RobotModel::limits.
+/// The motion library (kr210::motion) under the names the controller uses: kr210::control code
+/// says Trajectory, plan_ptp, MotionSequence, Phase as before the library was split off.
 
-#include "kr210/control/lin.hpp"
-#include "kr210/control/phase.hpp"
-#include "kr210/control/scurve.hpp"
-#include "kr210/control/sequence.hpp"
-#include "kr210/control/trajectory.hpp"
+#include "kr210/motion/motion.hpp"
+
+namespace kr210::control {
+
+using kinematics::JointLimits;
+using kinematics::JointVector;
+using kinematics::kNumJoints;
+using kinematics::Pose;
+using kinematics::RobotModel;
+using motion::AxisLimits;
+using motion::AxisProfile;
+using motion::AxisState;
+using motion::JointState;
+using motion::kPhaseCount;
+using motion::LinLimits;
+using motion::LinPlan;
+using motion::MotionSequence;
+using motion::Phase;
+using motion::phase_name;
+using motion::plan_lin;
+using motion::plan_ptp;
+using motion::plan_stop;
+using motion::PlanStatus;
+using motion::SequencePlan;
+using motion::to_string;  // PlanStatus, beside control's own to_string overloads
+using motion::Trajectory;
+
+}  // namespace kr210::control

@@ -6,7 +6,7 @@
 /// Control thread only: every check is noexcept and allocation free.
 
 #include "kr210/config/controller.hpp"
-#include "kr210/control/trajectory.hpp"
+#include "kr210/control/motion.hpp"
 #include "kr210/hal/hardware.hpp"
 
 #include <cstdint>

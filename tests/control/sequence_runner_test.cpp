@@ -1,6 +1,7 @@
-// Motion sequences: planning up front with the failing step named, and the per-cycle runner.
+// The per-cycle sequence runner: steps in order, gripper feedback, blended handovers, no
+// allocation.
 #include "alloc_guard.hpp"
-#include "kr210/control/motion.hpp"
+#include "kr210/control/sequence.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <gtest/gtest.h>
@@ -13,6 +14,7 @@ namespace {
 
 constexpr double kPeriod = 1e-3;
 using hal::GripperAction;
+using StepAction = motion::GripperAction;
 
 JointVector joints(double q1, double q2, double q3, double q4, double q5, double q6) {
   JointVector q;
@@ -62,44 +64,22 @@ struct Fixture {
   void build() {
     seq.add_ptp_to_pose(above(), Phase::to_pregrasp);
     seq.add_lin(grasp(), Phase::approach);
-    seq.add_gripper(GripperAction::close, Phase::grasp);
+    seq.add_gripper(StepAction::close, Phase::grasp);
     seq.add_lin(above(), Phase::lift);
     seq.add_ptp(joints(-0.5, 0.3, -0.3, 0.0, 0.8, 0.0), Phase::to_bin);
-    seq.add_gripper(GripperAction::open, Phase::release);
+    seq.add_gripper(StepAction::open, Phase::release);
     seq.add_wait(0.1, Phase::release);
     seq.add_ptp(home, Phase::home);
   }
 };
 
-TEST(Sequence, PlansEveryStepChainingEndStates) {
-  Fixture f;
-  f.build();
-  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
-  ASSERT_TRUE(plan.ok()) << plan.reason;
-  ASSERT_TRUE(f.seq.planned());
-  JointVector q = f.home;
-  for (int i = 0; i < f.seq.size(); ++i) {
-    const Trajectory& t = f.seq.step(i).trajectory;
-    EXPECT_LE((t.start_state().q - q).cwiseAbs().maxCoeff(), 1e-12) << "step " << i;
-    q = t.end_state().q;
-  }
-  EXPECT_EQ(q, f.home);
-  const Pose at_grasp = kinematics::forward(f.model, f.seq.step(1).trajectory.end_state().q);
-  EXPECT_LE((at_grasp.translation() - f.grasp().translation()).norm(), 1e-9);
-}
-
-TEST(Sequence, UnreachableStepIsRefusedBeforeAnyMotion) {
+TEST(SequenceRunner, AnUnplannedSequenceFailsAndHoldsTheStart) {
   Fixture f;
   f.build();
   Pose far = f.grasp();
   far.translation() = Eigen::Vector3d(5.0, 0.0, 1.0);
   f.seq.add_lin(far, Phase::retreat);
-  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
-  EXPECT_EQ(plan.status, PlanStatus::unreachable);
-  EXPECT_EQ(plan.failed_step, 8);
-  EXPECT_EQ(plan.phase, Phase::retreat);
-  EXPECT_NE(plan.reason.find("out of reach"), std::string::npos) << plan.reason;
-  EXPECT_FALSE(f.seq.planned());
+  ASSERT_FALSE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
   SequenceRunner runner;
   runner.start(f.seq, 0.0);
   JointState sp;
@@ -109,16 +89,7 @@ TEST(Sequence, UnreachableStepIsRefusedBeforeAnyMotion) {
   EXPECT_EQ(sp.q, f.home);
 }
 
-TEST(Sequence, PtpTargetOutsideLimitsNamesTheJoint) {
-  Fixture f;
-  f.seq.add_ptp(joints(0.0, 0.0, 0.0, 0.0, 3.0, 0.0), Phase::user_motion);
-  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
-  EXPECT_EQ(plan.status, PlanStatus::invalid_input);
-  EXPECT_EQ(plan.failed_step, 0);
-  EXPECT_NE(plan.reason.find("joint 5"), std::string::npos) << plan.reason;
-}
-
-TEST(Sequence, RunnerExecutesInOrderWithContinuousSetpoints) {
+TEST(SequenceRunner, RunnerExecutesInOrderWithContinuousSetpoints) {
   Fixture f;
   f.build();
   ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
@@ -183,7 +154,7 @@ double run_and_measure_speed_ratio(const MotionSequence& seq, const RobotModel& 
   return worst;
 }
 
-TEST(Sequence, BlendedPtpPassesTheViaWithoutStoppingWithinTheLimits) {
+TEST(SequenceRunner, BlendedPtpPassesTheViaWithoutStoppingWithinTheLimits) {
   Fixture f;
   const JointVector via = joints(0.8, 0.2, -0.2, 0.5, 0.8, 0.3);
   const JointVector goal = joints(1.6, 0.1, 0.2, 0.9, 0.5, 0.6);
@@ -225,25 +196,7 @@ TEST(Sequence, BlendedPtpPassesTheViaWithoutStoppingWithinTheLimits) {
   EXPECT_LT(blended_s, exact_s - 0.1);
 }
 
-TEST(Sequence, BlendIsIgnoredBeforeANonPtpStepAndMustBeFinite) {
-  Fixture f;
-  MotionSequence seq;
-  seq.add_ptp_to_pose(f.above(), Phase::to_pregrasp, 0.3);
-  seq.add_lin(f.grasp(), Phase::approach);  // a LIN starts at rest: exact stop before it
-  ASSERT_TRUE(seq.plan(f.model, f.home, 1.0, kPeriod).ok());
-  EXPECT_FALSE(seq.step(0).blended);
-  EXPECT_EQ(seq.step(0).trajectory.end_state().qd, JointVector::Zero());
-
-  for (const double bad : {-0.1, std::nan("")}) {
-    MotionSequence wrong;
-    wrong.add_ptp(joints(0.5, 0.2, 0.0, 0.0, 0.8, 0.0), Phase::to_bin, bad);
-    const SequencePlan plan = wrong.plan(f.model, f.home, 1.0, kPeriod);
-    EXPECT_EQ(plan.status, PlanStatus::invalid_input) << bad;
-    EXPECT_NE(plan.reason.find("blend"), std::string::npos) << plan.reason;
-  }
-}
-
-TEST(Sequence, ClosingOnNothingFails) {
+TEST(SequenceRunner, ClosingOnNothingFails) {
   Fixture f;
   f.build();
   ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
@@ -269,9 +222,9 @@ TEST(Sequence, ClosingOnNothingFails) {
   EXPECT_EQ(again.qd, JointVector::Zero());
 }
 
-TEST(Sequence, SilentGripperTimesOutAfterItsTimeoutNotBefore) {
+TEST(SequenceRunner, SilentGripperTimesOutAfterItsTimeoutNotBefore) {
   Fixture f;
-  f.seq.add_gripper(GripperAction::close, Phase::grasp);
+  f.seq.add_gripper(StepAction::close, Phase::grasp);
   ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
   SequenceRunner runner;
   runner.gripper_timeout_s = 2.0;
@@ -292,7 +245,7 @@ TEST(Sequence, SilentGripperTimesOutAfterItsTimeoutNotBefore) {
   EXPECT_NEAR((k - 1) * kPeriod, 2.0, 2.5e-3);
 }
 
-TEST(Sequence, DroppingTheObjectWhileCarryingFails) {
+TEST(SequenceRunner, DroppingTheObjectWhileCarryingFails) {
   Fixture f;
   f.build();
   ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
@@ -315,7 +268,7 @@ TEST(Sequence, DroppingTheObjectWhileCarryingFails) {
   EXPECT_EQ(runner.current_step(), 3);
 }
 
-TEST(Sequence, RunnerUpdateAllocatesNothing) {
+TEST(SequenceRunner, RunnerUpdateAllocatesNothing) {
   Fixture f;
   f.build();
   ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());

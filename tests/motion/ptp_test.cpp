@@ -1,7 +1,7 @@
 // Synchronised jerk-limited PTP: limits at every sample, continuity, exact end, minimum time.
 #include "alloc_guard.hpp"
-#include "kr210/control/motion.hpp"
 #include "kr210/kinematics/model.hpp"
+#include "kr210/motion/motion.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-namespace kr210::control {
+namespace kr210::motion {
 namespace {
 
 // The property tests run their full counts in optimised builds (the default build of tools/test);
@@ -366,4 +366,4 @@ TEST(Ptp, PlanningSamplingAndCopyAllocateNothing) {
 }
 
 }  // namespace
-}  // namespace kr210::control
+}  // namespace kr210::motion

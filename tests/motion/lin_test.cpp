@@ -1,14 +1,14 @@
 // LIN: straight line and slerp checked by FK of the planned joints; refusals with reasons.
 #include "alloc_guard.hpp"
-#include "kr210/control/motion.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "kr210/motion/motion.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-namespace kr210::control {
+namespace kr210::motion {
 namespace {
 
 // The property tests run their full counts in optimised builds (the default build of tools/test);
@@ -197,4 +197,4 @@ TEST(Lin, SamplingAllocatesNothing) {
 }
 
 }  // namespace
-}  // namespace kr210::control
+}  // namespace kr210::motion

@@ -3,12 +3,12 @@
 // pieces (jerk, hold, jerk). A move to rest is "change to a peak velocity vp, cruise at vp, change
 // to zero"; its displacement grows monotonically with vp, so the fastest move and the stretched
 // moves are found by a bracketed root search on vp.
-#include "kr210/control/scurve.hpp"
+#include "kr210/motion/scurve.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 AxisState integrate(const AxisState& s, double jerk, double t_s) noexcept {
   const double t = t_s;
@@ -449,4 +449,4 @@ double axis_next_feasible_duration(const AxisLimits& limits, const AxisState& st
   return -1.0;
 }
 
-}  // namespace kr210::control
+}  // namespace kr210::motion

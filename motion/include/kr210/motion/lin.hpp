@@ -2,11 +2,11 @@
 /// LIN: straight-line Cartesian motion, planned and checked in full before it runs.
 /// Planning allocates and is not real-time; the result is a Trajectory table sampled on the cycle.
 
-#include "kr210/control/trajectory.hpp"
+#include "kr210/motion/trajectory.hpp"
 
 #include <string>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 /// Cartesian limits of a LIN at 100 % speed. The path parameter u in [0, 1] follows a 1-D
 /// jerk-limited profile whose limits are the tighter of translation (over the line length) and
@@ -47,4 +47,4 @@ struct LinPlan {
                                const Pose& target, double speed_fraction, double period_s,
                                const LinLimits& lin_limits);
 
-}  // namespace kr210::control
+}  // namespace kr210::motion

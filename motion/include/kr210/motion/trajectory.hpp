@@ -3,13 +3,13 @@
 /// table of a LIN move. Planning PTP and stop and sampling any trajectory are noexcept and
 /// allocation free, so they may run on the real-time control thread.
 
-#include "kr210/control/scurve.hpp"
 #include "kr210/kinematics/model.hpp"
+#include "kr210/motion/scurve.hpp"
 
 #include <cstdint>
 #include <vector>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 using kinematics::JointLimits;
 using kinematics::JointVector;
@@ -113,4 +113,4 @@ class Trajectory {
 [[nodiscard]] PlanStatus plan_stop(const JointLimits& limits, const JointState& start,
                                    Trajectory& out) noexcept;
 
-}  // namespace kr210::control
+}  // namespace kr210::motion

@@ -1,10 +1,10 @@
 // Joint-space trajectories: six axis profiles (PTP, stop) or a LIN table, and their planners.
-#include "kr210/control/trajectory.hpp"
+#include "kr210/motion/trajectory.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 const char* to_string(PlanStatus status) noexcept {
   switch (status) {
@@ -230,4 +230,4 @@ PlanStatus plan_stop(const JointLimits& limits, const JointState& start, Traject
   return inside ? PlanStatus::ok : PlanStatus::out_of_limits;
 }
 
-}  // namespace kr210::control
+}  // namespace kr210::motion

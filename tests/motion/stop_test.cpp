@@ -1,14 +1,14 @@
 // Jerk-limited stop from any state mid-motion.
 #include "alloc_guard.hpp"
-#include "kr210/control/motion.hpp"
 #include "kr210/kinematics/model.hpp"
+#include "kr210/motion/motion.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-namespace kr210::control {
+namespace kr210::motion {
 namespace {
 
 // The property tests run their full counts in optimised builds (the default build of tools/test);
@@ -208,4 +208,4 @@ TEST(Stop, PlanningIntoAPreallocatedTrajectoryAllocatesNothing) {
 }
 
 }  // namespace
-}  // namespace kr210::control
+}  // namespace kr210::motion

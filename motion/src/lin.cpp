@@ -1,6 +1,6 @@
 // LIN planning: a 1-D jerk-limited profile of the path parameter, every sample solved by IK and
 // checked before anything moves.
-#include "kr210/control/lin.hpp"
+#include "kr210/motion/lin.hpp"
 
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <string>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 namespace {
 
@@ -248,4 +248,4 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
   return refuse(PlanStatus::infeasible, "speed reduction did not converge", 0.0);
 }
 
-}  // namespace kr210::control
+}  // namespace kr210::motion

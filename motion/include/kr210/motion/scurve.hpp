@@ -6,7 +6,7 @@
 #include <array>
 #include <cstdint>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 /// Limits of one axis (all > 0): velocity [unit/s], acceleration [unit/s^2], jerk [unit/s^3].
 struct AxisLimits {
@@ -96,4 +96,4 @@ enum class ScurveStatus : std::uint8_t { ok, invalid_input, infeasible };
 [[nodiscard]] double axis_next_feasible_duration(const AxisLimits& limits, const AxisState& start,
                                                  double target, double at_least_s) noexcept;
 
-}  // namespace kr210::control
+}  // namespace kr210::motion

@@ -1,12 +1,12 @@
 // One-axis profiles: the analytic minimum time of a rest-to-rest move, limits and continuity.
-#include "kr210/control/scurve.hpp"
+#include "kr210/motion/scurve.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-namespace kr210::control {
+namespace kr210::motion {
 namespace {
 
 // The property tests run their full counts in optimised builds (the default build of tools/test);
@@ -112,4 +112,4 @@ TEST(Scurve, StretchedMoveLastsTheRequestedTime) {
 }
 
 }  // namespace
-}  // namespace kr210::control
+}  // namespace kr210::motion
