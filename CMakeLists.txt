@@ -30,11 +30,12 @@ find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+find_package(fcl REQUIRED)  # Debian libfcl-dev: the imported target `fcl`
 
 include(cmake/kr210.cmake)
 
 # Modules in dependency order; each is one library target kr210::<name>.
-foreach(module IN ITEMS kinematics config hal control sim_backend can_backend)
+foreach(module IN ITEMS kinematics config collision hal control sim_backend can_backend)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

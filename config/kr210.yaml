@@ -105,3 +105,46 @@ gripper:
   finger_box_m: [0.15, 0.025, 0.05]
   right_finger_origin_m: [0.15, -0.0725, 0]
   left_finger_origin_m: [0.15, 0.0725, 0]
+
+# Collision model (used by the planner's checker, collision/, and by the simulator). Shapes from
+# /work/shared/reference/collision.md section 1: the axis-aligned bounding boxes (in each URDF
+# link frame) of the collision meshes of kuka_experimental's kr210l150 (as shipped with the
+# Udacity kuka_arm package), and for link_6, a disc, the cylinder along x that fits it exactly.
+# Boxes, not capsules: for every link the box is the smaller volume or the capsules pass below
+# the floor and into their neighbours (collision.md: the all-capsule model overlaps at q = 0 for
+# checked pairs, the all-box model does not). The gripper base and the fingers are the boxes of
+# the `gripper` section above (the same mesh boxes); the held object is the target cylinder of
+# scene.yaml. shape: box {center_m, size_m (full sides)} | capsule or cylinder {p0_m, p1_m
+# (cap centres / end-face centres), radius_m}.
+collision:
+  links:
+    - {name: base_link, shape: box, center_m: [-0.095, 0.0, 0.165], size_m: [1.189, 0.999, 0.331]}
+    - {name: link_1, shape: box, center_m: [0.027, -0.001, 0.332], size_m: [1.140, 0.919, 0.664]}
+    - {name: link_2, shape: box, center_m: [-0.009, -0.162, 0.608], size_m: [0.477, 0.492, 1.664]}
+    - {name: link_3, shape: box, center_m: [0.276, 0.054, -0.056], size_m: [1.363, 0.477, 0.534]}
+    - {name: link_4, shape: box, center_m: [0.323, -0.005, 0.0], size_m: [0.647, 0.337, 0.242]}
+    - {name: link_5, shape: box, center_m: [0.036, 0.0, 0.0], size_m: [0.313, 0.240, 0.240]}
+    - {name: link_6, shape: cylinder, p0_m: [0.0, 0.0, 0.0], p1_m: [0.037, 0.0, 0.0], radius_m: 0.099}
+  # Self-collision pairs that are checked: those whose meshes can touch within the joint limits
+  # (collision.md section 3: exact GJK on the convex hulls over 20 000 samples). Adjacent links
+  # always overlap at their joints and are never checked; the pairs whose meshes never touch
+  # (e.g. link_3 against anything, link_2 against link_4..link_6) are left out too. Parts:
+  # base_link, link_1 .. link_6, gripper, finger_right, finger_left.
+  self_pairs:
+    - [base_link, link_4]
+    - [base_link, link_5]
+    - [base_link, link_6]
+    - [base_link, gripper]
+    - [base_link, finger_right]
+    - [base_link, finger_left]
+    - [link_1, link_4]
+    - [link_1, link_5]
+    - [link_1, link_6]
+    - [link_1, gripper]
+    - [link_1, finger_right]
+    - [link_1, finger_left]
+    - [link_2, gripper]
+    - [link_2, finger_right]
+    - [link_2, finger_left]
+    - [link_4, link_6]          # only at |q5| >= 124.5 deg on the meshes
+    - [finger_right, finger_left]  # only fully closed (q = 0.06 m)

@@ -75,3 +75,9 @@ simulation:
   gripper_stop_velocity: 0.002   # [m/s] a finger slower than this counts as stopped
   gripper_stop_time: 0.05        # [s] stopped this long = the open/close has finished
   gripper_loss_gap: 0.004        # [m] holding, the gap closing this much more = object lost
+
+# Extra static obstacles beside the shelf and the bin (none here; see
+# config/scene_obstacles.yaml). Each: {name, shape: box, center, size (full sides)} or
+# {name, shape: cylinder, center, radius, length (axis vertical)}, optional rpy [rad]
+# (R = Rz(yaw) Ry(pitch) Rx(roll)). The collision name is "obstacle.<name>".
+obstacles: []

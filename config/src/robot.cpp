@@ -2,6 +2,7 @@
 // error names file, key path, line and column, what was found and what is allowed.
 #include "kr210/config/robot.hpp"
 
+#include "collision_reader.hpp"
 #include "kr210/config/yaml_reader.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -254,7 +255,7 @@ void check_chains_agree(const YamlNode& urdf_node, const RobotConfig& robot) {
 }
 
 RobotConfig read_robot(const YamlNode& root) {
-  root.expect_keys({"kinematics", "limits", "ik", "links", "urdf_joints", "gripper"});
+  root.expect_keys({"kinematics", "limits", "ik", "links", "urdf_joints", "gripper", "collision"});
   RobotConfig robot;
   read_kinematics(root["kinematics"], robot.model);
   read_limits(root["limits"], robot.model.limits);
@@ -264,6 +265,7 @@ RobotConfig read_robot(const YamlNode& root) {
   read_urdf_joints(urdf, robot.urdf_joints);
   read_gripper(root["gripper"], robot.gripper);
   check_chains_agree(urdf, robot);
+  robot.collision = read_robot_collision(root["collision"]);
   return robot;
 }
 

@@ -1,5 +1,6 @@
 #include "kr210/config/scene.hpp"
 
+#include "collision_reader.hpp"
 #include "kr210/config/yaml_reader.hpp"
 
 namespace kr210::config {
@@ -138,13 +139,16 @@ PhysicsConfig read_physics(const YamlNode& node) {
 }
 
 SceneConfig read_scene(const YamlNode& root) {
-  root.expect_keys({"shelf", "bin", "target", "task", "simulation"});
+  root.expect_keys({"shelf", "bin", "target", "task", "simulation", "obstacles"});
   SceneConfig scene;
   scene.shelf = read_shelf(root["shelf"]);
   scene.bin = read_bin(root["bin"]);
   scene.target = read_target(root["target"]);
   scene.task = read_task(root["task"]);
   scene.physics = read_physics(root["simulation"]);
+  if (const auto obstacles = root.get("obstacles")) {
+    scene.obstacles = read_obstacles(*obstacles);
+  }
   return scene;
 }
 

@@ -3,6 +3,7 @@
 /// the simulator needs (link masses and inertias, URDF joint origins and axes, gripper).
 /// Loading is set-up code: it allocates and throws ConfigError.
 
+#include "kr210/config/collision_model.hpp"
 #include "kr210/kinematics/model.hpp"
 
 #include <Eigen/Core>
@@ -54,6 +55,8 @@ struct RobotConfig {
   /// joint_1..joint_6 then gripper_joint (link_6 -> gripper_link), 7 entries.
   std::array<UrdfJoint, 7> urdf_joints;
   GripperConfig gripper;
+  /// The collision model (kr210.yaml `collision`): link shapes and checked self pairs.
+  RobotCollisionConfig collision;
 };
 
 /// Loads and validates a robot file (throws ConfigError naming file, key, line, column).

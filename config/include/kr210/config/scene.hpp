@@ -4,6 +4,8 @@
 /// of the simulator. Everything is in base_link coordinates [m, rad, kg, s].
 /// Loading is set-up code: it allocates and throws ConfigError naming file, key, line, column.
 
+#include "kr210/config/collision_model.hpp"
+
 #include <Eigen/Core>
 
 #include <array>
@@ -98,12 +100,19 @@ struct PhysicsConfig {
   double gripper_loss_gap_m = 0.004;
 };
 
+/// One extra obstacle of scene.yaml `obstacles:` (a box or a cylinder), static, in base_link.
+struct ObstacleConfig {
+  std::string name;  ///< unique; the collision name is "obstacle.<name>"
+  Shape shape;       ///< box or cylinder (axis = the pose's z)
+};
+
 struct SceneConfig {
   ShelfConfig shelf;
   BinConfig bin;
   TargetConfig target;
   TaskConfig task;
   PhysicsConfig physics;
+  std::vector<ObstacleConfig> obstacles;  ///< optional in the file (none when absent)
 };
 
 /// Loads and validates a scene file (throws ConfigError naming file, key, line, column).
