@@ -9,6 +9,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+option(KR210_WERROR "Treat compiler warnings as errors (the presets and CI turn it on)" OFF)
 option(KR210_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(KR210_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 # The sanitizer build runs the unit tests only: it leaves out the benchmarks and the drive
@@ -30,11 +31,12 @@ find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+find_package(fcl REQUIRED)  # Debian libfcl-dev: the imported target `fcl`
 
 include(cmake/kr210.cmake)
 
 # Modules in dependency order; each is one library target kr210::<name>.
-foreach(module IN ITEMS kinematics config hal control sim_backend can_backend)
+foreach(module IN ITEMS kinematics motion config collision hal control sim_backend can_backend)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
