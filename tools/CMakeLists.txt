@@ -5,7 +5,7 @@
 file(GLOB kr210ctl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kr210ctl/*.cpp)
 add_executable(kr210ctl ${kr210ctl_sources})
 target_include_directories(kr210ctl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/kr210ctl)
-target_link_libraries(kr210ctl PRIVATE CLI11::CLI11 spdlog::spdlog Threads::Threads
+target_link_libraries(kr210ctl PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
                                        kr210_warnings kr210_sanitizers)
 foreach(module IN ITEMS kinematics config hal control sim_backend can_backend)
   if(TARGET kr210::${module})

@@ -20,7 +20,8 @@ endif()
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 if(sources)
   kr210_add_test(NAME plot_tests SOURCES ${sources}
-                 LIBS kr210_synthetic_telemetry kr210::config kr210::kinematics Threads::Threads)
+                 LIBS kr210_synthetic_telemetry kr210::config kr210::kinematics Threads::Threads
+                      nlohmann_json::nlohmann_json)
   target_include_directories(plot_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools/plot)
   add_dependencies(plot_tests kr210ctl)
 endif()

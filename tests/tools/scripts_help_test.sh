@@ -5,7 +5,7 @@
 # the test. tools/vm/* are not user commands (the guest's /init and what tools/vcan-tests runs).
 #   Usage: tests/tools/scripts_help_test.sh REPO
 set -uo pipefail
-repo="${1:?usage: scripts_help_test.sh REPO}"
+repo="$(cd "${1:?usage: scripts_help_test.sh REPO}" && pwd)"
 stubs="$(mktemp -d)"
 trap 'rm -rf "$stubs"' EXIT
 for cmd in cmake ctest ninja npm npx node apt-get dpkg-query qemu-system-x86_64 gnuplot chromium \

@@ -8,7 +8,8 @@
 //   KR210CTL          the kr210ctl executable
 //   KR210_VIEWER_PAGE the bundled page (build/viewer/viewer.html)
 //   KR210_TEST_DIR    folder with syn.csv and syn.json (kr210_synth_telemetry), and optionally
-//                     real.csv from `kr210ctl pick-place --backend sim` when that run succeeded
+//                     real.csv from `kr210ctl pick-place --backend sim` when that run succeeded,
+//                     failed.csv from one with --remove-object-at, all.csv from --all
 //   CHROMIUM          the browser (default /usr/bin/chromium)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -125,14 +126,20 @@ function sampleAt(t) {
 
 test('the served page loads on loopback and fetches nothing else', async () => {
   assert.match(serverUrl, /^http:\/\/127\.0\.0\.1:\d+\/$/);
-  const { page, requests, errors } = await open(serverUrl);
+  const { page, requests, errors } = await open(`${serverUrl}?t=0`);
   assert.deepEqual(errors, []);
-  const others = requests.filter((u) => u !== serverUrl && !u.startsWith('data:'));
+  const others = requests.filter((u) => u !== `${serverUrl}?t=0` && !u.startsWith('data:'));
   assert.deepEqual(others, [], 'the page must load nothing but itself');
   const state = await page.evaluate(() => window.kr210.state());
   assert.equal(state.phaseName, 'idle');
   assert.ok(Math.abs((await page.evaluate(() => window.kr210.duration)) - expected.duration) < 1e-6);
   await page.close();
+  // Without ?t= the page opens on the outcome: the end of the file.
+  const plain = await open(serverUrl);
+  const end = await plain.page.evaluate(() => window.kr210.state());
+  assert.ok(Math.abs(end.time - expected.duration) < 1e-6, `opened at ${end.time} s`);
+  assert.equal(end.phaseName, 'done');
+  await plain.page.close();
 });
 
 test('the server answers only the page: other paths are 404, other methods 405', async () => {
@@ -192,17 +199,23 @@ test('the drawn arm follows the telemetry: gripper matches the kinematics FK', a
   await page.close();
 });
 
-test('scrubbing to the end shows the cylinder in the bin', async () => {
-  const { page } = await open(`${serverUrl}?view=top`);
+/** Screen rectangle of the bin's inside: the projections of its inner cylinder's bounding box. */
+async function binRegion(page, bin) {
+  const corners = [];
+  for (const dx of [-1, 1]) for (const dy of [-1, 1]) for (const z of [bin.bottom_z, bin.bottom_z + bin.height]) {
+    corners.push([bin.center[0] + dx * bin.inner_radius, bin.center[1] + dy * bin.inner_radius, z]);
+  }
+  const xy = await page.evaluate((ps) => ps.map((p) => window.kr210.project(p)), corners);
+  const xs = xy.map((p) => p[0]);
+  const ys = xy.map((p) => p[1]);
+  return [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
+}
+
+for (const view of ['front', 'top']) test(`scrubbing to the end shows the cylinder in the bin (${view} view)`, async () => {
+  // The default camera is the front one: the cylinder must show there, through the bin's walls.
+  const { page } = await open(view === 'front' ? `${serverUrl}?t=0` : `${serverUrl}?t=0&view=top`);
   const bin = expected.bin;
-  const binRegion = async () => {
-    const c = await page.evaluate((p) => window.kr210.project(p), [bin.center[0], bin.center[1], bin.bottom_z]);
-    const e = await page.evaluate((p) => window.kr210.project(p),
-      [bin.center[0] + bin.inner_radius, bin.center[1], bin.bottom_z]);
-    const r = Math.hypot(e[0] - c[0], e[1] - c[1]);
-    return [c[0] - r, c[1] - r, c[0] + r, c[1] + r];
-  };
-  const start = countPixels(await shot(page, 'top-start'), await binRegion(), isCylinder);
+  const start = countPixels(await shot(page, `${view}-start`), await binRegion(page, bin), isCylinder);
   // Scrub like a user: focus the slider and press End.
   await page.focus('#scrub');
   await page.keyboard.press('End');
@@ -216,8 +229,8 @@ test('scrubbing to the end shows the cylinder in the bin', async () => {
   const d = Math.hypot(...state.cylinder.map((v, k) => v - expected.final_object[k]));
   assert.ok(d < 0.005, `drawn cylinder ${state.cylinder} vs telemetry ${expected.final_object}`);
   assert.equal(await page.textContent('#obj-x'), x.toFixed(3));
-  const end = countPixels(await shot(page, 'top-end'), await binRegion(), isCylinder);
-  console.log(`cylinder pixels inside the bin outline: ${start.count} at the start, ${end.count} at the end`);
+  const end = countPixels(await shot(page, `${view}-end`), await binRegion(page, bin), isCylinder);
+  console.log(`${view} view: cylinder pixels inside the bin outline: ${start.count} at the start, ${end.count} at the end`);
   assert.ok(start.count < 20, 'cylinder pixels in the bin before the run');
   assert.ok(end.count > 100, `too few cylinder pixels in the bin at the end: ${end.count}`);
   await page.close();
@@ -271,6 +284,79 @@ test('a real simulated pick-and-place ends with the cylinder in the bin', { skip
     real.child.kill('SIGINT');
     await real.exited;
   }
+});
+
+/** Serves `csv`, opens it (at its end, the default) and hands the page to `check`. */
+async function withServed(csv, check) {
+  const served = startServer(csv);
+  try {
+    const { page, errors } = await open(await served.url);
+    assert.deepEqual(errors, []);
+    await check(page);
+    await page.close();
+  } finally {
+    served.child.kill('SIGINT');
+    await served.exited;
+  }
+}
+
+/** Pixels of the result banner that are its red (failed) or green (placed) background. */
+async function bannerPixels(page, name) {
+  const box = await page.evaluate(() => {
+    const r = document.getElementById('result').getBoundingClientRect();
+    return [r.left, r.top, r.right, r.bottom];
+  });
+  const image = await shot(page, name);
+  return {
+    red: countPixels(image, box, (h, s, v) => (h < 10 || h > 350) && s > 0.6 && v > 0.5).count,
+    green: countPixels(image, box, (h, s, v) => h > 120 && h < 160 && s > 0.6 && v > 0.35).count,
+  };
+}
+
+const failedCsv = join(dir, 'failed.csv');
+test('a failed run ends showing its reason, not a bare phase', { skip: !existsSync(failedCsv) && 'no failed.csv' }, async () => {
+  const runs = JSON.parse(readFileSync(join(dir, 'failed.runs.json'), 'utf8')).runs;
+  assert.equal(runs.length, 1);
+  assert.equal(runs[0].result, 'failed');
+  assert.ok(runs[0].reason, 'the sidecar has the reason');
+  await withServed(failedCsv, async (page) => {
+    const state = await page.evaluate(() => window.kr210.state());
+    assert.ok(Math.abs(state.time - (await page.evaluate(() => window.kr210.duration))) < 1e-6);
+    const banner = await page.textContent('#result');
+    console.log(`failed run: phase ${state.phaseName}, banner "${banner}"`);
+    assert.match(banner, /^run 1 of 1: FAILED/);
+    assert.ok(banner.includes(runs[0].reason), `banner "${banner}" lacks "${runs[0].reason}"`);
+    const px = await bannerPixels(page, 'failed-end');
+    assert.ok(px.red > 500 && px.green < 20, `banner pixels: ${JSON.stringify(px)}`);
+  });
+});
+
+const allCsv = join(dir, 'all.csv');
+test('a file of several runs marks each run and its result', { skip: !existsSync(allCsv) && 'no all.csv' }, async () => {
+  const runs = JSON.parse(readFileSync(join(dir, 'all.runs.json'), 'utf8')).runs;
+  assert.ok(runs.length > 1);
+  await withServed(allCsv, async (page) => {
+    const marks = await page.$$eval('#runbar .run', (els) => els.map((e) => ({
+      text: e.textContent, good: e.classList.contains('good'), width: e.getBoundingClientRect().width })));
+    assert.equal(marks.length, runs.length);
+    marks.forEach((m, k) => {
+      assert.equal(m.text, String(k + 1));
+      assert.equal(m.good, runs[k].result === 'placed');
+      assert.ok(m.width > 5, `run ${k + 1} mark ${m.width} px wide`);
+    });
+    const items = await page.$$eval('#runs li', (els) => els.map((e) => e.textContent));
+    assert.equal(items.length, runs.length);
+    // A click on a run's mark shows that run's end and its result.
+    const k = Math.min(2, runs.length - 1);
+    await page.click(`#runbar .run:nth-child(${k + 1})`);
+    const state = await page.evaluate(() => window.kr210.state());
+    assert.equal(state.run, runs[k].run);
+    // state.time counts from the file's first row, the first run's start.
+    const want = runs[k].t_end_s - runs[0].t_start_s;
+    assert.ok(Math.abs(state.time - want) < 0.05, `at ${state.time} s; run ${runs[k].run} ends at ${want} s`);
+    assert.match(await page.textContent('#result'), new RegExp(`^run ${runs[k].run} of ${runs.length}: `));
+    await shot(page, 'all-run3');
+  });
 });
 
 test('Ctrl-C stops the server cleanly', async () => {

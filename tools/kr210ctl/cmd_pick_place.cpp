@@ -15,9 +15,12 @@
 // (progress then goes to stderr). "placed" is the simulator's ground truth: the cylinder at rest
 // inside the bin's walls. Backends without ground truth (loopback, can) report placed false with
 // placement_measured false and reason "not measured: ...".
-// With several targets and --telemetry FILE, the runs are written one after the other into FILE
-// (time and cycle continue across runs). Exit status: 0 every target placed (or, without ground
-// truth, every sequence completed), 1 otherwise, 2 bad arguments or configuration.
+// With --telemetry FILE, the runs are written one after the other into FILE (time and cycle
+// continue across runs, columns `run` and `run_result` appended) and their results into
+// FILE.runs.json (tools/plot/telemetry_runs.hpp; README "Telemetry"). Exit status: 0 every target
+// placed (or, without ground truth, every sequence completed), 1 otherwise, 2 bad arguments or
+// configuration.
+#include "../plot/telemetry_runs.hpp"
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
@@ -31,6 +34,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -106,41 +110,45 @@ std::string json_xyz(const Eigen::Vector3d& p) {
   return "[" + json_number(p.x()) + "," + json_number(p.y()) + "," + json_number(p.z()) + "]";
 }
 
-/// Appends one run's telemetry to `out`, continuing time and cycle after `offset_t`/`offset_cycle`.
-/// Returns the last time and cycle written.
-void append_telemetry(const std::string& part, std::ofstream& out, bool first, double& offset_t,
-                      double& offset_cycle, double period_s) {
+telemetry::RunResult result_code(const control::PickPlaceResult& r) {
+  if (r.placed)
+    return telemetry::RunResult::placed;
+  if (r.refused)
+    return telemetry::RunResult::refused;
+  return !r.placement_measured && r.sequence_done ? telemetry::RunResult::not_measured
+                                                  : telemetry::RunResult::failed;
+}
+
+/// Appends the telemetry of run `i` (file `part`) to `out` with its run columns, and describes
+/// the run for FILE.runs.json.
+telemetry::RunInfo merge_run(const std::string& part, std::ofstream& out, std::size_t i, int spawn,
+                             const control::PickPlaceResult& r, double& offset_t,
+                             long long& offset_cycle, double period_s) {
   std::ifstream in(part);
   if (!in) {
     throw std::runtime_error("cannot read the telemetry of a run: " + part);
   }
-  std::string line;
-  bool header = true;
-  double last_t = offset_t;
-  double last_cycle = offset_cycle;
-  while (std::getline(in, line)) {
-    if (header) {
-      header = false;
-      if (first) {
-        out << line << '\n';
-      }
-      continue;
-    }
-    const auto c1 = line.find(',');
-    const auto c2 = line.find(',', c1 + 1);
-    if (c1 == std::string::npos || c2 == std::string::npos) {
-      continue;
-    }
-    const double t = std::stod(line.substr(0, c1)) + offset_t;
-    const double cycle = std::stod(line.substr(c1 + 1, c2 - c1 - 1)) + offset_cycle;
-    char buffer[64];
-    std::snprintf(buffer, sizeof(buffer), "%.6f,%.0f", t, cycle);
-    out << buffer << line.substr(c2) << '\n';
-    last_t = t;
-    last_cycle = cycle;
+  telemetry::RunInfo info;
+  info.run = static_cast<int>(i) + 1;
+  info.result = result_code(r);
+  const auto span = telemetry::append_run_rows(in, part, out, i == 0, offset_t, offset_cycle,
+                                               period_s, info.run, info.result);
+  info.spawn = spawn;
+  info.target_m = {r.target_m.x(), r.target_m.y(), r.target_m.z()};
+  info.t_start_s = span.t_start_s;
+  info.t_end_s = span.t_end_s;
+  info.first_cycle = span.first_cycle;
+  info.last_cycle = span.last_cycle;
+  info.reason = r.reason;
+  if (r.failed_phase != control::Phase::idle) {
+    info.failed_phase = control::phase_name(r.failed_phase);
   }
-  offset_t = last_t + period_s;
-  offset_cycle = last_cycle + 1.0;
+  info.cycle_time_s = r.cycle_time_s;
+  if (r.object_final_m) {
+    info.object_final_m = {r.object_final_m->x(), r.object_final_m->y(), r.object_final_m->z()};
+  }
+  info.has_details = true;
+  return info;
 }
 
 int run(const PickPlaceCli& opt) {
@@ -182,8 +190,9 @@ int run(const PickPlaceCli& opt) {
 
   std::ofstream merged;
   double offset_t = 0.0;
-  double offset_cycle = 0.0;
-  if (!opt.telemetry.empty() && targets.size() > 1) {
+  long long offset_cycle = 0;
+  std::vector<telemetry::RunInfo> run_infos;
+  if (!opt.telemetry.empty()) {
     merged.open(opt.telemetry);
     if (!merged) {
       throw std::runtime_error("cannot write the telemetry file " + opt.telemetry);
@@ -229,7 +238,7 @@ int run(const PickPlaceCli& opt) {
     if (opt.telemetry.empty()) {
       run_cfg.telemetry.enabled = false;
     } else {
-      part = targets.size() > 1 ? opt.telemetry + ".part" : opt.telemetry;
+      part = opt.telemetry + ".part";
       run_cfg.telemetry.enabled = true;
       run_cfg.telemetry.path = part;
     }
@@ -248,9 +257,16 @@ int run(const PickPlaceCli& opt) {
     };
     results.push_back(control::run_pick_place(robot, run_cfg, scene, *hw, target, run_options));
     if (merged.is_open()) {
-      append_telemetry(part, merged, i == 0, offset_t, offset_cycle, cfg.period_s());
+      run_infos.push_back(merge_run(part, merged, i, indices[i], results.back(), offset_t,
+                                    offset_cycle, cfg.period_s()));
       std::remove(part.c_str());
     }
+  }
+
+  if (merged.is_open()) {
+    merged.close();
+    telemetry::write_runs(telemetry::runs_path(opt.telemetry),
+                          std::filesystem::path(opt.telemetry).filename().string(), run_infos);
   }
 
   bool all_ok = true;

@@ -1,8 +1,11 @@
 // kr210ctl plot: joint curves of a run against the robot's limits, the following error and the
-// loop's wake-up latency, drawn by gnuplot (Debian gnuplot-nox). The data handed to gnuplot is
-// written as plain .dat files beside a plot.gp script, so a test (or a person) can check exactly
-// what is drawn, and re-run or tweak the plot without kr210ctl.
+// loop's wake-up latency, drawn by gnuplot (Debian gnuplot-nox). A file of several runs
+// (pick-place --all) gets a dotted line where each run starts and each run's result on the phase
+// panel; a stepped run (no wake-ups, every latency 0) gets no latency panel. The data handed to
+// gnuplot is written as plain .dat files beside a plot.gp script, so a test (or a person) can check
+// exactly what is drawn, and re-run or tweak the plot without kr210ctl.
 #include "../plot/telemetry_csv.hpp"
+#include "../plot/telemetry_runs.hpp"
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/control/phase.hpp"
@@ -252,6 +255,18 @@ int run_plot(const PlotOptions& options) {
   std::size_t overruns = 0;
   for (const double v : table.column("overrun"))
     overruns += v != 0.0 ? 1 : 0;
+  // A stepped clock runs cycles back to back: no wake-ups, so no latency worth a panel.
+  const auto& wakeups = table.column("wakeup_latency_us");
+  const bool stepped =
+      std::all_of(wakeups.begin(), wakeups.end(), [](double v) { return v == 0.0; });
+  const auto runs = telemetry::runs_of(table, options.telemetry);
+  {
+    auto out = open_out(data_dir / "runs.dat");
+    out << "# run t_start_s t_end_s run_result (0 placed, 1 failed, 2 refused, 3 not measured)\n";
+    for (const auto& r : runs)
+      out << r.run << ' ' << num(r.t_start_s) << ' ' << num(r.t_end_s) << ' '
+          << static_cast<int>(r.result) << '\n';
+  }
 
   // The gnuplot script: a grid of panels, one row per joint (position, velocity, acceleration,
   // following error), and a last row with the phase timeline and the two histograms.
@@ -276,14 +291,20 @@ int run_plot(const PlotOptions& options) {
        << "deg = 180.0 / pi\n"
        << "set grid lc rgb '#d0d0d0'\n"
        << "set termoption noenhanced\n"
-       << "unset key\n"
+       << "set key top right font ',7' samplen 2 spacing 0.9 opaque box lc rgb '#c0c0c0'\n"
        << "set style line 1 lc rgb '#1f77b4' lw 1.0\n"       // commanded, drawn over
        << "set style line 2 lc rgb '#ff7f0e' lw 2.5\n"       // measured
        << "set style line 3 lc rgb '#d62728' lw 1.2 dt 2\n"  // limits
        << "set multiplot title "
        << gp_dquote("kr210ctl run " + options.telemetry +
-                    "\nblue: commanded, orange: measured, red dashes: limits of the robot config")
+                    (runs.size() > 1 ? "\n" + std::to_string(runs.size()) +
+                                           " runs, dotted lines where each run starts"
+                                     : std::string()))
        << "\n";
+    // Run boundaries in every time panel (gnuplot keeps arrows across the multiplot panels).
+    for (std::size_t i = 1; i < runs.size(); ++i)
+      gp << "set arrow " << i << " from first " << num(runs[i].t_start_s) << ", graph 0 to first "
+         << num(runs[i].t_start_s) << ", graph 1 nohead lc rgb '#505050' lw 1 dt 3 front\n";
     const char* panel_titles[4] = {"position [deg]", "velocity [deg/s]", "acceleration [deg/s^2]",
                                    "following error q_cmd - q [mrad]"};
     for (int r = 0; r < n; ++r) {
@@ -321,12 +342,37 @@ int run_plot(const PlotOptions& options) {
       }
     }
     // Phase timeline with the phase names of control/phase.hpp on the y axis.
-    gp << "set origin 0,0\nset size 0.5," << num(row_h) << "\nset title 'task phase'\n"
-       << "set xlabel 't [s]'\nset yrange [-0.5:" << control::kPhaseCount - 0.5 << "]\nset ytics ("
+    // Each run's result, written along the top of the phase panel from the run's start, cut to
+    // the room the run has (about 5 px a character at 7 pt).
+    const double span_s = std::max(t.back() - t.front(), 1e-9);
+    const double panel_px = width_px * (stepped ? 0.75 : 0.5) * 0.85;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const auto& r = runs[i];
+      const double room_s = (i + 1 < runs.size() ? runs[i + 1].t_start_s : t.back()) - r.t_start_s;
+      const auto chars = static_cast<std::size_t>(std::max(6.0, panel_px * room_s / span_s / 5.0));
+      std::string text =
+          (runs.size() > 1 ? std::to_string(r.run) + ": " : std::string()) + r.summary();
+      if (text.size() > chars)
+        text = text.substr(0, chars - 2) + "..";
+      gp << "set label " << 100 + i << " " << gp_quote(text) << " at first " << num(r.t_start_s)
+         << ", graph 0.95 offset 0.3,0 left font ',7' tc rgb "
+         << (r.result == telemetry::RunResult::placed ? "'#1a7f37'" : "'#c62828'") << " front\n";
+    }
+    gp << "unset key\n";
+    // Without a latency panel (stepped clock) the phase timeline takes its place.
+    const double phase_width = stepped ? 0.75 : 0.5;
+    gp << "set origin 0,0\nset size " << num(phase_width) << "," << num(row_h) << "\nset title "
+       << gp_quote(runs.size() > 1 ? "task phase and the result of each run" : "task phase")
+       << "\n"
+       // Headroom above the last phase for the run labels.
+       << "set xlabel 't [s]'\nset yrange [-0.5:" << control::kPhaseCount + 1.0 << "]\nset ytics ("
        << phase_tics() << ") font ',7'\n"
        << "plot " << gp_quote((data_dir / "phases.dat").string())
        << " u 1:2 w steps ls 1 lw 2 notitle\n"
        << "set ytics autofreq font ',9'\nset autoscale y\n";
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      gp << "unset label " << 100 + i << "\n";
+    gp << "unset arrow\n";
     const auto hist_panel = [&](double x, const std::string& title, const std::string& file,
                                 const Histogram& h) {
       gp << "set origin " << num(x) << ",0\nset size 0.25," << num(row_h) << "\nset title "
@@ -345,7 +391,8 @@ int run_plot(const PlotOptions& options) {
     std::snprintf(title, sizeof title,
                   "wake-up latency: median %.1f, p99 %.1f, max %.1f us; %zu overruns",
                   latency.median, latency.p99, latency.max, overruns);
-    hist_panel(0.5, title, "latency.dat", latency);
+    if (!stepped)
+      hist_panel(0.5, title, "latency.dat", latency);
     std::snprintf(title, sizeof title, "compute per cycle: median %.1f, p99 %.1f, max %.1f us",
                   compute.median, compute.p99, compute.max);
     hist_panel(0.75, title, "compute.dat", compute);

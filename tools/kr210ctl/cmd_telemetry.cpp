@@ -1,23 +1,35 @@
 // kr210ctl telemetry FILE [--json]: checks and summarises a telemetry CSV written by the loop.
 //
 // Checks the header against the column contract (the leading columns, in order), that every row
-// has one value per column and that `cycle` counts up by one. Prints the rows, the time span,
-// the phases in order with their durations, the overruns, the largest following error and the
-// largest wake-up latency and compute time.
-// --json: {"rows":N,"columns":N,"contract_ok":true,"cycles_contiguous":true,"first_cycle":N,
+// has one value per column, that every value is a finite number, that time never goes back and
+// that `cycle` counts up by one; the first problem of each kind is named by line and column.
+// Prints the rows, the time span, the phases in order with their durations, the overruns, the
+// largest following error, wake-up latency and compute time, and the runs of a pick-and-place
+// file with each run's result (columns `run`/`run_result`, reasons from FILE.runs.json).
+// --json: {"rows":N,"columns":N,"contract_ok":b,"bad_rows":N,"bad_values":N,
+//          "time_backwards":N,"problems":[s,..],"cycles_contiguous":b,"first_cycle":N,
 //          "last_cycle":N,"duration_s":..,"overruns":N,"max_follow_err_rad":..,
-//          "max_wakeup_latency_us":..,"max_compute_us":..,"final_phase":N,"final_safety":N}
+//          "max_wakeup_latency_us":..,"max_compute_us":..,"final_phase":N,"final_safety":N,
+//          "runs":[{"run":N,"t_start_s":..,"t_end_s":..,"result":s,"placed":b,"reason":s|null,
+//                   "failed_phase":s|null}]}
 // Exit 0 if the file meets the contract, 1 if not, 2 if it cannot be read.
-#include "cli_util.hpp"
+#include "../plot/telemetry_runs.hpp"
 #include "command.hpp"
 #include "kr210/control/phase.hpp"
 #include "kr210/control/telemetry.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
-#include <sstream>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
 
 namespace kr210::cli {
 namespace {
@@ -27,17 +39,30 @@ struct TelemetryOptions {
   bool json = false;
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream in(line);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    out.push_back(item);
+std::vector<std::string_view> split_fields(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const auto comma = line.find(',', start);
+    out.push_back(line.substr(start, comma == std::string_view::npos ? comma : comma - start));
+    if (comma == std::string_view::npos)
+      return out;
+    start = comma + 1;
   }
-  if (!line.empty() && line.back() == ',') {
-    out.emplace_back();
-  }
-  return out;
+}
+
+/// A finite number spanning all of `text`, or nothing ("abc", "nan", "inf", "1.5x", "").
+std::optional<double> parse_finite(std::string_view text) {
+  while (!text.empty() && (text.front() == ' ' || text.front() == '\t'))
+    text.remove_prefix(1);
+  while (!text.empty() && (text.back() == ' ' || text.back() == '\t' || text.back() == '\r'))
+    text.remove_suffix(1);
+  double value = 0.0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || error != std::errc() || end != text.data() + text.size() ||
+      !std::isfinite(value))
+    return std::nullopt;
+  return value;
 }
 
 int run_telemetry(const TelemetryOptions& opt) {
@@ -47,37 +72,79 @@ int run_telemetry(const TelemetryOptions& opt) {
   }
   std::string line;
   std::getline(in, line);
-  const std::vector<std::string> header = split(line);
-  const std::vector<std::string> contract = split(control::telemetry_csv_header());
-  bool contract_ok = header.size() >= contract.size() &&
-                     std::equal(contract.begin(), contract.end(), header.begin());
+  if (!line.empty() && line.back() == '\r')
+    line.pop_back();
+  std::vector<std::string> header;
+  for (const auto name : split_fields(line))
+    header.emplace_back(name);
+  std::vector<std::string> contract;
+  const std::string contract_header = control::telemetry_csv_header();  // the views point here
+  for (const auto name : split_fields(contract_header))
+    contract.emplace_back(name);
+  const bool contract_ok = header.size() >= contract.size() &&
+                           std::equal(contract.begin(), contract.end(), header.begin());
   const auto col = [&](const char* name) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
-  std::uint64_t rows = 0, overruns = 0, bad_rows = 0;
+  const std::size_t run_col = col("run");
+  const std::size_t result_col = col("run_result");
+  const bool has_runs = run_col < header.size() && result_col < header.size();
+
+  std::uint64_t rows = 0, overruns = 0, bad_rows = 0, bad_values = 0, backwards = 0;
+  std::vector<std::string> problems;  // the first of each kind, with line and column
+  const auto problem = [&](std::uint64_t& count, const std::string& text) {
+    if (count++ == 0)
+      problems.push_back(opt.path + ":" + text);
+  };
   bool contiguous = true;
   double first_t = 0, last_t = 0, max_follow = 0, max_wake = 0, max_compute = 0;
   long long first_cycle = -1, last_cycle = -1;
   int phase = -1, safety = 0;
   double phase_start = 0;
   std::string phases;
+  std::vector<telemetry::RunInfo> runs;  // from the columns; details from the sidecar below
+  std::size_t line_no = 1;
+  std::vector<double> v;
   while (contract_ok && std::getline(in, line)) {
-    const std::vector<std::string> cells = split(line);
+    ++line_no;
+    if (!line.empty() && line.back() == '\r')
+      line.pop_back();
+    if (line.empty())
+      continue;
+    const auto cells = split_fields(line);
     if (cells.size() != header.size()) {
-      ++bad_rows;
+      problem(bad_rows, std::to_string(line_no) + ": " + std::to_string(cells.size()) +
+                            " values; the header has " + std::to_string(header.size()));
       continue;
     }
-    std::vector<double> v(cells.size());
+    v.assign(cells.size(), 0.0);
+    bool row_ok = true;
     for (std::size_t i = 0; i < cells.size(); ++i) {
-      v[i] = std::strtod(cells[i].c_str(), nullptr);
+      const auto value = parse_finite(cells[i]);
+      if (!value) {
+        problem(bad_values, std::to_string(line_no) + ": column '" + header[i] + "': '" +
+                                std::string(cells[i]) + "' is not a finite number");
+        row_ok = false;
+        continue;
+      }
+      v[i] = *value;
     }
+    if (!row_ok)
+      continue;
     const double t = v[col("t_s")];
     const auto cycle = static_cast<long long>(v[col("cycle")]);
     if (rows == 0) {
       first_t = t;
       first_cycle = cycle;
-    } else if (cycle != last_cycle + 1) {
-      contiguous = false;
+    } else {
+      if (cycle != last_cycle + 1)
+        contiguous = false;
+      if (t < last_t) {
+        char text[128];
+        std::snprintf(text, sizeof text, "%zu: column 't_s': %.6f goes back in time (after %.6f)",
+                      line_no, t, last_t);
+        problem(backwards, text);
+      }
     }
     last_t = t;
     last_cycle = cycle;
@@ -91,6 +158,21 @@ int run_telemetry(const TelemetryOptions& opt) {
       }
       phase = p;
       phase_start = t;
+    }
+    if (has_runs) {
+      const int run = static_cast<int>(v[run_col]);
+      if (runs.empty() || runs.back().run != run) {
+        telemetry::RunInfo info;
+        info.run = run;
+        info.t_start_s = t;
+        info.first_cycle = cycle;
+        const int code = static_cast<int>(v[result_col]);
+        info.result = code >= 0 && code <= 3 ? static_cast<telemetry::RunResult>(code)
+                                             : telemetry::RunResult::failed;
+        runs.push_back(info);
+      }
+      runs.back().t_end_s = t;
+      runs.back().last_cycle = cycle;
     }
     safety = static_cast<int>(v[col("safety")]);
     for (int j = 1; j <= 6; ++j) {
@@ -108,22 +190,72 @@ int run_telemetry(const TelemetryOptions& opt) {
                   control::phase_name(static_cast<control::Phase>(phase)));
     phases += item;
   }
-  const bool ok = contract_ok && bad_rows == 0 && contiguous;
+  // The reasons live in the sidecar; it must describe the same runs as the columns.
+  const std::string sidecar = telemetry::runs_path(opt.path);
+  std::uint64_t sidecar_problems = 0;
+  if (contract_ok && std::filesystem::exists(sidecar)) {
+    try {
+      const auto details = telemetry::read_runs(sidecar);
+      if (!has_runs) {
+        problem(sidecar_problems, "1: " + sidecar + " exists, but the file has no run columns");
+      } else if (details.size() != runs.size()) {
+        problem(sidecar_problems, "1: " + sidecar + " lists " + std::to_string(details.size()) +
+                                      " runs, the rows " + std::to_string(runs.size()));
+      } else {
+        for (std::size_t i = 0; i < runs.size(); ++i) {
+          if (details[i].run != runs[i].run || details[i].result != runs[i].result ||
+              details[i].first_cycle != runs[i].first_cycle) {
+            problem(sidecar_problems, "1: " + sidecar + ": run " + std::to_string(runs[i].run) +
+                                          " disagrees with the rows");
+          }
+        }
+        if (sidecar_problems == 0)
+          runs = details;
+      }
+    } catch (const std::runtime_error& e) {
+      problem(sidecar_problems, std::string("1: ") + e.what());
+    }
+  }
+  const bool ok = contract_ok && bad_rows == 0 && bad_values == 0 && backwards == 0 && contiguous &&
+                  sidecar_problems == 0;
   if (opt.json) {
-    std::printf(
-        "{\"rows\":%llu,\"columns\":%zu,\"contract_ok\":%s,\"bad_rows\":%llu,"
-        "\"cycles_contiguous\":%s,\"first_cycle\":%lld,\"last_cycle\":%lld,\"duration_s\":%s,"
-        "\"overruns\":%llu,\"max_follow_err_rad\":%s,\"max_wakeup_latency_us\":%s,"
-        "\"max_compute_us\":%s,\"final_phase\":%d,\"final_safety\":%d}\n",
-        static_cast<unsigned long long>(rows), header.size(), json_bool(contract_ok),
-        static_cast<unsigned long long>(bad_rows), json_bool(contiguous), first_cycle, last_cycle,
-        json_number(last_t - first_t).c_str(), static_cast<unsigned long long>(overruns),
-        json_number(max_follow).c_str(), json_number(max_wake).c_str(),
-        json_number(max_compute).c_str(), phase, safety);
+    nlohmann::json j;
+    j["rows"] = rows;
+    j["columns"] = header.size();
+    j["contract_ok"] = contract_ok;
+    j["bad_rows"] = bad_rows;
+    j["bad_values"] = bad_values;
+    j["time_backwards"] = backwards;
+    j["problems"] = problems;
+    j["cycles_contiguous"] = contiguous;
+    j["first_cycle"] = first_cycle;
+    j["last_cycle"] = last_cycle;
+    j["duration_s"] = last_t - first_t;
+    j["overruns"] = overruns;
+    j["max_follow_err_rad"] = max_follow;
+    j["max_wakeup_latency_us"] = max_wake;
+    j["max_compute_us"] = max_compute;
+    j["final_phase"] = phase;
+    j["final_safety"] = safety;
+    auto& list = j["runs"] = nlohmann::json::array();
+    for (const auto& r : runs) {
+      list.push_back({{"run", r.run},
+                      {"t_start_s", r.t_start_s},
+                      {"t_end_s", r.t_end_s},
+                      {"result", telemetry::run_result_name(r.result)},
+                      {"placed", r.result == telemetry::RunResult::placed},
+                      {"reason", r.reason.empty() ? nlohmann::json() : nlohmann::json(r.reason)},
+                      {"failed_phase", r.failed_phase.empty() ? nlohmann::json()
+                                                              : nlohmann::json(r.failed_phase)}});
+    }
+    std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("%s: %s\n", opt.path.c_str(), ok ? "meets the telemetry contract" : "BROKEN");
     if (!contract_ok) {
       std::printf("  header does not start with the contract columns\n");
+    }
+    for (const auto& p : problems) {
+      std::printf("  %s\n", p.c_str());
     }
     std::printf("  rows %llu (cycles %lld..%lld%s), %zu columns, %.3f s\n",
                 static_cast<unsigned long long>(rows), first_cycle, last_cycle,
@@ -132,11 +264,24 @@ int run_telemetry(const TelemetryOptions& opt) {
       std::printf("  %llu rows with the wrong number of values\n",
                   static_cast<unsigned long long>(bad_rows));
     }
+    if (bad_values > 0) {
+      std::printf("  %llu values that are not finite numbers\n",
+                  static_cast<unsigned long long>(bad_values));
+    }
     std::printf("  phases: %s\n", phases.c_str());
     std::printf(
         "  overruns %llu, max |follow_err| %.6f rad, max wake-up %.1f us, max compute %.1f us\n",
         static_cast<unsigned long long>(overruns), max_follow, max_wake, max_compute);
     std::printf("  final safety %d (0 ok, 1 stopping, 2 fault)\n", safety);
+    if (!runs.empty()) {
+      int placed = 0;
+      for (const auto& r : runs)
+        placed += r.result == telemetry::RunResult::placed ? 1 : 0;
+      std::printf("  runs %zu, %d placed:\n", runs.size(), placed);
+      for (const auto& r : runs)
+        std::printf("    run %d  t %8.3f .. %8.3f s  %s\n", r.run, r.t_start_s, r.t_end_s,
+                    r.summary().c_str());
+    }
   }
   return ok ? kExitOk : kExitFailure;
 }

@@ -1,8 +1,11 @@
 // kr210ctl view: a 3D replay of a run in the browser. The page (tools/viewer, bundled by
 // tools/viewer/build into build/viewer/viewer.html) is filled with the robot geometry of the
 // robot config, the scene of the scene config and the telemetry downsampled for size, then either
-// written as one self-contained HTML file (--out) or served on 127.0.0.1 until Ctrl-C.
+// written as one self-contained HTML file (--out) or served on 127.0.0.1 until Ctrl-C. The runs of
+// a pick-and-place file (FILE.runs.json, else the run columns) go in too: the page marks them on
+// its time bar and shows each run's result (placed, or why not).
 #include "../plot/telemetry_csv.hpp"
+#include "../plot/telemetry_runs.hpp"
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
@@ -188,6 +191,19 @@ std::string build_data(const ViewOptions& options, const telemetry::Table& table
   j.key("phases").open('[');
   for (int p = 0; p < control::kPhaseCount; ++p)
     j.string(control::phase_name(static_cast<control::Phase>(p)));
+  j.close(']');
+
+  j.key("runs").open('[');
+  for (const auto& r : telemetry::runs_of(table, options.telemetry)) {
+    j.open('{');
+    j.key("run").number(r.run);
+    j.key("t_start").number(r.t_start_s, 12);
+    j.key("t_end").number(r.t_end_s, 12);
+    j.key("result").string(telemetry::run_result_name(r.result));
+    j.key("summary").string(r.summary());
+    j.key("spawn").number(r.spawn);
+    j.close('}');
+  }
   j.close(']');
 
   const auto rows = replay_rows(table, options.rate_hz);

@@ -2,8 +2,11 @@
 // shelf, the bin and the cylinder, and replays the embedded telemetry. The page loads nothing from
 // the network: three.js is bundled into it and the data is embedded by `kr210ctl view`.
 //
-// URL flags (for tests and debugging): ?hideArm=1 hides the robot, ?t=SECONDS starts there,
-// ?view=front|top picks a fixed camera.
+// View options (URL query, documented in the README under "Look at the run the demo made"):
+//   ?view=front (default: from the front, above the shelf and the bin) | top (from above)
+//   ?t=SECONDS starts there (default: the end, where the outcome is), ?run=N the end of run N,
+//   ?hideArm=1 hides the robot (for the tests' negative control).
+// The bin's walls are see-through, so the cylinder in the bin shows from every side.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { stateAt } from './replay.js';
@@ -117,7 +120,9 @@ function buildScene(sceneData) {
   const bin = sceneData.bin;
   const binGroup = new THREE.Group();
   binGroup.position.set(bin.center[0], bin.center[1], bin.center[2]);
-  const binMat = new THREE.MeshLambertMaterial({ color: BIN_COLOR, side: THREE.DoubleSide });
+  // See-through walls: a cylinder lying in the 1 m deep bin is visible from any camera.
+  const binMat = new THREE.MeshLambertMaterial({ color: BIN_COLOR, side: THREE.DoubleSide,
+    transparent: true, opacity: 0.28, depthWrite: false });
   const wallHeight = bin.height;
   const wall = new THREE.Mesh(
     new THREE.CylinderGeometry(bin.outer_radius, bin.outer_radius, wallHeight, 48, 1, true), binMat);
@@ -125,10 +130,12 @@ function buildScene(sceneData) {
   wall.position.z = bin.z_min + wallHeight / 2;
   const inner = new THREE.Mesh(
     new THREE.CylinderGeometry(bin.inner_radius, bin.inner_radius, wallHeight, 48, 1, true),
-    new THREE.MeshLambertMaterial({ color: 0x1f6a40, side: THREE.DoubleSide }));
+    new THREE.MeshLambertMaterial({ color: 0x1f6a40, side: THREE.DoubleSide, transparent: true,
+      opacity: 0.28, depthWrite: false }));
   inner.rotation.x = Math.PI / 2;
   inner.position.z = wall.position.z;
-  const floor = new THREE.Mesh(new THREE.CylinderGeometry(bin.inner_radius, bin.inner_radius, bin.floor, 48), binMat);
+  const floor = new THREE.Mesh(new THREE.CylinderGeometry(bin.inner_radius, bin.inner_radius, bin.floor, 48),
+    material(BIN_COLOR));
   floor.rotation.x = Math.PI / 2;
   floor.position.z = bin.z_min + bin.floor / 2;
   binGroup.add(wall, inner, floor);
@@ -208,6 +215,44 @@ function main() {
     jointRows.push([tr.children[1], tr.children[2]]);
   }
   const el = (id) => document.getElementById(id);
+  // Runs of a pick-and-place file: marks on the time bar and each run's result.
+  const runs = data.runs || [];
+  const runbar = el('runbar');
+  const runList = el('runs');
+  for (const r of runs) {
+    const good = r.result === 'placed';
+    const mark = document.createElement('div');
+    mark.className = `run ${good ? 'good' : 'bad'}`;
+    const span = Math.max(t1 - t0, 1e-9);
+    mark.style.left = `${((r.t_start - t0) / span) * 100}%`;
+    mark.style.width = `${Math.max(0.2, ((r.t_end - r.t_start) / span) * 100)}%`;
+    mark.textContent = String(r.run);
+    mark.title = `run ${r.run}: ${r.summary}`;
+    mark.addEventListener('click', () => seek(r.t_end));
+    runbar.appendChild(mark);
+    const li = document.createElement('li');
+    li.className = good ? 'good' : 'bad';
+    li.textContent = `run ${r.run}${r.spawn ? ` (spawn ${r.spawn})` : ''}: ${r.summary}`;
+    li.addEventListener('click', () => seek(r.t_end));
+    runList.appendChild(li);
+  }
+  el('runs-box').hidden = runs.length === 0;
+  runbar.hidden = runs.length === 0;
+  // When each run first leaves idle: an idle after that is the arm stopped after the run ended.
+  for (const r of runs) {
+    r.firstActive = Infinity;
+    for (let i = 0; i < tel.t.length; ++i) {
+      if (tel.t[i] >= r.t_start - 1e-9 && tel.t[i] <= r.t_end + 1e-9 && phases[tel.phase[i]] !== 'idle') {
+        r.firstActive = tel.t[i];
+        break;
+      }
+    }
+  }
+  function runAt(time) {
+    let found = null;
+    for (const r of runs) if (time >= r.t_start - 1e-9) found = r;
+    return found;
+  }
   const scrub = el('scrub');
   const playButton = el('play');
   const speedSelect = el('speed');
@@ -250,6 +295,11 @@ function main() {
     phaseEl.textContent = name;
     phaseEl.dataset.phaseId = String(s.phase);
     phaseEl.classList.toggle('bad', name === 'failed' || name === 'stopping');
+    const ended = runAt(s.time);
+    if (ended && name === 'idle' && s.time > ended.firstActive && ended.result !== 'placed') {
+      phaseEl.textContent = `idle: ${ended.result === 'refused' ? 'refused' : 'stopped after the failure'}`;
+      phaseEl.classList.add('bad');
+    }
     const safety = el('safety');
     safety.textContent = safetyNames[s.safety] ?? String(s.safety);
     safety.classList.toggle('bad', s.safety !== 0);
@@ -261,6 +311,16 @@ function main() {
     ['x', 'y', 'z'].forEach((c, k) => {
       el(`obj-${c}`).textContent = s.hasObj ? s.objPos[k].toFixed(3) : '-';
     });
+    const run = runAt(s.time);
+    const banner = el('result');
+    banner.hidden = run === null;
+    if (run) {
+      banner.textContent = `run ${run.run} of ${runs.length}: ${run.summary}`;
+      banner.className = run.result === 'placed' ? 'good' : 'bad';
+      banner.dataset.run = String(run.run);
+      banner.dataset.result = run.result;
+      for (const [k, li] of [...runList.children].entries()) li.classList.toggle('current', k === runs.indexOf(run));
+    }
     if (!scrubbing) scrub.value = String(Math.round(((s.time - t0) / Math.max(t1 - t0, 1e-9)) * 1000));
   }
 
@@ -311,8 +371,12 @@ function main() {
   }
 
   resize();
-  const start = Number(params.get('t'));
-  seek(Number.isFinite(start) ? t0 + start : t0);
+  // Opens on the outcome: the end of the file (or of ?run=N), unless ?t= says otherwise.
+  const start = params.has('t') ? Number(params.get('t')) : NaN;
+  const runParam = runs.find((r) => String(r.run) === params.get('run'));
+  if (Number.isFinite(start)) seek(t0 + start);
+  else if (runParam) seek(runParam.t_end);
+  else seek(t1);
   requestAnimationFrame(frame);
 
   function worldPosition(obj) {
@@ -325,6 +389,7 @@ function main() {
   window.kr210 = {
     ready: true,
     duration: t1 - t0,
+    runs,
     samples: tel.t.length,
     seek: (seconds) => seek(t0 + seconds),
     play: () => setPlaying(true),
@@ -333,6 +398,8 @@ function main() {
       time: current.time - t0,
       phase: current.phase,
       phaseName: phases[current.phase] ?? null,
+      run: runAt(current.time)?.run ?? null,
+      result: el('result').hidden ? null : el('result').textContent,
       holding: current.holding,
       q: current.q.slice(),
       playing,
