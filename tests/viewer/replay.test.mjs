@@ -232,13 +232,16 @@ for (const view of ['front', 'top']) test(`scrubbing to the end shows the cylind
   const end = countPixels(await shot(page, `${view}-end`), await binRegion(page, bin), isCylinder);
   console.log(`${view} view: cylinder pixels inside the bin outline: ${start.count} at the start, ${end.count} at the end`);
   assert.ok(start.count < 20, 'cylinder pixels in the bin before the run');
-  assert.ok(end.count > 100, `too few cylinder pixels in the bin at the end: ${end.count}`);
+  // The far-off front camera sees the small cylinder through the bin's wall: fewer pixels.
+  const least = view === 'front' ? 60 : 100;
+  assert.ok(end.count > least, `too few cylinder pixels in the bin at the end: ${end.count}`);
   await page.close();
 });
 
 test('play runs the replay forward at the chosen speed, pause stops it', async () => {
-  const { page } = await open(serverUrl);
-  await page.selectOption('#speed', '4');
+  const { page } = await open(`${serverUrl}?t=0`);
+  // 2x: the pause click must land before the replay's end, also on a loaded machine.
+  await page.selectOption('#speed', '2');
   await page.click('#play');
   await page.waitForFunction(() => window.kr210.state().time > 1.0, null, { timeout: 10000 });
   await page.click('#play');

@@ -201,7 +201,7 @@ function main() {
   const target = new THREE.Vector3(1.2, 0.7, 1.1);
   if (viewName === 'top') target.set(1.2, 0.7, 0.0);
   if (viewName === 'top') camera.position.set(1.2, 0.6, 9.0);
-  else camera.position.set(-3.0, -5.0, 3.8);
+  else camera.position.set(-2.2, -3.9, 3.3);  // near enough that the cylinder in the bin shows
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.target.copy(target);
   controls.update();
