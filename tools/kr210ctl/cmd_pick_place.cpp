@@ -18,17 +18,20 @@
 // With --telemetry FILE, the runs are written one after the other into FILE (time and cycle
 // continue across runs, columns `run` and `run_result` appended) and their results into
 // FILE.runs.json (tools/plot/telemetry_runs.hpp; README "Telemetry"). Exit status: 0 every target
-// placed (or, without ground truth, every sequence completed), 1 otherwise, 2 bad arguments or
-// configuration.
+// placed (or, without ground truth, every sequence completed), 1 otherwise (also after
+// SIGINT/SIGTERM, which stop the job in a controlled way: the job was not done), 2 bad arguments
+// or configuration.
 #include "../plot/telemetry_runs.hpp"
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
+#include "fail_safe.hpp"
 #include "kr210/config/can.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/pick_place.hpp"
+#include "kr210/control/rt_setup.hpp"
 #include "kr210/sim_backend/sim.hpp"
 
 #include <atomic>
@@ -162,7 +165,7 @@ int run(const PickPlaceCli& opt) {
   }
   const config::RobotConfig robot =
       config::load_robot(opt.robot_path.empty() ? config::default_robot_path() : opt.robot_path);
-  const config::SceneConfig scene = config::load_scene(opt.scene_path);
+  const config::SceneConfig scene = config::load_scene(opt.scene_path, robot);
   config::ControllerConfig cfg = config::load_controller(opt.controller_path);
   cfg.backend = opt.backend;
 
@@ -199,8 +202,11 @@ int run(const PickPlaceCli& opt) {
     }
   }
 
+  // SIGINT/SIGTERM stop the running target in a controlled way and skip the rest: the job was not
+  // done, so the run fails (exit 1) with the signal as its reason. A crash stops the drives.
+  FailSafe fail_safe;
   std::vector<control::PickPlaceResult> results;
-  for (std::size_t i = 0; i < targets.size(); ++i) {
+  for (std::size_t i = 0; i < targets.size() && control::stop_signal_received() == 0; ++i) {
     const Eigen::Vector3d& target = targets[i];
     BackendContext context;
     context.robot = &robot;
@@ -223,6 +229,7 @@ int run(const PickPlaceCli& opt) {
     context.options["initial_q"] = home.str();
     context.options["can_gripper"] = "ideal";
     auto hw = make_backend(opt.backend, context);
+    const FailSafe::Armed armed = fail_safe.arm(*hw);
 
     std::unique_ptr<RemoveObjectAt> remover;
     if (opt.remove_object_at_s >= 0.0) {
@@ -269,7 +276,7 @@ int run(const PickPlaceCli& opt) {
                           std::filesystem::path(opt.telemetry).filename().string(), run_infos);
   }
 
-  bool all_ok = true;
+  bool all_ok = results.size() == targets.size();  // a signal skipped the rest
   for (const auto& r : results) {
     all_ok &= r.placement_measured ? r.placed : (r.sequence_done && !r.refused);
   }

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,10 +53,40 @@ struct CanConfig {
   int tpdo_timeout_cycles = 3;               ///< feedback missing this many cycles is a fault
   int sdo_timeout_ms = 20;                   ///< one SDO request to its response
   int transition_timeout_ms = 5000;          ///< longest stay in one CiA 402 state while commanded
-  std::vector<CanPdoConfig> rpdo;            ///< master -> drive (same mapping on every drive)
-  std::vector<CanPdoConfig> tpdo;            ///< drive -> master
+  /// SDO tries per request (each waits sdo_timeout_ms); a corrupted, lost or refused answer is
+  /// retried, a write whose read-back differs is written again.
+  int sdo_attempts = 3;
+  /// The master's own node id: its heartbeat is 0x700 + this id, the drives' consumer watches it.
+  int master_node_id = 127;
+  /// The master's heartbeat period [ms], sent from the control loop's cycle (0 = none).
+  int master_heartbeat_ms = 100;
+  /// Written to each drive's heartbeat consumer 0x1016 sub 1: a drive that misses the master's
+  /// heartbeat this long raises EMCY 0x8130 and reacts per abort_connection_option (0 = off).
+  int drive_heartbeat_consumer_ms = 300;
+  /// 0x6007 abort connection option: 0 none, 1 fault, 2 disable voltage, 3 quick stop.
+  int abort_connection_option = 3;
+  /// 0x605A quick stop option: 0 disable, 1/2 slow-down/quick-stop ramp then disable, 5/6 the
+  /// same and stay in Quick stop active.
+  int quick_stop_option = 2;
+  /// A drive found in fault at activation is reset (logged) only when this is true; otherwise the
+  /// activation fails naming its error code.
+  bool fault_reset_at_startup = false;
+  std::vector<CanPdoConfig> rpdo;                 ///< master -> drive (same mapping on every drive)
+  std::vector<CanPdoConfig> tpdo;                 ///< drive -> master
   std::array<CanNodeConfig, kCanJoints> nodes{};  ///< indexed by joint - 1
 };
+
+/// The CiA 402 interpolation period (0x60C2) the master writes to every drive: the cycle as
+/// value * 10^exponent s.
+struct InterpolationPeriod {
+  std::uint8_t value = 0;    ///< 0x60C2 sub 1, 1..255
+  std::int8_t exponent = 0;  ///< 0x60C2 sub 2, -3 (ms) .. -6 (us)
+};
+/// The 0x60C2 encoding of the period 1 / rate_hz (to 1e-6 of it), or nullopt when no value
+/// 1..255 with an exponent -3..-6 gives it: then the drives cannot be told the cycle (333 Hz,
+/// 3.003 ms, is such a rate; below 3.92 Hz the period is over 255 ms). Every period it accepts is
+/// also a whole number of microseconds (the SYNC period 0x1006). noexcept, no allocation.
+[[nodiscard]] std::optional<InterpolationPeriod> interpolation_period(double rate_hz) noexcept;
 
 /// Loads and validates a can.yaml. Every key is required except fd_data_bitrate (needed with
 /// fd: true); an unknown key is an error naming the nearest allowed one.
