@@ -2,6 +2,7 @@
 // error names file, key path, line and column, what was found and what is allowed.
 #include "kr210/config/robot.hpp"
 
+#include "collision_reader.hpp"
 #include "kr210/config/yaml_reader.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -253,8 +254,14 @@ void check_chains_agree(const YamlNode& urdf_node, const RobotConfig& robot) {
   }
 }
 
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kRobotKeys[] = {"kinematics", "limits",      "ik",
+                                           "links",      "urdf_joints", "gripper",
+                                           "collision"};
+
 RobotConfig read_robot(const YamlNode& root) {
-  root.expect_keys({"kinematics", "limits", "ik", "links", "urdf_joints", "gripper"});
+  root.expect_keys(kRobotKeys);
   RobotConfig robot;
   read_kinematics(root["kinematics"], robot.model);
   read_limits(root["limits"], robot.model.limits);
@@ -264,17 +271,18 @@ RobotConfig read_robot(const YamlNode& root) {
   read_urdf_joints(urdf, robot.urdf_joints);
   read_gripper(root["gripper"], robot.gripper);
   check_chains_agree(urdf, robot);
+  robot.collision = read_robot_collision(root["collision"]);
   return robot;
 }
 
 }  // namespace
 
 RobotConfig load_robot(const std::string& path) {
-  return read_robot(YamlNode::load_file(path));
+  return read_robot(YamlNode::load_file(path, kRobotKeys));
 }
 
 RobotConfig load_robot_from_string(const std::string& text, const std::string& name) {
-  return read_robot(YamlNode::load_string(text, name));
+  return read_robot(YamlNode::load_string(text, name, kRobotKeys));
 }
 
 std::string default_robot_path() {

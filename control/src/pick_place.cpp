@@ -1,4 +1,5 @@
 #include "kr210/control/pick_place.hpp"
+#include "kr210/control/rt_setup.hpp"
 
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -6,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <stdexcept>
 #include <thread>
@@ -189,10 +191,10 @@ ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
   for (int s = 0; s < planned.size(); ++s) {
     const auto& step = planned.step(s);
     if (step.kind == MotionSequence::StepKind::gripper) {
-      if (step.gripper == hal::GripperAction::close) {
+      if (step.gripper == motion::GripperAction::close) {
         holding = true;
         lifted = false;
-      } else if (step.gripper == hal::GripperAction::open) {
+      } else if (step.gripper == motion::GripperAction::open) {
         holding = false;
       }
       continue;
@@ -258,17 +260,17 @@ bool plan_route(const config::RobotConfig& robot, const config::SceneConfig& sce
   const auto& p = plan.poses;
   auto& seq = plan.sequence;
   seq.clear();
-  seq.add_gripper(hal::GripperAction::open, Phase::to_pregrasp);
+  seq.add_gripper(motion::GripperAction::open, Phase::to_pregrasp);
   seq.add_ptp_to_pose(p.pregrasp, Phase::to_pregrasp);
   seq.add_lin(p.grasp, Phase::approach);
-  seq.add_gripper(hal::GripperAction::close, Phase::grasp);
+  seq.add_gripper(motion::GripperAction::close, Phase::grasp);
   seq.add_lin(p.lifted, Phase::lift);
   seq.add_lin(p.withdrawn, Phase::lift);
   if (via) {
     seq.add_ptp_to_pose(p.bin_via, Phase::to_bin, scene.task.via_blend_s);
   }
   seq.add_ptp_to_pose(p.drop, Phase::to_bin);
-  seq.add_gripper(hal::GripperAction::open, Phase::release);
+  seq.add_gripper(motion::GripperAction::open, Phase::release);
   seq.add_lin(p.retreat, Phase::retreat);
   seq.add_ptp(scene.task.home_joints_rad, Phase::home);
 
@@ -435,13 +437,14 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     controller.start_realtime();
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (!finished && std::chrono::steady_clock::now() < deadline) {
+    while (!finished && std::chrono::steady_clock::now() < deadline &&
+           stop_signal_received() == 0) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       drain();
     }
   } else {
     std::uint64_t cycles = 0;
-    while (!finished && cycles < timeout_cycles) {
+    while (!finished && cycles < timeout_cycles && stop_signal_received() == 0) {
       if (!controller.step()) {
         break;
       }
@@ -449,7 +452,17 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
       drain();
     }
   }
-  if (!finished) {
+  const int signal = stop_signal_received();
+  if (!finished && signal != 0) {
+    // SIGINT/SIGTERM (tools/kr210ctl/fail_safe.hpp): controller.shutdown() below makes the
+    // controlled stop; the job is not done.
+    failed = true;
+    result.reason = format("stopped by signal %d (%s) before the sequence ended", signal,
+                           signal == SIGINT    ? "SIGINT"
+                           : signal == SIGTERM ? "SIGTERM"
+                                               : "other");
+    result.failed_phase = controller.status().phase;
+  } else if (!finished) {
     failed = true;
     result.reason = format("the sequence did not end within %.0f s (%.0f s at %.0f %% speed)",
                            timeout_s, options.timeout_s, 100.0 * options.speed_fraction);
@@ -461,7 +474,9 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
 
   // Let the object come to rest, then judge it by the backend's ground truth.
   const std::optional<Eigen::Vector3d> before = watch.object();
-  if (options.realtime) {
+  if (signal != 0) {
+    // Stopping: no settling.
+  } else if (options.realtime) {
     std::this_thread::sleep_for(std::chrono::duration<double>(scene.task.settle_time_s));
   } else {
     const auto settle = static_cast<int>(scene.task.settle_time_s / period);

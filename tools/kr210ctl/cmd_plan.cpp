@@ -15,8 +15,8 @@
 #include "cli_util.hpp"
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
-#include "kr210/control/motion.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "kr210/motion/motion.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -27,8 +27,8 @@
 namespace kr210::cli {
 namespace {
 
-using control::JointVector;
-using control::Pose;
+using motion::JointVector;
+using motion::Pose;
 
 struct PlanOptions {
   std::vector<double> values;  // 6 joints (ptp) or x y z roll pitch yaw (lin)
@@ -46,7 +46,7 @@ constexpr double kMinPeriodS = 1e-4;
 /// Longest CSV printed: 10 million rows (about 2 GB; at the 1 ms default, 2.8 h of motion).
 constexpr double kMaxRows = 1e7;
 
-void print_csv(const control::Trajectory& traj, double period_s) {
+void print_csv(const motion::Trajectory& traj, double period_s) {
   const double rows = std::ceil(traj.duration_s() / period_s - 1e-9) + 1.0;
   if (!(rows <= kMaxRows)) {
     throw UsageError("the move takes " + std::to_string(traj.duration_s()) + " s: at --period " +
@@ -62,7 +62,7 @@ void print_csv(const control::Trajectory& traj, double period_s) {
   }
   std::printf("\n");
   const auto n = static_cast<long>(std::ceil(traj.duration_s() / period_s - 1e-9));
-  control::JointState s;
+  motion::JointState s;
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * period_s;
     traj.sample(t, s);
@@ -94,16 +94,16 @@ int run_plan(const PlanOptions& opt, bool lin) {
       opt.from.empty() ? JointVector::Zero() : joints_from(opt.from, opt.degrees, "--from");
   check_joint_limits(model, from, opt.degrees, "--from");
   const double speed = opt.speed_pct / 100.0;
-  control::Trajectory traj;
+  motion::Trajectory traj;
   if (lin) {
     const std::vector<double> angles =
         radians_from({opt.values[3], opt.values[4], opt.values[5]}, opt.degrees, "the pose");
     Pose target = Pose::Identity();
     target.translation() = Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]);
     target.linear() = kinematics::rotation_from_rpy(angles[0], angles[1], angles[2]);
-    const control::LinPlan plan = control::plan_lin(model, from, target, speed, opt.period_s);
-    if (plan.status != control::PlanStatus::ok) {
-      std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", control::to_string(plan.status),
+    const motion::LinPlan plan = motion::plan_lin(model, from, target, speed, opt.period_s);
+    if (plan.status != motion::PlanStatus::ok) {
+      std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", motion::to_string(plan.status),
                    plan.reason.c_str());
       return kExitFailure;
     }
@@ -113,13 +113,13 @@ int run_plan(const PlanOptions& opt, bool lin) {
     }
     traj = plan.trajectory;
   } else {
-    control::JointState start;
+    motion::JointState start;
     start.q = from;
     const JointVector target = joints_from(opt.values, opt.degrees, "target");
     check_joint_limits(model, target, opt.degrees, "target");
-    const control::PlanStatus status = control::plan_ptp(model.limits, start, target, speed, traj);
-    if (status != control::PlanStatus::ok) {
-      std::string why = control::to_string(status);
+    const motion::PlanStatus status = motion::plan_ptp(model.limits, start, target, speed, traj);
+    if (status != motion::PlanStatus::ok) {
+      std::string why = motion::to_string(status);
       for (int i = 0; i < 6; ++i) {
         const auto& l = model.limits;
         for (const auto& [name, q] :

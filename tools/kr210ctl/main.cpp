@@ -9,6 +9,7 @@
 // (spdlog, every command and backend) goes to stderr.
 #include "command.hpp"
 #include "kr210/config/yaml_reader.hpp"
+#include "kr210/control/controller.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -97,6 +98,10 @@ int main(int argc, char** argv) {
     return fail(kExitUsage, std::string("error: ") + e.what(), json);
   } catch (const std::invalid_argument& e) {
     return fail(kExitUsage, std::string("error: ") + e.what(), json);
+  } catch (const kr210::control::HardwareError& e) {
+    // The drives failed set-up or teardown (refused enable, a drive in fault, no SDO answer):
+    // the command ran and failed.
+    return fail(kExitFailure, std::string("error: ") + e.what(), json);
   } catch (const std::exception& e) {
     // The input was good and the command ran: bringing up the backend or running it failed
     // (no SocketCAN, a drive that refuses, ...). A message a user can act on, no stack trace.
