@@ -256,9 +256,8 @@ void check_chains_agree(const YamlNode& urdf_node, const RobotConfig& robot) {
 
 // The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
 // again by expect_keys.
-constexpr std::string_view kRobotKeys[] = {"kinematics", "limits",      "ik",
-                                           "links",      "urdf_joints", "gripper",
-                                           "collision"};
+constexpr std::string_view kRobotKeys[] = {"kinematics",  "limits",  "ik",       "links",
+                                           "urdf_joints", "gripper", "collision"};
 
 RobotConfig read_robot(const YamlNode& root) {
   root.expect_keys(kRobotKeys);

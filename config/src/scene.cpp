@@ -168,8 +168,8 @@ PhysicsConfig read_physics(const YamlNode& node) {
 
 // The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
 // again by expect_keys.
-constexpr std::string_view kSceneKeys[] = {"shelf",      "bin",      "target",
-                                           "task",       "simulation", "obstacles"};
+constexpr std::string_view kSceneKeys[] = {"shelf", "bin",        "target",
+                                           "task",  "simulation", "obstacles"};
 
 SceneConfig read_scene(const YamlNode& root, const kinematics::JointLimits* limits) {
   root.expect_keys(kSceneKeys);

@@ -143,6 +143,27 @@ TEST(StrictYaml, DuplicateKeyIsRefusedAtItsSecondOccurrence) {
   }
 }
 
+// The sections added later (kr210.yaml collision:, scene obstacles:) are read through the same
+// reader, so they get the same strictness.
+TEST(StrictYaml, NewSectionsAreAsStrict) {
+  const std::string robot_text =
+      replaced(read_text(default_robot_path()), "size_m: [1.189, 0.999, 0.331]}",
+               "size_m: [1.189, 0.999, 0.331], size_m: [1, 1, 1]}");
+  const auto dup = error_of(robot(), robot_text);
+  ASSERT_TRUE(dup);
+  EXPECT_EQ(dup->key_path(), "collision.links[0].size_m");
+  EXPECT_EQ(dup->line(), line_of(robot_text, "{name: base_link, shape: box"));
+
+  const std::string scene_text =
+      replaced(read_text(KR210_SOURCE_DIR "/config/scene_obstacles.yaml"),
+               "center: [0.9, 1.5, 1.0]", "center: [0.9, '1.5', 1.0]");
+  const auto quoted =
+      error_of([](const std::string& t) { (void)load_scene_from_string(t, "t.yaml"); }, scene_text);
+  ASSERT_TRUE(quoted);
+  EXPECT_EQ(quoted->key_path(), "obstacles[0].center[1]");
+  EXPECT_NE(quoted->expected().find("without quotes"), std::string::npos) << quoted->what();
+}
+
 TEST(StrictYaml, SequenceOrMappingAsKeyNamesFileLineAndKey) {
   // The case: "yaml-cpp: error at line 109, column 3: bad conversion", no file, no key.
   const std::string text = replaced(read_text(default_robot_path()), "  friction_mu: 30",
