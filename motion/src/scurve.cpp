@@ -1,12 +1,14 @@
 // One-axis jerk-limited profiles. The building block is the time-optimal change of velocity from
 // (v0, a0) to (vt, 0) under |a| <= a_max, |j| <= j_max, which has a closed form of at most three
 // pieces (jerk, hold, jerk). A move to rest is "change to a peak velocity vp, cruise at vp, change
-// to zero"; its displacement grows monotonically with vp, so the fastest move and the stretched
-// moves are found by a bracketed root search on vp.
+// to zero". The fastest move is the fastest of every such profile: a cruise at +-v_max, or no
+// cruise and vp a root of the displacement equation (several roots when the axis starts moving;
+// see fastest_peak). Stretched moves search vp between 0 and the fastest peak.
 #include "kr210/motion/scurve.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace kr210::motion {
 
@@ -28,15 +30,19 @@ void AxisProfile::set_rest(double position) noexcept {
   reset({position, 0.0, 0.0});
 }
 
-void AxisProfile::push(double duration_s, double jerk) noexcept {
-  if (!(duration_s > 0.0) || count_ >= kMaxSegments) {
-    return;
+bool AxisProfile::push(double duration_s, double jerk) noexcept {
+  if (!(duration_s > 0.0)) {
+    return true;
+  }
+  if (count_ >= kMaxSegments) {
+    return false;
   }
   segments_[count_] = {duration_s_, duration_s, jerk, cursor_};
   cursor_ = integrate(cursor_, jerk, duration_s);
   duration_s_ += duration_s;
   ++count_;
   end_ = cursor_;
+  return true;
 }
 
 void AxisProfile::finish(const AxisState& end) noexcept {
@@ -44,10 +50,19 @@ void AxisProfile::finish(const AxisState& end) noexcept {
 }
 
 AxisState AxisProfile::sample(double t_s) const noexcept {
+  double jerk = 0.0;
+  return sample(t_s, jerk);
+}
+
+AxisState AxisProfile::sample(double t_s, double& jerk) const noexcept {
+  jerk = 0.0;
   if (!(t_s < duration_s_)) {
     return end_;
   }
   if (!(t_s > 0.0)) {
+    if (count_ > 0) {
+      jerk = segments_[0].jerk;
+    }
     return start_;
   }
   int i = count_ - 1;
@@ -55,6 +70,7 @@ AxisState AxisProfile::sample(double t_s) const noexcept {
     --i;
   }
   const Segment& s = segments_[i];
+  jerk = s.jerk;
   return integrate(s.start, s.jerk, t_s - s.t0_s);
 }
 
@@ -103,6 +119,9 @@ void AxisProfile::position_range(double& min_p, double& max_p) const noexcept {
 }
 
 namespace {
+
+// Rounding allowance of the position-range checks [position unit].
+constexpr double kRangeTolerance = 1e-9;
 
 struct Piece {
   double t = 0.0;
@@ -180,6 +199,8 @@ Candidate candidate(const AxisLimits& l, const AxisState& s, double distance, do
 
 void build(const AxisState& start, double target, const Candidate& c, double cruise_s, double vp,
            AxisProfile& out) noexcept {
+  // Three pieces up, a cruise, three down: push() cannot run out of room.
+  static_assert(AxisProfile::kMaxSegments >= 7);
   out.reset(start);
   for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
@@ -245,6 +266,7 @@ ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
     return ScurveStatus::invalid_input;
   }
   const VelocityChange c = velocity_change(start.v, start.a, 0.0, limits.acceleration, limits.jerk);
+  static_assert(AxisProfile::kMaxSegments >= 3);
   out.reset(start);
   for (const Piece& piece : c.pieces) {
     out.push(piece.t, piece.j);
@@ -255,35 +277,167 @@ ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
 
 namespace {
 
-/// Peak velocity of the fastest accelerate-cruise-decelerate move, with its candidate and cruise.
+/// Whether the profile of candidate `c` with `cruise_s` stays within `range`.
+bool inside(const Candidate& c, double cruise_s, const AxisState& start, double distance,
+            const AxisRange& range) noexcept {
+  AxisProfile p;
+  build(start, start.p + distance, c, cruise_s, 0.0, p);
+  double lo = 0.0;
+  double hi = 0.0;
+  p.position_range(lo, hi);
+  return lo >= range.lower - kRangeTolerance && hi <= range.upper + kRangeTolerance;
+}
+
+/// The fastest accelerate-(cruise)-decelerate move over every peak velocity vp in [-vmax, vmax]:
+/// a cruise at +-vmax where the distance leaves room for one, and every root of the no-cruise
+/// excess g(vp) = up + down displacement - distance. g rises with vp except between 0 and the
+/// velocity v_stop at which the start's acceleration runs out (there the up-change brakes towards
+/// vp, longer the lower vp, while moving at vp's sign): that interval can hold several roots, so
+/// it is sampled and every sign change (and every dip that crosses zero between samples) is
+/// refined; the fastest root wins, not the first.
 double fastest_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-                    double& cruise) noexcept {
+                    double& cruise, bool& found, const AxisRange* range = nullptr) noexcept {
   const double vmax = limits.velocity;
-  c = candidate(limits, start, distance, vmax);
-  if (c.residual >= 0.0) {
-    cruise = c.residual / vmax;
-    return vmax;
+  double best_t = std::numeric_limits<double>::infinity();
+  double best_vp = 0.0;
+  double best_cruise = 0.0;
+  auto consider = [&](double vp, const Candidate& cc, double cruise_s) {
+    const double t = cc.up.duration_s + cc.down.duration_s + cruise_s;
+    if (t < best_t && (range == nullptr || inside(cc, cruise_s, start, distance, *range))) {
+      best_t = t;
+      best_vp = vp;
+      best_cruise = cruise_s;
+      c = cc;
+    }
+  };
+  // Cruise at a limit: the residual must have the sign of the velocity.
+  Candidate at_max = candidate(limits, start, distance, vmax);
+  if (at_max.residual >= 0.0) {
+    consider(vmax, at_max, at_max.residual / vmax);
   }
-  const Candidate c_max = c;
-  c = candidate(limits, start, distance, -vmax);
-  if (c.residual <= 0.0) {
-    cruise = c.residual / -vmax;
-    return -vmax;
+  Candidate at_min = candidate(limits, start, distance, -vmax);
+  if (at_min.residual <= 0.0) {
+    consider(-vmax, at_min, at_min.residual / -vmax);
   }
-  // f(vp) = displacement without cruise - distance is non-decreasing in vp, and
-  // f(-vmax) < 0 < f(vmax): the peak velocity of the move without cruise lies between.
-  auto f = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
-  double neg = -vmax;
-  double f_neg = -c.residual;
-  double pos = vmax;
-  double f_pos = -c_max.residual;
-  narrow(f, neg, f_neg, pos, f_pos);
-  // Pick the side whose residual has the sign of vp, so the cruise time is >= 0: residual > 0
-  // (f < 0) for vp > 0, residual < 0 (f > 0) for vp < 0.
-  const double x = 0.5 * (pos + neg) > 0.0 ? neg : pos;
-  c = candidate(limits, start, distance, x);
-  cruise = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, c.residual / x) : 0.0;
-  return x;
+  // Samples of g in ascending vp: the ends, 0, v_stop and points between 0 and v_stop.
+  constexpr int kInner = 10;
+  constexpr int kMax = kInner + 4;
+  double xs[kMax];
+  double gs[kMax];
+  int n = 0;
+  const double v_stop =
+      std::clamp(start.v + start.a * std::fabs(start.a) / (2.0 * limits.jerk), -vmax, vmax);
+  const double lo_mixed = std::min(0.0, v_stop);
+  const double hi_mixed = std::max(0.0, v_stop);
+  auto push = [&](double x, double g) {
+    xs[n] = x;
+    gs[n] = g;
+    ++n;
+  };
+  auto g_of = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
+  push(-vmax, -at_min.residual);
+  if (lo_mixed > -vmax) {
+    push(lo_mixed, g_of(lo_mixed));
+  }
+  if (hi_mixed > lo_mixed) {
+    for (int k = 1; k <= kInner; ++k) {
+      const double x = lo_mixed + (hi_mixed - lo_mixed) * k / (kInner + 1.0);
+      push(x, g_of(x));
+    }
+    if (hi_mixed < vmax) {
+      push(hi_mixed, g_of(hi_mixed));
+    }
+  }
+  push(vmax, -at_max.residual);
+
+  auto take_root = [&](double neg, double f_neg, double pos, double f_pos) {
+    if (f_neg != 0.0 && f_pos != 0.0) {
+      auto f = [&](double vp) { return g_of(vp); };
+      narrow(f, neg, f_neg, pos, f_pos);
+    }
+    // The side whose residual has the sign of vp keeps the cruise time >= 0.
+    const double x = f_neg == 0.0   ? neg
+                     : f_pos == 0.0 ? pos
+                                    : (0.5 * (pos + neg) > 0.0 ? neg : pos);
+    const Candidate cc = candidate(limits, start, distance, x);
+    const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, cc.residual / x) : 0.0;
+    consider(x, cc, cruise_s);
+  };
+  for (int i = 0; i + 1 < n; ++i) {
+    const double a = gs[i];
+    const double b = gs[i + 1];
+    if (a == 0.0) {
+      take_root(xs[i], 0.0, xs[i], 0.0);
+    } else if ((a < 0.0) != (b < 0.0) && b != 0.0) {
+      if (a < 0.0) {
+        take_root(xs[i], a, xs[i + 1], b);
+      } else {
+        take_root(xs[i + 1], b, xs[i], a);
+      }
+    }
+  }
+  if (gs[n - 1] == 0.0) {
+    take_root(xs[n - 1], 0.0, xs[n - 1], 0.0);
+  }
+  // A dip towards zero between samples (same sign on both sides) may hide two roots: minimise
+  // |g| there by golden section and refine both sides if it crosses.
+  for (int i = 1; i + 1 < n; ++i) {
+    const double s = gs[i] > 0.0 ? 1.0 : -1.0;
+    if (gs[i] == 0.0 || s * gs[i - 1] <= 0.0 || s * gs[i + 1] <= 0.0 ||
+        !(s * gs[i] < s * gs[i - 1] && s * gs[i] <= s * gs[i + 1])) {
+      continue;
+    }
+    constexpr double kGolden = 0.6180339887498949;
+    double a = xs[i - 1];
+    double b = xs[i + 1];
+    double x1 = b - kGolden * (b - a);
+    double x2 = a + kGolden * (b - a);
+    double f1 = s * g_of(x1);
+    double f2 = s * g_of(x2);
+    for (int it = 0; it < 60 && f1 > 0.0 && f2 > 0.0; ++it) {
+      if (f1 < f2) {
+        b = x2;
+        x2 = x1;
+        f2 = f1;
+        x1 = b - kGolden * (b - a);
+        f1 = s * g_of(x1);
+      } else {
+        a = x1;
+        x1 = x2;
+        f1 = f2;
+        x2 = a + kGolden * (b - a);
+        f2 = s * g_of(x2);
+      }
+    }
+    const double xm = f1 <= f2 ? x1 : x2;
+    const double gm = s * std::min(f1, f2);
+    if (!(s * gm <= 0.0)) {
+      continue;
+    }
+    if (gm == 0.0) {
+      take_root(xm, 0.0, xm, 0.0);
+      continue;
+    }
+    // gm has the opposite sign of g at the samples on both sides.
+    if (gm < 0.0) {
+      take_root(xm, gm, xs[i - 1], gs[i - 1]);
+      take_root(xm, gm, xs[i + 1], gs[i + 1]);
+    } else {
+      take_root(xs[i - 1], gs[i - 1], xm, gm);
+      take_root(xs[i + 1], gs[i + 1], xm, gm);
+    }
+  }
+  if (best_t == std::numeric_limits<double>::infinity()) {
+    // No profile (within `range`, if given). Without a range g(-vmax) <= 0 <= g(vmax) holds for a
+    // valid start, so a root exists; the caller checks `found`.
+    c = candidate(limits, start, distance, 0.0);
+    cruise = 0.0;
+    found = false;
+    return 0.0;
+  }
+  found = true;
+  cruise = best_cruise;
+  return best_vp;
 }
 
 }  // namespace
@@ -315,24 +469,40 @@ double rest_fastest_peak(double d, const AxisLimits& l) noexcept {
 
 ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
                                AxisProfile& out) noexcept {
-  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target)) {
+  return plan_axis_fastest(limits, start, target, AxisRange{}, out);
+}
+
+ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
+                               const AxisRange& range, AxisProfile& out) noexcept {
+  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target) ||
+      std::isnan(range.lower) || std::isnan(range.upper)) {
     return ScurveStatus::invalid_input;
   }
+  const bool bounded = std::isfinite(range.lower) || std::isfinite(range.upper);
   const double distance = target - start.p;
-  if (start.v == 0.0 && start.a == 0.0 && distance == 0.0) {
-    out.set_rest(target);
+  if (start.v == 0.0 && start.a == 0.0) {
+    // From rest the move is monotone: inside the range exactly when both ends are.
+    if (bounded && (std::min(start.p, target) < range.lower - kRangeTolerance ||
+                    std::max(start.p, target) > range.upper + kRangeTolerance)) {
+      return ScurveStatus::out_of_range;
+    }
+    if (distance == 0.0) {
+      out.set_rest(target);
+      return ScurveStatus::ok;
+    }
+    // The peak velocity has a closed form; no search needed.
+    const double vp = std::copysign(rest_fastest_peak(std::fabs(distance), limits), distance);
+    const Candidate c = candidate(limits, start, distance, vp);
+    build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
     return ScurveStatus::ok;
   }
   Candidate c;
   double cruise = 0.0;
-  double vp = 0.0;
-  if (start.v == 0.0 && start.a == 0.0) {
-    // From rest the peak velocity has a closed form; no search needed.
-    vp = std::copysign(rest_fastest_peak(std::fabs(distance), limits), distance);
-    c = candidate(limits, start, distance, vp);
-    cruise = std::max(0.0, c.residual / vp);
-  } else {
-    vp = fastest_peak(limits, start, distance, c, cruise);
+  bool found = false;
+  const double vp =
+      fastest_peak(limits, start, distance, c, cruise, found, bounded ? &range : nullptr);
+  if (!found) {
+    return bounded ? ScurveStatus::out_of_range : ScurveStatus::infeasible;
   }
   build(start, target, c, cruise, vp, out);
   return ScurveStatus::ok;
@@ -383,7 +553,14 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   // rounding error early and then rests).
   const double vp = pos;
   c = candidate(l, start, distance, vp);
-  build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
+  AxisProfile p;
+  build(start, target, c, std::max(0.0, c.residual / vp), vp, p);
+  // The search can end on a jump of the time (where the cruise would turn negative) instead of a
+  // root: only a profile of the asked duration counts.
+  if (!(std::fabs(p.duration_s() - T) <= 1e-9 * T + 1e-12)) {
+    return false;
+  }
+  out = p;
   return true;
 }
 
@@ -425,8 +602,45 @@ ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, d
   }
   Candidate c;
   double cruise = 0.0;
-  const double vp = fastest_peak(limits, start, distance, c, cruise);
-  if (vp != 0.0 && timed_on_branch(limits, start, target, duration_s, vp, out)) {
+  bool found = false;
+  const double vp = fastest_peak(limits, start, distance, c, cruise, found);
+  if (found && vp != 0.0 && timed_on_branch(limits, start, target, duration_s, vp, out)) {
+    return ScurveStatus::ok;
+  }
+  // The fastest peak may lie on the side of zero where the no-cruise excess cannot be covered by
+  // a slow cruise. On the other side (the sign of what remains after braking to v = 0) the time
+  // grows without bound as vp -> 0, up to the first no-cruise root: search there.
+  const double rest = candidate(limits, start, distance, 0.0).residual;
+  if (rest == 0.0) {
+    return ScurveStatus::infeasible;
+  }
+  const double side = rest > 0.0 ? 1.0 : -1.0;
+  constexpr int kSteps = 16;
+  double edge = side * limits.velocity;
+  double prev = side * limits.velocity * 1e-9;
+  double r_prev = candidate(limits, start, distance, prev).residual;
+  for (int k = 1; k <= kSteps; ++k) {
+    const double x = side * limits.velocity * k / kSteps;
+    const double r = candidate(limits, start, distance, x).residual;
+    if (side * r < 0.0 && side * r_prev >= 0.0) {
+      // The first root: residual changes from the sign of `side` to the other.
+      // f = -residual: negative where the residual has the sign of side > 0.
+      double neg = side > 0.0 ? prev : x;
+      double f_neg = -(side > 0.0 ? r_prev : r);
+      double pos = side > 0.0 ? x : prev;
+      double f_pos = -(side > 0.0 ? r : r_prev);
+      if (f_neg < 0.0 && f_pos > 0.0) {
+        auto f = [&](double v) { return -candidate(limits, start, distance, v).residual; };
+        narrow(f, neg, f_neg, pos, f_pos);
+      }
+      // The bracket end whose residual has the sign of `side` (cruise >= 0).
+      edge = side > 0.0 ? neg : pos;
+      break;
+    }
+    prev = x;
+    r_prev = r;
+  }
+  if (timed_on_branch(limits, start, target, duration_s, edge, out)) {
     return ScurveStatus::ok;
   }
   return ScurveStatus::infeasible;

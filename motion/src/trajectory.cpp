@@ -84,15 +84,18 @@ void Trajectory::truncate(double t_s) noexcept {
 void Trajectory::sample(double t_s, JointState& out) const noexcept {
   if (kind_ == Kind::rest || !(t_s < duration_s_)) {
     out = end_;
+    out.qddd.setZero();
     return;
   }
   const double t = t_s > 0.0 ? t_s : 0.0;
   if (kind_ == Kind::profile) {
     for (int i = 0; i < kNumJoints; ++i) {
-      const AxisState s = axes_[i].sample(t);
+      double jerk = 0.0;
+      const AxisState s = axes_[i].sample(t, jerk);
       out.q[i] = s.p;
       out.qd[i] = s.v;
       out.qdd[i] = s.a;
+      out.qddd[i] = jerk;
     }
     return;
   }
@@ -114,6 +117,7 @@ void Trajectory::sample(double t_s, JointState& out) const noexcept {
   out.q = h00 * a.q + h10 * h * a.qd + h01 * b.q + h11 * h * b.qd;
   out.qd = (1.0 - u) * a.qd + u * b.qd;
   out.qdd = (1.0 - u) * a.qdd + u * b.qdd;
+  out.qddd = (b.qdd - a.qdd) / h;  // the slope of the linear qdd
 }
 
 namespace {
@@ -150,49 +154,85 @@ bool within_position(const JointLimits& l, int i, const AxisProfile& p) noexcept
 
 PlanStatus plan_ptp(const JointLimits& limits, const JointState& start, const JointVector& target,
                     double speed_fraction, Trajectory& out) noexcept {
-  if (!valid_limits(limits) || !finite(start.q) || !finite(start.qd) || !finite(start.qdd) ||
-      !finite(target) || !(speed_fraction > 0.0 && speed_fraction <= 1.0)) {
-    return PlanStatus::invalid_input;
+  PtpOptions options;
+  options.speed_fraction = speed_fraction;
+  return plan_ptp(limits, start, target, options, out, nullptr);
+}
+
+PlanStatus plan_ptp(const JointLimits& limits, const JointState& start, const JointVector& target,
+                    const PtpOptions& options, Trajectory& out, PtpRefusal* refusal) noexcept {
+  auto refuse = [&](PlanStatus status, int joint, const char* reason) {
+    if (refusal != nullptr) {
+      refusal->joint = joint;
+      refusal->reason = reason;
+    }
+    return status;
+  };
+  const double speed_fraction = options.speed_fraction;
+  if (!valid_limits(limits)) {
+    return refuse(PlanStatus::invalid_input, -1, "the joint limits are not finite and positive");
+  }
+  if (!(speed_fraction > 0.0 && speed_fraction <= 1.0)) {
+    return refuse(PlanStatus::invalid_input, -1, "the speed fraction is outside (0, 1]");
+  }
+  if (!(options.min_duration_s >= 0.0 && std::isfinite(options.min_duration_s))) {
+    return refuse(PlanStatus::invalid_input, -1, "the minimum duration is not finite and >= 0");
   }
   for (int i = 0; i < kNumJoints; ++i) {
+    if (!std::isfinite(start.q[i]) || !std::isfinite(start.qd[i]) || !std::isfinite(start.qdd[i])) {
+      return refuse(PlanStatus::invalid_input, i, "the start state is not a number");
+    }
+    if (!std::isfinite(target[i])) {
+      return refuse(PlanStatus::invalid_input, i, "the target is not a number");
+    }
+    if (target[i] < limits.lower_rad[i] || target[i] > limits.upper_rad[i]) {
+      return refuse(PlanStatus::invalid_input, i, "the target is outside the position limits");
+    }
+    if (start.q[i] < limits.lower_rad[i] || start.q[i] > limits.upper_rad[i]) {
+      return refuse(PlanStatus::invalid_input, i, "the start is outside the position limits");
+    }
     const double v_lim = limits.velocity_rad_s[i] * (1.0 + kRelTol);
     const double a_lim = limits.acceleration_rad_s2[i] * (1.0 + kRelTol);
-    if (target[i] < limits.lower_rad[i] || target[i] > limits.upper_rad[i] ||
-        start.q[i] < limits.lower_rad[i] || start.q[i] > limits.upper_rad[i] ||
-        std::fabs(start.qd[i]) > v_lim || std::fabs(start.qdd[i]) > a_lim) {
-      return PlanStatus::invalid_input;
+    if (std::fabs(start.qd[i]) > v_lim) {
+      return refuse(PlanStatus::invalid_input, i, "the start velocity is beyond its limit");
+    }
+    if (std::fabs(start.qdd[i]) > a_lim) {
+      return refuse(PlanStatus::invalid_input, i, "the start acceleration is beyond its limit");
     }
     // Taking the acceleration to zero as fast as possible still moves the velocity on to v_stop:
-    // beyond the limit, the velocity limit cannot be kept.
+    // beyond the limit, no trajectory keeps the velocity limit.
     const double v_stop =
         start.qd[i] + start.qdd[i] * std::fabs(start.qdd[i]) / (2.0 * limits.jerk_rad_s3[i]);
     if (std::fabs(v_stop) > v_lim) {
-      return PlanStatus::invalid_input;
+      return refuse(PlanStatus::invalid_input, i,
+                    "the start acceleration carries the velocity beyond its limit even at the "
+                    "jerk limit");
     }
   }
-  // A start from which even the hardest stop leaves the position limits cannot be made safe.
+  // Each axis: the fastest profile that stays within the position limits, judged on the profile
+  // itself (a reversing move brakes at the limits and needs less room than a stop). None: no
+  // trajectory of the planner reaches the target without leaving the limits.
   std::array<AxisProfile, kNumJoints> axes;
+  double duration = options.min_duration_s;
   for (int i = 0; i < kNumJoints; ++i) {
     const AxisState s{start.q[i], start.qd[i], start.qdd[i]};
-    if (plan_axis_stop(axis_limits(limits, i, 1.0), s, axes[i]) != ScurveStatus::ok) {
-      return PlanStatus::invalid_input;
+    const AxisRange range{limits.lower_rad[i], limits.upper_rad[i]};
+    const ScurveStatus status =
+        plan_axis_fastest(axis_limits(limits, i, speed_fraction), s, target[i], range, axes[i]);
+    if (status == ScurveStatus::out_of_range) {
+      return refuse(PlanStatus::out_of_limits, i,
+                    "braking from the start velocity passes the position limit: no move to the "
+                    "target stays within it");
     }
-    if (!within_position(limits, i, axes[i])) {
-      return PlanStatus::out_of_limits;
-    }
-  }
-  double duration = 0.0;
-  for (int i = 0; i < kNumJoints; ++i) {
-    const AxisState s{start.q[i], start.qd[i], start.qdd[i]};
-    if (plan_axis_fastest(axis_limits(limits, i, speed_fraction), s, target[i], axes[i]) !=
-        ScurveStatus::ok) {
-      return PlanStatus::infeasible;
+    if (status != ScurveStatus::ok) {
+      return refuse(PlanStatus::infeasible, i, "no profile satisfies the limits");
     }
     duration = std::max(duration, axes[i].duration_s());
   }
   // Stretch the faster axes to the common duration (KUKA PTP synchronisation). An axis that
-  // cannot be stretched within this profile family (it must brake exactly onto the target) keeps
-  // its fastest profile and rests at the target until the others arrive.
+  // cannot be stretched within this profile family (it must brake exactly onto the target), or
+  // whose stretched profile would leave the position limits, keeps its fastest profile and rests
+  // at the target until the others arrive.
   for (int i = 0; i < kNumJoints; ++i) {
     if (axes[i].duration_s() >= duration * (1.0 - 1e-12)) {
       continue;
@@ -200,17 +240,13 @@ PlanStatus plan_ptp(const JointLimits& limits, const JointState& start, const Jo
     const AxisState s{start.q[i], start.qd[i], start.qdd[i]};
     AxisProfile stretched;
     if (plan_axis_timed(axis_limits(limits, i, speed_fraction), s, target[i], duration,
-                        stretched) == ScurveStatus::ok) {
+                        stretched) == ScurveStatus::ok &&
+        within_position(limits, i, stretched)) {
       axes[i] = stretched;
     }
   }
-  for (int i = 0; i < kNumJoints; ++i) {
-    if (!within_position(limits, i, axes[i])) {
-      return PlanStatus::out_of_limits;
-    }
-  }
   out.set_profiles(axes);
-  return PlanStatus::ok;
+  return refuse(PlanStatus::ok, -1, "");
 }
 
 PlanStatus plan_stop(const JointLimits& limits, const JointState& start, Trajectory& out) noexcept {

@@ -1,10 +1,11 @@
 #pragma once
 /// One axis of a jerk-limited motion: a chain of constant-jerk segments (the "seven-phase
-/// S-curve" and the shapes it collapses to), planned in closed form plus a bisection on the peak
+/// S-curve" and the shapes it collapses to), planned in closed form plus a root search on the peak
 /// velocity. Everything here is noexcept, allocation free and callable from any thread.
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 namespace kr210::motion {
 
@@ -31,15 +32,17 @@ struct Segment {
 };
 
 /// Constant-jerk segments back to back from t = 0; after the last one the axis rests at `end`.
-/// Fixed capacity: copying allocates nothing.
+/// Fixed capacity: copying allocates nothing. The planners here need at most 7 segments (jerk,
+/// hold, jerk to the peak velocity; cruise; jerk, hold, jerk to rest).
 class AxisProfile {
  public:
   static constexpr int kMaxSegments = 8;
 
   /// The axis resting at `position` (duration 0).
   void set_rest(double position) noexcept;
-  /// Appends a piece; segments of zero duration are dropped.
-  void push(double duration_s, double jerk) noexcept;
+  /// Appends a piece; segments of zero duration are skipped (true). False, and nothing appended,
+  /// when the profile already holds kMaxSegments: the caller must treat the profile as invalid.
+  bool push(double duration_s, double jerk) noexcept;
   /// Sets the end state to exactly `end` (removes the rounding of the integration).
   void finish(const AxisState& end) noexcept;
 
@@ -51,7 +54,9 @@ class AxisProfile {
 
   /// State at t_s (clamped to [0, duration]); at and after the end exactly end().
   [[nodiscard]] AxisState sample(double t_s) const noexcept;
-  /// Jerk at t_s (0 outside the segments).
+  /// The same, and the jerk of the piece at t_s (0 at and after the end).
+  [[nodiscard]] AxisState sample(double t_s, double& jerk) const noexcept;
+  /// Jerk at t_s (0 outside the segments). sample() gives position, velocity, acceleration.
   [[nodiscard]] double jerk_at(double t_s) const noexcept;
   /// Smallest and largest position over the whole profile (checked where v = 0).
   void position_range(double& min_p, double& max_p) const noexcept;
@@ -70,18 +75,36 @@ class AxisProfile {
 /// Integrates a constant-jerk piece.
 [[nodiscard]] AxisState integrate(const AxisState& s, double jerk, double t_s) noexcept;
 
-enum class ScurveStatus : std::uint8_t { ok, invalid_input, infeasible };
+/// Position bounds a profile must stay within [position unit]; unbounded by default.
+struct AxisRange {
+  double lower = -std::numeric_limits<double>::infinity();
+  double upper = std::numeric_limits<double>::infinity();
+};
+
+enum class ScurveStatus : std::uint8_t {
+  ok,
+  invalid_input,
+  infeasible,
+  out_of_range,  ///< every profile of the family to the target leaves the AxisRange
+};
 
 /// Time-optimal brake of one axis from `start` to v = 0, a = 0 (position free).
 [[nodiscard]] ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
                                           AxisProfile& out) noexcept;
 
-/// Fastest move of one axis from `start` to rest at `target`: accelerate to a peak velocity,
-/// cruise, decelerate to rest. From rest (or any state with zero acceleration) this is the
-/// time-optimal jerk-limited motion; from a state with non-zero acceleration it is the fastest of
-/// that family, which can be slightly slower than the true optimum.
+/// Time-optimal move of one axis from `start` (|v| <= v_max, |a| <= a_max, and the velocity at
+/// which the acceleration runs out, v + a|a|/2j, within v_max) to rest at `target`: the fastest
+/// of every "velocity change to a peak vp, cruise at vp, velocity change to rest" profile, i.e.
+/// the cruise at +-v_max where it fits and every no-cruise root in vp (a moving start can have
+/// several; the fastest is taken, not the first). tests/motion/scurve_optimal_test.cpp holds it
+/// to an independent optimum.
 [[nodiscard]] ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start,
                                              double target, AxisProfile& out) noexcept;
+/// The same, fastest among the profiles that stay within `range` (a reversing move brakes at
+/// the limits and so needs less room than a stop); out_of_range when none does.
+[[nodiscard]] ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start,
+                                             double target, const AxisRange& range,
+                                             AxisProfile& out) noexcept;
 
 /// The same move stretched to last `duration_s` (>= the fastest duration) by lowering the peak
 /// velocity and cruising longer. Returns infeasible when no profile of that family lasts exactly

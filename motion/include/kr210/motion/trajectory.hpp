@@ -17,11 +17,13 @@ using kinematics::kNumJoints;
 using kinematics::Pose;
 using kinematics::RobotModel;
 
-/// Joint position [rad], velocity [rad/s], acceleration [rad/s^2].
+/// Joint position [rad], velocity [rad/s], acceleration [rad/s^2] and jerk [rad/s^3] (the jerk
+/// is filled by Trajectory::sample; elsewhere it may stay zero).
 struct JointState {
   JointVector q = JointVector::Zero();
   JointVector qd = JointVector::Zero();
   JointVector qdd = JointVector::Zero();
+  JointVector qddd = JointVector::Zero();
 };
 
 enum class PlanStatus : std::uint8_t {
@@ -55,7 +57,8 @@ class Trajectory {
   ~Trajectory() = default;
 
   [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
-  /// State at t_s, clamped to [0, duration]; at and after the end exactly end_state().
+  /// State at t_s, clamped to [0, duration], jerk included (LIN tables: the slope of their
+  /// linear acceleration); at and after the end exactly end_state() with zero jerk.
   /// noexcept, allocation free, any thread.
   void sample(double t_s, JointState& out) const noexcept;
   [[nodiscard]] const JointState& end_state() const noexcept { return end_; }
@@ -90,18 +93,40 @@ class Trajectory {
   std::vector<JointState> table_;
 };
 
+/// Options of a PTP beyond the limits.
+struct PtpOptions {
+  /// In (0, 1]: scales velocity, acceleration and jerk limits by s, s^2, s^3 (the same path,
+  /// time-scaled by 1/s).
+  double speed_fraction = 1.0;
+  /// The move lasts at least this long [s] (every axis is stretched to it); 0: as fast as allowed.
+  double min_duration_s = 0.0;
+};
+
+/// Why plan_ptp refused: the joint (0-based; -1 when no single joint is at fault) and a static
+/// sentence (never freed, no allocation).
+struct PtpRefusal {
+  int joint = -1;
+  const char* reason = "";
+};
+
 /// Synchronised jerk-limited PTP from `start` (any velocity and acceleration within the limits)
-/// to rest at `target`. The slowest axis moves time-optimally; the others are replanned to
-/// arrive at the same instant, within every limit. speed_fraction in (0, 1] scales velocity,
-/// acceleration and jerk limits by s, s^2, s^3 (the same path, time-scaled by 1/s).
+/// to rest at `target`. Each axis takes its time-optimal profile within its position limits; the
+/// others are replanned to arrive at the same instant, within every limit. speed_fraction in
+/// (0, 1] scales velocity, acceleration and jerk limits by s, s^2, s^3 (the same path,
+/// time-scaled by 1/s).
 /// Returns invalid_input for NaN, a target or start position outside the position limits, a start
 /// velocity/acceleration beyond the (unscaled) limits or one that must overshoot the velocity
-/// limit, or a speed outside (0, 1]; out_of_limits if braking from the start state, or the move
-/// itself, would leave the position limits. `out` is only written on ok.
+/// limit, or a speed outside (0, 1]; out_of_limits if every profile to the target leaves a
+/// position limit (judged on the profile, not on a worst-case stop). `out` is only written on ok.
 /// noexcept, allocation free, any thread.
 [[nodiscard]] PlanStatus plan_ptp(const JointLimits& limits, const JointState& start,
                                   const JointVector& target, double speed_fraction,
                                   Trajectory& out) noexcept;
+/// The same with options (minimum duration) and, if `refusal` is given, the joint and the reason
+/// of a refusal.
+[[nodiscard]] PlanStatus plan_ptp(const JointLimits& limits, const JointState& start,
+                                  const JointVector& target, const PtpOptions& options,
+                                  Trajectory& out, PtpRefusal* refusal = nullptr) noexcept;
 
 /// Jerk-limited stop to rest in the shortest time the (unscaled) limits allow: each axis brakes
 /// time-optimally on its own (not synchronised) and then holds. Works from any state, also one
