@@ -108,10 +108,22 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
     const double w = kinematics::manipulability(model, sol.q);
     if (sol.singular || w < ll.min_manipulability) {
       pass.status = PlanStatus::singular;
-      pass.reason = format(
-          "path point at %.1f %% of the line (%.3f, %.3f, %.3f) m is at a singularity "
-          "(manipulability %.2e)",
-          100.0 * u, x.x(), x.y(), x.z(), w);
+      const double w_start = kinematics::manipulability(model, start_q);
+      if (w_start < ll.min_manipulability) {
+        // The start itself is singular (all-zero joints: joint 5 at 0 aligns joints 4 and 6): say
+        // what to change rather than where.
+        pass.reason = format(
+            "the line starts at a singularity (manipulability %.2e at the start joints, joint 5 = "
+            "%.3f rad): move joint 5 away from 0 first (e.g. plan ptp to the start joints with "
+            "joint 5 = 0.5 rad, or --from with such joints), then plan the line from there",
+            w_start, start_q[4]);
+      } else {
+        pass.reason = format(
+            "path point at %.1f %% of the line (%.3f, %.3f, %.3f) m is at a singularity "
+            "(manipulability %.2e): choose a target or a start whose line keeps joint 5 away "
+            "from 0 and the wrist away from the axis of joint 1, or move there with plan ptp",
+            100.0 * u, x.x(), x.y(), x.z(), w);
+      }
       pass.fail_fraction = u;
       return pass;
     }
@@ -220,6 +232,17 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
     AxisProfile profile;
     if (plan_axis_fastest(ul, {0.0, 0.0, 0.0}, 1.0, profile) != ScurveStatus::ok) {
       return refuse(PlanStatus::invalid_input, "Cartesian limits must be positive", 0.0);
+    }
+    // The table holds one sample per period: bound it, so that a tiny speed cannot ask for an
+    // allocation the machine does not have.
+    const double samples = profile.duration_s() / period_s;
+    if (!(samples <= static_cast<double>(ll.max_samples))) {
+      return refuse(
+          PlanStatus::invalid_input,
+          format("the line would take %.0f s at %.3f %% speed, more than %.0f samples of "
+                 "%.4f s: raise the speed",
+                 profile.duration_s(), 100.0 * s, static_cast<double>(ll.max_samples), period_s),
+          0.0);
     }
     Pass pass = sample_path(model, start_q, path, profile, period_s, ll);
     if (pass.status != PlanStatus::ok) {

@@ -118,6 +118,36 @@ TEST(Lin, ThroughTheWristSingularityIsRefused) {
   EXPECT_LT(plan.fail_fraction, 0.8);
 }
 
+TEST(Lin, FromTheSingularAllZeroStartTheRefusalSaysWhatToChange) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector zero = JointVector::Zero();
+  // The default start of `plan lin`: joint 5 at 0 aligns joints 4 and 6 (a wrist singularity).
+  Pose target = kinematics::forward(model, zero);
+  target.translation() += Eigen::Vector3d(-0.2, 0.1, -0.3);
+  const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
+  ASSERT_EQ(plan.status, PlanStatus::singular) << plan.reason;
+  EXPECT_NE(plan.reason.find("starts at a singularity"), std::string::npos) << plan.reason;
+  EXPECT_NE(plan.reason.find("move joint 5 away from 0"), std::string::npos) << plan.reason;
+  // Doing what it says makes the same line plannable.
+  JointVector bent = zero;
+  bent[4] = 0.5;
+  Pose moved = kinematics::forward(model, bent);
+  moved.translation() += Eigen::Vector3d(-0.2, 0.1, -0.3);
+  const LinPlan from_bent = plan_lin(model, bent, moved, 1.0, kPeriod);
+  EXPECT_EQ(from_bent.status, PlanStatus::ok) << from_bent.reason;
+}
+
+TEST(Lin, ATinySpeedIsRefusedInsteadOfAllocatingWithoutBound) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector start_q = joints(0.0, 0.2, -0.2, 0.0, 0.8, 0.0);
+  Pose target = kinematics::forward(model, start_q);
+  target.translation().x() += 0.3;
+  const LinPlan plan = plan_lin(model, start_q, target, 1e-6, kPeriod);
+  EXPECT_EQ(plan.status, PlanStatus::invalid_input);
+  EXPECT_NE(plan.reason.find("raise the speed"), std::string::npos) << plan.reason;
+  EXPECT_EQ(plan_lin(model, start_q, target, 0.05, kPeriod).status, PlanStatus::ok);
+}
+
 TEST(Lin, OutOfReachIsRefusedWhereTheReachEnds) {
   const RobotModel model = kinematics::kr210_defaults();
   const JointVector start_q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);

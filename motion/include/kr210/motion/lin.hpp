@@ -25,6 +25,9 @@ struct LinLimits {
   double max_joint_step_rad = 0.1;
   /// Lowest speed fraction the automatic speed reduction may go to before refusing.
   double min_speed_fraction = 0.01;
+  /// Most samples a LIN table may hold (at 1 ms: 10 min): a longer line (a tiny speed) is refused
+  /// as invalid_input instead of allocating without bound.
+  long max_samples = 600000;
 };
 
 struct LinPlan {
