@@ -41,6 +41,7 @@ foreach(module IN ITEMS kinematics motion config hal control sim_backend can_bac
 endforeach()
 
 add_subdirectory(tools)
+include(cmake/install.cmake)
 
 enable_testing()
 add_subdirectory(tests)

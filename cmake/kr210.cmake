@@ -21,12 +21,19 @@ function(kr210_add_module)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
   if(sources)
     add_library(kr210_${ARG_NAME} STATIC ${sources})
-    target_include_directories(kr210_${ARG_NAME} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-    target_link_libraries(kr210_${ARG_NAME} PUBLIC ${ARG_PUBLIC_DEPS} kr210_sanitizers
-                                            PRIVATE ${ARG_PRIVATE_DEPS} kr210_warnings)
+    # Build-tree and installed include paths; the warning and sanitizer targets only in the build
+    # tree, so the exported targets (cmake/install.cmake) carry neither.
+    target_include_directories(kr210_${ARG_NAME} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                        $<INSTALL_INTERFACE:include>)
+    target_link_libraries(kr210_${ARG_NAME} PUBLIC ${ARG_PUBLIC_DEPS} $<BUILD_INTERFACE:kr210_sanitizers>
+                                            PRIVATE ${ARG_PRIVATE_DEPS} $<BUILD_INTERFACE:kr210_warnings>)
+    target_compile_features(kr210_${ARG_NAME} PUBLIC cxx_std_20)
+    set_target_properties(kr210_${ARG_NAME} PROPERTIES EXPORT_NAME ${ARG_NAME})
   else()
     add_library(kr210_${ARG_NAME} INTERFACE)
-    target_include_directories(kr210_${ARG_NAME} INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_include_directories(kr210_${ARG_NAME} INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                           $<INSTALL_INTERFACE:include>)
+    set_target_properties(kr210_${ARG_NAME} PROPERTIES EXPORT_NAME ${ARG_NAME})
     target_link_libraries(kr210_${ARG_NAME} INTERFACE ${ARG_PUBLIC_DEPS})
   endif()
   add_library(kr210::${ARG_NAME} ALIAS kr210_${ARG_NAME})

@@ -1,2 +1,3 @@
 kr210_add_module(NAME config PUBLIC_DEPS kr210::kinematics Eigen3::Eigen yaml-cpp)
-target_compile_definitions(kr210_config PUBLIC KR210_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+# The default configuration files are found at run time (default_config_dir(), paths.hpp), never
+# by a path compiled in; BUILD/share/kr210/config links to this folder (cmake/install.cmake).

@@ -1,5 +1,6 @@
 // Strict loader of config/can.yaml.
 #include "kr210/config/can.hpp"
+#include "kr210/config/paths.hpp"
 
 #include "kr210/config/yaml_reader.hpp"
 
@@ -155,7 +156,7 @@ CanConfig parse_can_config(const std::string& text, const std::string& name) {
 }
 
 std::string default_can_config_path() {
-  return std::string(KR210_CONFIG_DIR) + "/can.yaml";
+  return default_config_dir() + "/can.yaml";
 }
 
 }  // namespace kr210::config

@@ -1,4 +1,5 @@
 #include "kr210/config/controller.hpp"
+#include "kr210/config/paths.hpp"
 
 #include "kr210/config/yaml_reader.hpp"
 
@@ -105,7 +106,7 @@ ControllerConfig load_controller_from_string(const std::string& text, const std:
 }
 
 std::string default_controller_path() {
-  return std::string(KR210_CONFIG_DIR) + "/controller.yaml";
+  return default_config_dir() + "/controller.yaml";
 }
 
 }  // namespace kr210::config

@@ -1,6 +1,7 @@
 // Loader of the robot file (config/kr210.yaml): every value read through YamlNode, so every
 // error names file, key path, line and column, what was found and what is allowed.
 #include "kr210/config/robot.hpp"
+#include "kr210/config/paths.hpp"
 
 #include "kr210/config/yaml_reader.hpp"
 #include "kr210/kinematics/kinematics.hpp"
@@ -278,7 +279,7 @@ RobotConfig load_robot_from_string(const std::string& text, const std::string& n
 }
 
 std::string default_robot_path() {
-  return KR210_CONFIG_DIR "/kr210.yaml";
+  return default_config_dir() + "/kr210.yaml";
 }
 
 void urdf_link_frames(const RobotConfig& robot, const kinematics::JointVector& q,

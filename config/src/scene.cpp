@@ -1,4 +1,5 @@
 #include "kr210/config/scene.hpp"
+#include "kr210/config/paths.hpp"
 
 #include "kr210/config/yaml_reader.hpp"
 
@@ -189,7 +190,7 @@ SceneConfig load_scene_from_string(const std::string& text, const std::string& n
 }
 
 std::string default_scene_path() {
-  return std::string(KR210_CONFIG_DIR) + "/scene.yaml";
+  return default_config_dir() + "/scene.yaml";
 }
 
 }  // namespace kr210::config
