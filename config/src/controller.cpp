@@ -6,6 +6,8 @@
 namespace kr210::config {
 namespace {
 
+constexpr std::int64_t kMaxPrefaultStackBytes = 1024 * 1024;
+
 void read_realtime(const YamlNode& node, RealtimeConfig& out) {
   node.expect_keys({"lock_memory", "fifo_priority", "cpu", "prefault_stack_bytes"});
   if (auto v = node.get("lock_memory"))
@@ -15,7 +17,16 @@ void read_realtime(const YamlNode& node, RealtimeConfig& out) {
   if (auto v = node.get("cpu"))
     out.cpu = static_cast<int>(v->as_int(-1, 1023));
   if (auto v = node.get("prefault_stack_bytes")) {
-    out.prefault_stack_bytes = v->as_int(0, 64 * 1024 * 1024);
+    // Touched by alloca on the control thread, whose stack is the default one (8 MiB from
+    // RLIMIT_STACK, 2 MiB where that is unlimited): 8 MiB crashed there with the drives enabled.
+    // 1 MiB leaves room on the smallest of them for the frames around it.
+    const std::int64_t bytes = v->as_int();
+    if (bytes < 0 || bytes > kMaxPrefaultStackBytes) {
+      v->fail(v->text(),
+              "an integer in [0, 1048576] (1 MiB: it is touched on the control "
+              "thread's own stack, which is 2 to 8 MiB)");
+    }
+    out.prefault_stack_bytes = bytes;
   }
 }
 
@@ -72,12 +83,17 @@ void read_stats(const YamlNode& node, StatsConfig& out) {
   }
 }
 
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kControllerKeys[] = {"backend", "rate_hz",   "realtime", "overrun",
+                                                "safety",  "telemetry", "stats"};
+
 ControllerConfig read_controller(const YamlNode& root) {
   ControllerConfig out;
-  if (root.text() == "null") {
+  if (root.is_null()) {
     return out;  // an empty file: every default
   }
-  root.expect_keys({"backend", "rate_hz", "realtime", "overrun", "safety", "telemetry", "stats"});
+  root.expect_keys(kControllerKeys);
   if (auto v = root.get("backend"))
     out.backend = v->as_choice({"sim", "can", "loopback"});
   if (auto v = root.get("rate_hz"))
@@ -98,11 +114,11 @@ ControllerConfig read_controller(const YamlNode& root) {
 }  // namespace
 
 ControllerConfig load_controller(const std::string& path) {
-  return read_controller(YamlNode::load_file(path));
+  return read_controller(YamlNode::load_file(path, kControllerKeys));
 }
 
 ControllerConfig load_controller_from_string(const std::string& text, const std::string& name) {
-  return read_controller(YamlNode::load_string(text, name));
+  return read_controller(YamlNode::load_string(text, name, kControllerKeys));
 }
 
 std::string default_controller_path() {

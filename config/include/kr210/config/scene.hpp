@@ -4,6 +4,8 @@
 /// of the simulator. Everything is in base_link coordinates [m, rad, kg, s].
 /// Loading is set-up code: it allocates and throws ConfigError naming file, key, line, column.
 
+#include "kr210/config/collision_model.hpp"
+
 #include <Eigen/Core>
 
 #include <array>
@@ -11,6 +13,8 @@
 #include <vector>
 
 namespace kr210::config {
+
+struct RobotConfig;  // robot.hpp
 
 /// An axis-aligned box in base_link.
 struct AlignedBox {
@@ -98,18 +102,31 @@ struct PhysicsConfig {
   double gripper_loss_gap_m = 0.004;
 };
 
+/// One extra obstacle of scene.yaml `obstacles:` (a box or a cylinder), static, in base_link.
+struct ObstacleConfig {
+  std::string name;  ///< unique; the collision name is "obstacle.<name>"
+  Shape shape;       ///< box or cylinder (axis = the pose's z)
+};
+
 struct SceneConfig {
   ShelfConfig shelf;
   BinConfig bin;
   TargetConfig target;
   TaskConfig task;
   PhysicsConfig physics;
+  std::vector<ObstacleConfig> obstacles;  ///< optional in the file (none when absent)
 };
 
 /// Loads and validates a scene file (throws ConfigError naming file, key, line, column).
 SceneConfig load_scene(const std::string& path);
 /// The same from YAML text; `name` stands for the file in messages.
 SceneConfig load_scene_from_string(const std::string& text, const std::string& name);
+/// The same, also checking the scene against the robot that will run it: task.home_joints within
+/// the joint limits (the error names the joint, the value and the range). Use these wherever the
+/// robot is known.
+SceneConfig load_scene(const std::string& path, const RobotConfig& robot);
+SceneConfig load_scene_from_string(const std::string& text, const std::string& name,
+                                   const RobotConfig& robot);
 /// Path of the default scene file shipped in config/.
 std::string default_scene_path();
 
