@@ -44,6 +44,7 @@ foreach(module IN ITEMS kinematics motion config collision hal control sim_backe
 endforeach()
 
 add_subdirectory(tools)
+include(cmake/install.cmake)
 
 enable_testing()
 add_subdirectory(tests)
