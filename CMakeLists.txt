@@ -34,7 +34,7 @@ pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 include(cmake/kr210.cmake)
 
 # Modules in dependency order; each is one library target kr210::<name>.
-foreach(module IN ITEMS kinematics config hal control sim_backend can_backend)
+foreach(module IN ITEMS kinematics config hal planning control sim_backend can_backend)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

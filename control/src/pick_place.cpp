@@ -13,12 +13,6 @@
 namespace kr210::control {
 namespace {
 
-Pose translation_pose(const Eigen::Vector3d& p) {
-  Pose pose = Pose::Identity();
-  pose.translation() = p;
-  return pose;
-}
-
 template <typename... Args>
 std::string format(const char* fmt, Args... args) {
   char buffer[256];
@@ -28,46 +22,6 @@ std::string format(const char* fmt, Args... args) {
 
 std::string xyz(const Eigen::Vector3d& p) {
   return format("(%.3f, %.3f, %.3f)", p.x(), p.y(), p.z());
-}
-
-/// A box with any orientation: centre, rotation (columns = box axes), half sizes.
-struct OrientedBox {
-  Eigen::Vector3d center;
-  Eigen::Matrix3d rotation;
-  Eigen::Vector3d half;
-};
-
-// Separating-axis test of an oriented box against an axis-aligned one grown by `margin`
-// (Ericson, Real-Time Collision Detection, 4.4.1, with the AABB as box A).
-bool overlaps(const OrientedBox& b, const config::AlignedBox& box, double margin) {
-  const Eigen::Vector3d a = 0.5 * box.size_m + Eigen::Vector3d::Constant(margin);
-  const Eigen::Vector3d t = b.center - box.center_m;
-  const Eigen::Matrix3d& r = b.rotation;  // r(i, j) = A_i . B_j with A the world axes
-  const Eigen::Matrix3d abs_r = r.cwiseAbs().array() + 1e-12;
-  for (int i = 0; i < 3; ++i) {
-    if (std::abs(t[i]) > a[i] + b.half.dot(abs_r.row(i))) {
-      return false;
-    }
-  }
-  for (int j = 0; j < 3; ++j) {
-    if (std::abs(t.dot(r.col(j))) > a.dot(abs_r.col(j)) + b.half[j]) {
-      return false;
-    }
-  }
-  for (int i = 0; i < 3; ++i) {
-    const int i1 = (i + 1) % 3;
-    const int i2 = (i + 2) % 3;
-    for (int j = 0; j < 3; ++j) {
-      const int j1 = (j + 1) % 3;
-      const int j2 = (j + 2) % 3;
-      const double ra = a[i1] * abs_r(i2, j) + a[i2] * abs_r(i1, j);
-      const double rb = b.half[j1] * abs_r(i, j2) + b.half[j2] * abs_r(i, j1);
-      if (std::abs(t[i2] * r(i1, j) - t[i1] * r(i2, j)) > ra + rb) {
-        return false;
-      }
-    }
-  }
-  return true;
 }
 
 /// Per-cycle observer on the control thread: following error against the previous command and
@@ -149,185 +103,6 @@ std::string failure_reason(RunnerFailure failure, Phase phase) {
 
 }  // namespace
 
-PickPlacePoses pick_place_poses(const config::SceneConfig& scene, const Eigen::Vector3d& target_m) {
-  const auto& task = scene.task;
-  PickPlacePoses poses;
-  const Eigen::Vector3d grasp = target_m + task.grasp_offset_m;
-  poses.grasp = translation_pose(grasp);
-  poses.pregrasp = translation_pose(grasp - task.pregrasp_backoff_m * Eigen::Vector3d::UnitX());
-  const Eigen::Vector3d lifted = grasp + task.lift_m * Eigen::Vector3d::UnitZ();
-  poses.lifted = translation_pose(lifted);
-  poses.withdrawn = translation_pose(lifted - task.withdraw_m * Eigen::Vector3d::UnitX());
-  poses.bin_via = translation_pose(task.drop_position_m + task.bin_via_offset_m);
-  poses.drop = translation_pose(task.drop_position_m);
-  poses.retreat =
-      translation_pose(task.drop_position_m + task.release_retreat_m * Eigen::Vector3d::UnitZ());
-  return poses;
-}
-
-ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
-                                      const config::SceneConfig& scene,
-                                      const MotionSequence& planned) {
-  const auto& gripper = robot.gripper;
-  const auto& target = scene.target;
-  const auto shelf = scene.shelf.boxes();
-  const std::size_t boards = scene.shelf.board_tops_m.size();
-  const double open_q = gripper.open_command_m;
-  // Closed on the cylinder: inner gap = diameter.
-  const double closed_q = 0.5 * (gripper.gap_at_zero_m - 2.0 * target.radius_m);
-  // The held cylinder's centre in the gripper frame (grasped at grasp_offset, base orientation).
-  const Eigen::Vector3d object_in_gripper = -scene.task.grasp_offset_m;
-  const double step_s = scene.task.check_step_s;
-  const double margin = scene.task.clearance_m;
-
-  bool holding = false;
-  // The cylinder stands on a board when the gripper closes; the first motion after the close
-  // (the lift) takes it off its support, so the held cylinder is checked from the next one on.
-  bool lifted = false;
-  bool lifting = false;
-  JointState sample;
-  for (int s = 0; s < planned.size(); ++s) {
-    const auto& step = planned.step(s);
-    if (step.kind == MotionSequence::StepKind::gripper) {
-      if (step.gripper == hal::GripperAction::close) {
-        holding = true;
-        lifted = false;
-      } else if (step.gripper == hal::GripperAction::open) {
-        holding = false;
-      }
-      continue;
-    }
-    if (step.kind == MotionSequence::StepKind::wait) {
-      continue;
-    }
-    lifting = holding && !lifted;
-    const double duration = step.trajectory.duration_s();
-    const int samples = static_cast<int>(std::ceil(duration / step_s));
-    const double finger_q = holding ? closed_q : open_q;
-    for (int k = 0; k <= samples; ++k) {
-      const double t = std::min(duration, k * step_s);
-      step.trajectory.sample(t, sample);
-      const Pose g = kinematics::forward(robot.model, sample.q);
-      struct Part {
-        const char* name;
-        Eigen::Vector3d center_in_gripper;
-        Eigen::Vector3d size;
-      };
-      std::array<Part, 4> parts{{
-          {"gripper", Eigen::Vector3d::Zero(), gripper.base_box_m},
-          {"right finger", gripper.right_finger_origin_m + finger_q * Eigen::Vector3d::UnitY(),
-           gripper.finger_box_m},
-          {"left finger", gripper.left_finger_origin_m - finger_q * Eigen::Vector3d::UnitY(),
-           gripper.finger_box_m},
-          {"held cylinder", object_in_gripper,
-           Eigen::Vector3d(2 * target.radius_m, 2 * target.radius_m, target.length_m)},
-      }};
-      const int part_count = holding && !lifting ? 4 : 3;
-      for (int p = 0; p < part_count; ++p) {
-        const auto& part = parts[static_cast<std::size_t>(p)];
-        const OrientedBox box{g * part.center_in_gripper, g.linear(), 0.5 * part.size};
-        for (std::size_t o = 0; o < shelf.size(); ++o) {
-          if (overlaps(box, shelf[o], margin)) {
-            ClearanceReport report;
-            report.ok = false;
-            report.step = s;
-            report.phase = step.phase;
-            report.t_s = t;
-            report.part = part.name;
-            report.obstacle = o < boards ? "board " + std::to_string(o + 1)
-                                         : "upright " + std::to_string(o - boards + 1);
-            return report;
-          }
-        }
-      }
-    }
-    if (lifting) {
-      lifted = true;
-    }
-  }
-  return {};
-}
-
-namespace {
-
-/// Plans one route of the job into plan.sequence and checks it; on failure fills reason and
-/// failed_phase. `via` adds the bin via point between the withdrawn pose and the drop.
-bool plan_route(const config::RobotConfig& robot, const config::SceneConfig& scene,
-                const JointVector& start_q, double speed_fraction, double period_s, bool via,
-                PickPlacePlan& plan) {
-  const auto& p = plan.poses;
-  auto& seq = plan.sequence;
-  seq.clear();
-  seq.add_gripper(hal::GripperAction::open, Phase::to_pregrasp);
-  seq.add_ptp_to_pose(p.pregrasp, Phase::to_pregrasp);
-  seq.add_lin(p.grasp, Phase::approach);
-  seq.add_gripper(hal::GripperAction::close, Phase::grasp);
-  seq.add_lin(p.lifted, Phase::lift);
-  seq.add_lin(p.withdrawn, Phase::lift);
-  if (via) {
-    seq.add_ptp_to_pose(p.bin_via, Phase::to_bin, scene.task.via_blend_s);
-  }
-  seq.add_ptp_to_pose(p.drop, Phase::to_bin);
-  seq.add_gripper(hal::GripperAction::open, Phase::release);
-  seq.add_lin(p.retreat, Phase::retreat);
-  seq.add_ptp(scene.task.home_joints_rad, Phase::home);
-
-  const SequencePlan planned = seq.plan(robot.model, start_q, speed_fraction, period_s);
-  if (!planned.ok()) {
-    plan.failed_phase = planned.phase;
-    plan.reason = std::string("cannot plan ") + phase_name(planned.phase) + " (" +
-                  to_string(planned.status) + ")" +
-                  (planned.reason.empty() ? "" : ": " + planned.reason);
-    return false;
-  }
-  const ClearanceReport clearance = check_shelf_clearance(robot, scene, seq);
-  if (!clearance.ok) {
-    plan.failed_phase = clearance.phase;
-    char buffer[256];
-    std::snprintf(buffer, sizeof(buffer),
-                  "path too close to the shelf: the %s comes within %.3f m of %s during %s "
-                  "(%.2f s into the step)",
-                  clearance.part.c_str(), scene.task.clearance_m, clearance.obstacle.c_str(),
-                  phase_name(clearance.phase), clearance.t_s);
-    plan.reason = buffer;
-    return false;
-  }
-  return true;
-}
-
-}  // namespace
-
-PickPlacePlan plan_pick_place(const config::RobotConfig& robot, const config::SceneConfig& scene,
-                              const Eigen::Vector3d& target_m, const JointVector& start_q,
-                              double speed_fraction, double period_s) {
-  PickPlacePlan plan;
-  plan.target_m = target_m;
-  plan.poses = pick_place_poses(scene, target_m);
-  // The direct joint move from the withdrawn pose to the drop is the shorter cycle; where it
-  // sweeps the gripper or the held cylinder into the shelf, the route through the via point
-  // (pulled in, clear of the shelf) is taken instead. A failure before to_bin fails both
-  // routes the same way, so only to_bin failures are retried.
-  plan.via_used = false;
-  if (plan_route(robot, scene, start_q, speed_fraction, period_s, false, plan)) {
-    plan.ok = true;
-    return plan;
-  }
-  if (plan.failed_phase != Phase::to_bin) {
-    return plan;
-  }
-  const std::string direct_reason = plan.reason;
-  plan.reason.clear();
-  plan.failed_phase = Phase::idle;
-  plan.via_used = true;
-  if (plan_route(robot, scene, start_q, speed_fraction, period_s, true, plan)) {
-    plan.ok = true;
-    plan.direct_refusal = direct_reason;
-    return plan;
-  }
-  plan.reason += " (the direct route: " + direct_reason + ")";
-  return plan;
-}
-
 bool inside_bin(const config::BinConfig& bin, const Eigen::Vector3d& position_m) {
   const double r = (position_m.head<2>() - bin.center_xy_m).norm();
   return r < bin.inner_radius_m && position_m.z() > bin.bottom_z_m + bin.floor_thickness_m &&
@@ -354,8 +129,9 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
   const double period = controller.period_s();
 
   const ControllerStatus start = controller.status();
-  const PickPlacePlan plan =
-      plan_pick_place(robot, scene, target_m, start.q_cmd, options.speed_fraction, period);
+  const PickPlacePlan plan = plan_pick_place(robot, scene, target_m, start.q_cmd,
+                                             options.speed_fraction, period, options.search);
+  result.planning_time_s = plan.planning_time_s;
   if (!plan.ok) {
     result.refused = true;
     result.failed_phase = plan.failed_phase;
@@ -366,10 +142,16 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     return result;
   }
   result.via_used = plan.via_used;
-  say(format("planned: %.2f s of motion (plus gripper time) at %.0f %% speed, %s",
-             plan.sequence.motion_duration_s(), 100.0 * options.speed_fraction,
-             plan.via_used ? "to the bin through the via point (the direct route is not clear)"
-                           : "straight to the bin"));
+  result.approach = plan.approach;
+  say(
+      format("planned in %.0f ms: %.2f s of motion (plus gripper time) at %.0f %% speed, "
+             "approach yaw %.0f deg, back-off %.2f m, %d/%d/%d waypoints to the pre-grasp/bin/home",
+             1e3 * plan.planning_time_s, plan.sequence.motion_duration_s(),
+             100.0 * options.speed_fraction, kinematics::rad_to_deg(plan.approach.yaw_rad),
+             plan.approach.backoff_m, plan.waypoints[0], plan.waypoints[1], plan.waypoints[2]));
+  if (plan.via_used) {
+    say("  to the bin around the scene: " + plan.direct_refusal);
+  }
   const SubmitResult submitted = controller.submit(plan.sequence);
   if (!submitted.ok()) {
     controller.shutdown();

@@ -27,6 +27,7 @@
 #include "kr210/config/scene.hpp"
 #include "kr210/control/pick_place.hpp"
 #include "kr210/sim_backend/sim.hpp"
+#include "pick_place_campaign.hpp"
 
 #include <atomic>
 #include <cmath>
@@ -54,7 +55,8 @@ struct PickPlaceCli {
   std::string scene_path = config::default_scene_path();
   std::string robot_path;
   std::string controller_path = config::default_controller_path();
-  std::string can_path;  // empty: $KR210_CAN_CONFIG, else config/can.yaml
+  std::string can_path;            // empty: $KR210_CAN_CONFIG, else config/can.yaml
+  campaign::CampaignCli campaign;  // --random N [--seed S] [--jobs J] [--shard I/K]
 };
 
 /// Takes the cylinder out of the simulated world at a given loop time (the slip test). Runs on the
@@ -157,6 +159,16 @@ int run(const PickPlaceCli& opt) {
   const config::SceneConfig scene = config::load_scene(opt.scene_path);
   config::ControllerConfig cfg = config::load_controller(opt.controller_path);
   cfg.backend = opt.backend;
+  if (opt.campaign.random != 0) {
+    if (choices > 0 || !opt.telemetry.empty()) {
+      throw UsageError(
+          "--random takes its own targets: not with --target, --target-xyz, --all "
+          "or --telemetry");
+    }
+    cfg.telemetry.enabled = false;
+    return campaign::run(opt.campaign,
+                         {&robot, &scene, cfg, opt.speed_pct / 100.0, opt.json, opt.backend});
+  }
 
   std::vector<Eigen::Vector3d> targets;
   std::vector<int> indices;  // 1-based spawn index, 0 for --target-xyz
@@ -348,6 +360,7 @@ const Registrar cmd_pick_place_registrar(
       app.add_option("--controller", opt->controller_path, "controller file")
           ->capture_default_str();
       add_can_config(app, opt->can_path);
+      campaign::add_options(app, opt->campaign);
       return [opt] { return run(*opt); };
     });
 

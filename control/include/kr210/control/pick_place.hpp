@@ -5,9 +5,12 @@
 /// position and config/scene.yaml (task section); the gripper keeps base-frame orientation
 /// (gripper x along base +x).
 ///
-/// plan_pick_place refuses, before any motion, a target whose sequence cannot be planned
-/// (unreachable, limits, singular) or whose planned path brings the gripper box, the fingers or
-/// the held cylinder closer than task.clearance to a shelf board or upright.
+/// plan_pick_place searches, before any motion, for a sequence that is clear of the scene: the
+/// moves that are not straight lines (to the pre-grasp, to the bin, home) are planned around it in
+/// joint space (kr210::planning, OMPL RRTConnect with a fixed seed), the straight ones (approach,
+/// lift, withdraw, retreat) are checked along their whole path, and when the default approach
+/// fails it tries others (yaw about the cylinder's axis, a shorter back-off, other IK branches).
+/// A target none of them serves is refused with the phase and what was tried.
 /// run_pick_place executes a plan on a Controller (stepped or realtime clock), logs each phase
 /// with its duration, and judges the result from the backend's ground truth: "placed" means the
 /// cylinder ended at rest inside the bin's walls.
@@ -22,6 +25,7 @@
 #include "kr210/control/sequence.hpp"
 #include "kr210/hal/hardware.hpp"
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -29,6 +33,12 @@
 #include <vector>
 
 namespace kr210::control {
+
+/// How the gripper comes to the cylinder.
+struct Approach {
+  double yaw_rad = 0.0;    ///< approach direction about the vertical axis (0: along base +x)
+  double backoff_m = 0.0;  ///< pre-grasp distance before the grasp along the approach
+};
 
 /// gripper_link poses of one pick-and-place (base_link).
 struct PickPlacePoses {
@@ -40,8 +50,15 @@ struct PickPlacePoses {
   Pose drop;
   Pose retreat;
 };
+/// The default approach (along +x, task.pregrasp_backoff).
 [[nodiscard]] PickPlacePoses pick_place_poses(const config::SceneConfig& scene,
                                               const Eigen::Vector3d& target_m);
+/// The poses of one approach: the gripper turned by yaw about the vertical, the grasp at
+/// task.grasp_offset in the turned frame, the pre-grasp backoff_m before it and the withdraw along
+/// the approach direction; bin, drop and retreat as the default.
+[[nodiscard]] PickPlacePoses pick_place_poses(const config::SceneConfig& scene,
+                                              const Eigen::Vector3d& target_m,
+                                              const Approach& approach);
 
 /// First point of a planned path that comes too close to the shelf.
 struct ClearanceReport {
@@ -49,16 +66,27 @@ struct ClearanceReport {
   int step = -1;
   Phase phase = Phase::idle;
   double t_s = 0.0;      ///< time into that step
-  std::string part;      ///< "gripper", "right finger", "left finger", "held cylinder"
-  std::string obstacle;  ///< "board 2", "upright 3"
+  std::string part;      ///< "gripper", "right finger", "left finger", "held cylinder", a link
+  std::string obstacle;  ///< "board 2", "upright 3", "floor"
 };
 /// Samples every motion step of a planned sequence every task.check_step (and at each end) and
-/// tests the gripper box, both fingers (open, or closed on the cylinder after a close) and the
-/// held cylinder (between a close and the next open) against the shelf boxes grown by
-/// task.clearance. Allocates; not for the control thread.
+/// tests the robot, both fingers (open, or closed on the cylinder after a close) and the held
+/// cylinder (between a close and the next open, from the motion after the lift on; grasped with
+/// the default approach) against the scene grown by task.clearance. Allocates; not for the
+/// control thread.
 [[nodiscard]] ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
                                                     const config::SceneConfig& scene,
                                                     const MotionSequence& planned);
+
+/// Knobs of the search (defaults: what the product uses).
+struct PickPlaceSearch {
+  std::uint32_t seed = 1;     ///< OMPL's seed for every planned segment
+  int max_iterations = 3000;  ///< RRTConnect iterations per planned segment
+  int max_ik_branches = 3;    ///< IK solutions tried per pre-grasp and per drop pose
+  double edge_step_rad = 0.02;
+  /// Blend of the planned waypoints [s] (approximate positioning); < 0: task.via_blend.
+  double waypoint_blend_s = -1.0;
+};
 
 struct PickPlacePlan {
   bool ok = false;
@@ -67,19 +95,43 @@ struct PickPlacePlan {
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();
   PickPlacePoses poses;
   MotionSequence sequence;  ///< planned when ok
-  /// to_bin goes through poses.bin_via: the direct joint move to the drop is not clear of the
-  /// shelf (direct_refusal says why).
+  Approach approach;        ///< the approach that was taken (ok)
+  /// to_bin is planned around the scene through waypoints: the direct joint move to the drop is
+  /// not clear (direct_refusal says why).
   bool via_used = false;
   std::string direct_refusal;
+  /// Intermediate waypoints of the planned moves (to_pregrasp, to_bin, home).
+  std::array<int, 3> waypoints{};
+  int approaches_tried = 0;
+  int ik_branches_tried = 0;     ///< pre-grasp IK solutions tried over all approaches
+  double planning_time_s = 0.0;  ///< wall clock, for reports
 };
-/// Builds and plans the sequence from `start_q` (the controller's q_cmd) and checks it. to_bin is
-/// a direct joint move to the drop when that passes the clearance check, else it goes through
-/// the via point (scene task.bin_via_offset).
+/// Builds and plans the sequence from `start_q` (the controller's q_cmd) and checks it: the
+/// approaches in turn (the default, then yawed by +-15 and +-30 deg, then shorter back-offs), for
+/// each the pre-grasp IK branches nearest the start, the first whose whole sequence plans and
+/// passes the check is taken. Joint moves are the direct line where that is clear, else a path
+/// planned around the scene, passed without stopping at its waypoints (blended PTPs; exact
+/// stops where the blend would not be clear). Deterministic for a given `search`.
+/// Allocates; not for the control thread.
 [[nodiscard]] PickPlacePlan plan_pick_place(const config::RobotConfig& robot,
                                             const config::SceneConfig& scene,
                                             const Eigen::Vector3d& target_m,
                                             const JointVector& start_q, double speed_fraction,
-                                            double period_s);
+                                            double period_s, const PickPlaceSearch& search = {});
+
+/// Where random targets are drawn from: the cylinder centre at x in [x_min_m, x_max_m], standing
+/// on a board of one of the shelf's bays, at most max_off_centre_m from the bay's centre line
+/// (issue 17's graspable region: the open gripper then clears the uprights by 3 cm).
+struct TargetRegion {
+  double x_min_m = 2.55;
+  double x_max_m = 2.75;
+  double max_off_centre_m = 0.25;
+};
+/// `count` targets from `seed` (mt19937, its raw output mapped by hand, so the list is the same
+/// with any standard library): target i is the same for any count > i. Allocates.
+[[nodiscard]] std::vector<Eigen::Vector3d> random_shelf_targets(const config::SceneConfig& scene,
+                                                                int count, std::uint32_t seed,
+                                                                const TargetRegion& region = {});
 
 /// True when `position_m` (the cylinder centre) lies inside the bin's inner wall, above its floor
 /// and below its rim.
@@ -96,7 +148,9 @@ struct PickPlaceResult {
   bool sequence_done = false;       ///< the runner finished every step
   bool placement_measured = false;  ///< the backend has ground truth (object_pose)
   bool placed = false;              ///< at rest inside the bin (ground truth)
-  bool via_used = false;            ///< to_bin went through the via point (see PickPlacePlan)
+  bool via_used = false;            ///< to_bin was planned around the scene (see PickPlacePlan)
+  Approach approach;                ///< the approach taken (not refused)
+  double planning_time_s = 0.0;     ///< plan_pick_place's wall clock
   std::string reason;               ///< empty when placed; else why not
   Phase failed_phase = Phase::idle;
   double cycle_time_s = 0.0;  ///< sequence start to its end
@@ -118,6 +172,8 @@ struct PickPlaceOptions {
   /// An extra per-cycle hook (fault injection in tests); runs on the control thread after the
   /// task's own. Must outlive the run.
   CycleHook* extra_hook = nullptr;
+  /// The planner's search (seed, iterations, branches).
+  PickPlaceSearch search;
 };
 
 /// One whole pick-and-place of `target_m` on `hardware` (configured here; a fresh world per
