@@ -171,6 +171,10 @@ class Search {
   /// A joint route from a to b clear for `carry`; on failure fills `why`.
   bool route(const JointVector& a, const JointVector& b, const Carry& carry, JointRoute& out,
              std::string& why);
+  /// The configured via point (task.bin_via_offset) as the one waypoint from a to b, when the
+  /// direct line is not clear and both lines through the via are: the hand-made route, quicker
+  /// than most planned ones.
+  bool via_route(const JointVector& a, const JointVector& b, const Pose& via, JointRoute& out);
   /// A LIN from q to pose, checked; on success q is its end.
   bool line(JointVector& q, const Pose& pose, Phase phase, const Carry& carry, std::string& why);
   void note(Stage stage, Phase phase, std::string reason);
@@ -279,6 +283,28 @@ bool Search::route(const JointVector& a, const JointVector& b, const Carry& carr
   return true;
 }
 
+bool Search::via_route(const JointVector& a, const JointVector& b, const Pose& via,
+                       JointRoute& out) {
+  planning::PlannerOptions po;
+  po.edge_step_rad = options_.edge_step_rad;
+  const planning::JointPlanner lines(robot_.model.limits, po);
+  const double clearance = scene_.task.clearance_m;
+  const auto free = [&](const JointVector& q) {
+    return check_.is_free(q, carries_.holding, clearance);
+  };
+  if (lines.line_free(a, b, free)) {
+    return false;  // the direct move is clear: route() takes it
+  }
+  for (const JointVector& q_via : branches(via, a)) {
+    if (lines.line_free(a, q_via, free) && lines.line_free(q_via, b, free)) {
+      out.direct = false;
+      out.waypoints = {q_via, b};
+      return true;
+    }
+  }
+  return false;
+}
+
 bool Search::line(JointVector& q, const Pose& pose, Phase phase, const Carry& carry,
                   std::string& why) {
   LinPlan lin = plan_lin(robot_.model, q, pose, speed_, period_);
@@ -354,7 +380,8 @@ bool Search::try_branch(const PickPlacePoses& poses, const JointVector& q_pre,
   }
   for (const JointVector& q_drop : drops) {
     ++drop_branches_tried_;
-    if (!route(q_withdrawn, q_drop, carries_.holding, routes[1], why)) {
+    if (!via_route(q_withdrawn, q_drop, poses.bin_via, routes[1]) &&
+        !route(q_withdrawn, q_drop, carries_.holding, routes[1], why)) {
       note(Stage::to_bin, Phase::to_bin, "to the bin: " + why);
       continue;
     }

@@ -111,8 +111,8 @@ TEST(CrossFieldConfig, InterpolationPeriodOfTheCanCycle) {
   EXPECT_EQ(p255us->exponent, -6);
   EXPECT_FALSE(interpolation_period(1e6 / 977.0));   // 977 us: a whole us, but over 255 of them
   EXPECT_FALSE(interpolation_period(1e6 / 2560.0));  // 2560 us: no value <= 255 of any unit
-  EXPECT_FALSE(interpolation_period(333.0));  // 3003.003 us
-  EXPECT_FALSE(interpolation_period(3.0));    // 333 ms > 255 ms
+  EXPECT_FALSE(interpolation_period(333.0));         // 3003.003 us
+  EXPECT_FALSE(interpolation_period(3.0));           // 333 ms > 255 ms
   EXPECT_FALSE(interpolation_period(0.0));
   ASSERT_TRUE(interpolation_period(1000.0 / 3.0));  // exactly 3 ms
   EXPECT_EQ(interpolation_period(1000.0 / 3.0)->value, 3);

@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace {
 
 using kr210::control::Phase;
@@ -56,7 +58,8 @@ TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
     for (int i = 0; i < plan.sequence.size(); ++i) {
       to_bin_steps += plan.sequence.step(i).phase == Phase::to_bin ? 1 : 0;
     }
-    EXPECT_EQ(to_bin_steps, plan.via_used ? 2 : 1) << target.transpose();
+    EXPECT_EQ(to_bin_steps, plan.waypoints[1] + 1) << target.transpose();
+    EXPECT_EQ(plan.via_used, plan.waypoints[1] > 0) << target.transpose();
     if (plan.via_used) {
       ++via;
       EXPECT_NE(plan.direct_refusal.find("too close to the shelf"), std::string::npos)
@@ -66,8 +69,11 @@ TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
       EXPECT_TRUE(plan.direct_refusal.empty()) << plan.direct_refusal;
     }
     // The grasp pose puts the finger centres on the cylinder axis.
-    const int grasp_step = 2;  // open, to_pregrasp, approach
-    ASSERT_GT(plan.sequence.size(), grasp_step);
+    int grasp_step = -1;
+    for (int i = 0; i < plan.sequence.size() && grasp_step < 0; ++i) {
+      grasp_step = plan.sequence.step(i).phase == Phase::approach ? i : -1;
+    }
+    ASSERT_GE(grasp_step, 0);
     const auto& end = plan.sequence.step(grasp_step).trajectory.end_state();
     const auto pose = kr210::kinematics::forward(robot().model, end.q);
     const Eigen::Vector3d finger_centre =
@@ -78,6 +84,103 @@ TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
   // The near (y = +0.9) and middle bays go straight; the far ones (y = -0.9) need the via point.
   EXPECT_EQ(direct, 6);
   EXPECT_EQ(via, 3);
+}
+
+bool same_plan(const kr210::control::PickPlacePlan& a, const kr210::control::PickPlacePlan& b) {
+  if (a.ok != b.ok || a.sequence.size() != b.sequence.size()) {
+    return false;
+  }
+  for (int i = 0; i < a.sequence.size(); ++i) {
+    const auto& x = a.sequence.step(i);
+    const auto& y = b.sequence.step(i);
+    if (x.kind != y.kind || x.phase != y.phase ||
+        x.trajectory.duration_s() != y.trajectory.duration_s() ||
+        x.trajectory.end_state().q != y.trajectory.end_state().q) {
+      return false;
+    }
+  }
+  return true;
+}
+
+TEST(PickPlaceTask, TheSameTargetGivesTheSamePlanWhatEverWasPlannedBefore) {
+  // A far-bay target without the hand-made via point (at the drop itself, so it never helps):
+  // its move to the bin is planned around the shelf by RRTConnect.
+  auto no_via = scene();
+  no_via.task.bin_via_offset_m.setZero();
+  const Eigen::Vector3d target(2.7, -0.85, 1.682);
+  const auto& home = scene().task.home_joints_rad;
+  const auto first = kr210::control::plan_pick_place(robot(), no_via, target, home, 1.0, 0.001);
+  ASSERT_TRUE(first.ok) << first.reason;
+  ASSERT_TRUE(first.via_used);
+  for (const auto& other : scene().target.spawn_locations_m) {
+    (void)kr210::control::plan_pick_place(robot(), scene(), other, home, 1.0, 0.001);
+  }
+  const auto again = kr210::control::plan_pick_place(robot(), no_via, target, home, 1.0, 0.001);
+  EXPECT_TRUE(same_plan(first, again));
+  // The seed is used: another one plans another path around the shelf.
+  kr210::control::PickPlaceSearch other_seed;
+  other_seed.seed = 12345;
+  const auto other =
+      kr210::control::plan_pick_place(robot(), no_via, target, home, 1.0, 0.001, other_seed);
+  ASSERT_TRUE(other.ok) << other.reason;
+  EXPECT_FALSE(same_plan(first, other));
+}
+
+TEST(PickPlaceTask, ADefaultApproachThatFailsIsReplacedByAnother) {
+  // Deep on the top board of the far bay: the straight approach along +x runs out of reach
+  // before the grasp; one yawed towards the robot reaches it.
+  const Eigen::Vector3d target(2.826, -0.763, scene().shelf.board_tops_m[2] + 0.126);
+  const auto plan = kr210::control::plan_pick_place(robot(), scene(), target,
+                                                    scene().task.home_joints_rad, 1.0, 0.001);
+  ASSERT_TRUE(plan.ok) << plan.reason;
+  EXPECT_GT(plan.approaches_tried, 1);
+  EXPECT_NE(plan.approach.yaw_rad, 0.0);
+  // Its grasp pose is turned by that yaw, with the finger centres still on the cylinder axis.
+  const Eigen::Matrix3d r = plan.poses.grasp.linear();
+  EXPECT_NEAR(std::atan2(r(1, 0), r(0, 0)), plan.approach.yaw_rad, 1e-9);
+  const Eigen::Vector3d fingers =
+      plan.poses.grasp *
+      (0.5 * (robot().gripper.right_finger_origin_m + robot().gripper.left_finger_origin_m));
+  EXPECT_LT((fingers - target).norm(), 1e-9);
+}
+
+TEST(PickPlaceTask, ARefusalNamesThePhaseAndWhatWasTried) {
+  // Deep in the corner of a bay: every approach's fingers reach into the upright.
+  const Eigen::Vector3d target(2.6, 0.4 - 0.07, 0.911);
+  const auto plan = kr210::control::plan_pick_place(robot(), scene(), target,
+                                                    scene().task.home_joints_rad, 1.0, 0.001);
+  ASSERT_FALSE(plan.ok);
+  EXPECT_EQ(plan.failed_phase, Phase::approach) << plan.reason;
+  EXPECT_NE(plan.reason.find("during approach"), std::string::npos) << plan.reason;
+  EXPECT_NE(plan.reason.find("upright"), std::string::npos) << plan.reason;
+  const std::string tried = "(tried " + std::to_string(plan.approaches_tried) + " approaches, " +
+                            std::to_string(plan.ik_branches_tried) + " IK branches";
+  EXPECT_NE(plan.reason.find(tried), std::string::npos) << plan.reason;
+  EXPECT_GE(plan.approaches_tried, 5);
+  EXPECT_GE(plan.ik_branches_tried, plan.approaches_tried);
+}
+
+TEST(PickPlaceTask, RandomTargetsLieInTheGraspableRegionAndDependOnTheSeedOnly) {
+  const auto a = kr210::control::random_shelf_targets(scene(), 50, 3);
+  const auto b = kr210::control::random_shelf_targets(scene(), 10, 3);
+  const auto c = kr210::control::random_shelf_targets(scene(), 10, 4);
+  ASSERT_EQ(a.size(), 50u);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    EXPECT_EQ(a[i], b[i]) << i;  // target i does not depend on the count
+  }
+  EXPECT_NE(b[0], c[0]);
+  const auto bays = kr210::config::shelf_bays(scene().shelf);
+  for (const auto& t : a) {
+    EXPECT_GE(t.x(), 2.55);
+    EXPECT_LE(t.x(), 2.75);
+    bool in_a_bay = false;
+    for (const auto& bay : bays) {
+      const double centre = 0.5 * (bay.y_min_m + bay.y_max_m);
+      in_a_bay |= std::abs(t.y() - centre) <= 0.25 &&
+                  std::abs(t.z() - (bay.floor_z_m + 0.5 * scene().target.length_m)) < 0.002;
+    }
+    EXPECT_TRUE(in_a_bay) << t.transpose();
+  }
 }
 
 TEST(PickPlaceTask, ClearanceCheckRefusesAPathThroughABoard) {
@@ -109,7 +212,9 @@ TEST(PickPlaceTask, UnreachableTargetIsRefusedWithTheFailingPhase) {
       robot(), scene(), Eigen::Vector3d(6.0, 0.0, 1.0), scene().task.home_joints_rad, 1.0, 0.001);
   EXPECT_FALSE(plan.ok);
   EXPECT_EQ(plan.failed_phase, Phase::to_pregrasp);
-  EXPECT_NE(plan.reason.find("cannot plan to_pregrasp"), std::string::npos) << plan.reason;
+  EXPECT_NE(plan.reason.find("cannot plan to_pregrasp (unreachable)"), std::string::npos)
+      << plan.reason;
+  EXPECT_NE(plan.reason.find("approaches"), std::string::npos) << plan.reason;
 }
 
 TEST(PickPlaceTask, InsideBinMeansWithinTheWallsAboveTheFloor) {
