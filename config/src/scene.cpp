@@ -1,5 +1,6 @@
 #include "kr210/config/scene.hpp"
 
+#include "collision_reader.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/yaml_reader.hpp"
 
@@ -167,7 +168,8 @@ PhysicsConfig read_physics(const YamlNode& node) {
 
 // The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
 // again by expect_keys.
-constexpr std::string_view kSceneKeys[] = {"shelf", "bin", "target", "task", "simulation"};
+constexpr std::string_view kSceneKeys[] = {"shelf", "bin",        "target",
+                                           "task",  "simulation", "obstacles"};
 
 SceneConfig read_scene(const YamlNode& root, const kinematics::JointLimits* limits) {
   root.expect_keys(kSceneKeys);
@@ -177,6 +179,9 @@ SceneConfig read_scene(const YamlNode& root, const kinematics::JointLimits* limi
   scene.target = read_target(root["target"]);
   scene.task = read_task(root["task"], limits);
   scene.physics = read_physics(root["simulation"]);
+  if (const auto obstacles = root.get("obstacles")) {
+    scene.obstacles = read_obstacles(*obstacles);
+  }
   return scene;
 }
 

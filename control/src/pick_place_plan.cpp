@@ -56,7 +56,7 @@ struct SampleContact {
   double t_s = 0.0;
   detail::Contact contact;
 };
-std::optional<SampleContact> check_trajectory(const SceneCheck& check, const Trajectory& trajectory,
+std::optional<SampleContact> check_trajectory(SceneCheck& check, const Trajectory& trajectory,
                                               const Carry& carry, double step_s,
                                               double clearance_m) {
   const double duration = trajectory.duration_s();
@@ -73,14 +73,16 @@ std::optional<SampleContact> check_trajectory(const SceneCheck& check, const Tra
 }
 
 std::string too_close(const detail::Contact& c, double clearance_m, Phase phase, double t_s) {
+  const bool shelf = c.obstacle.rfind("shelf", 0) == 0;
   return format(
-      "path too close to the shelf: the %s comes within %.3f m of %s during %s (%.2f s into the "
+      "path too close to the %s: the %s comes within %.3f m of %s during %s (%.2f s into the "
       "step)",
-      c.part.c_str(), clearance_m, c.obstacle.c_str(), phase_name(phase), t_s);
+      shelf ? "shelf" : "scene", c.part.c_str(), clearance_m, c.obstacle.c_str(), phase_name(phase),
+      t_s);
 }
 
 /// Every sampled step of a planned sequence against the scene, with what the gripper carries.
-ClearanceReport check_sequence(const SceneCheck& check, const config::SceneConfig& scene,
+ClearanceReport check_sequence(SceneCheck& check, const config::SceneConfig& scene,
                                const Carries& carries, const MotionSequence& planned) {
   bool holding = false;
   // The cylinder stands on a board when the gripper closes; the first motion after the close
@@ -89,10 +91,10 @@ ClearanceReport check_sequence(const SceneCheck& check, const config::SceneConfi
   for (int s = 0; s < planned.size(); ++s) {
     const auto& step = planned.step(s);
     if (step.kind == MotionSequence::StepKind::gripper) {
-      if (step.gripper == hal::GripperAction::close) {
+      if (step.gripper == motion::GripperAction::close) {
         holding = true;
         lifted = false;
-      } else if (step.gripper == hal::GripperAction::open) {
+      } else if (step.gripper == motion::GripperAction::open) {
         holding = false;
       }
       continue;
@@ -338,14 +340,14 @@ void Search::build(const PickPlacePoses& poses, const std::array<JointRoute, 3>&
     }
   };
   seq.clear();
-  seq.add_gripper(hal::GripperAction::open, Phase::to_pregrasp);
+  seq.add_gripper(motion::GripperAction::open, Phase::to_pregrasp);
   add_route(routes[0], Phase::to_pregrasp);
   seq.add_lin(poses.grasp, Phase::approach);
-  seq.add_gripper(hal::GripperAction::close, Phase::grasp);
+  seq.add_gripper(motion::GripperAction::close, Phase::grasp);
   seq.add_lin(poses.lifted, Phase::lift);
   seq.add_lin(poses.withdrawn, Phase::lift);
   add_route(routes[1], Phase::to_bin);
-  seq.add_gripper(hal::GripperAction::open, Phase::release);
+  seq.add_gripper(motion::GripperAction::open, Phase::release);
   seq.add_lin(poses.retreat, Phase::retreat);
   add_route(routes[2], Phase::home);
 }
@@ -433,9 +435,10 @@ bool Search::try_branch(const PickPlacePoses& poses, const JointVector& q_pre,
           const JointVector qk = from + (static_cast<double>(k) / n) * (q_drop - from);
           if (const auto c = check_.check(qk, carries_.holding, scene_.task.clearance_m)) {
             plan.direct_refusal = format(
-                "path too close to the shelf: the %s comes within %.3f m of %s at %.0f %% "
-                "of the direct joint move to the drop",
-                c->part.c_str(), scene_.task.clearance_m, c->obstacle.c_str(), 100.0 * k / n);
+                "path too close to the %s: the %s comes within %.3f m of %s at %.0f %% of the "
+                "direct joint move to the drop",
+                c->obstacle.rfind("shelf", 0) == 0 ? "shelf" : "scene", c->part.c_str(),
+                scene_.task.clearance_m, c->obstacle.c_str(), 100.0 * k / n);
             break;
           }
         }
@@ -515,7 +518,7 @@ PickPlacePoses pick_place_poses(const config::SceneConfig& scene, const Eigen::V
 ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
                                       const config::SceneConfig& scene,
                                       const MotionSequence& planned) {
-  const SceneCheck check(robot, scene);
+  SceneCheck check(robot, scene);
   // The default approach's grasp: the cylinder at -grasp_offset in the gripper frame.
   const Eigen::Vector3d target = Eigen::Vector3d::Zero();
   const PickPlacePoses poses = pick_place_poses(scene, target);

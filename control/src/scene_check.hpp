@@ -2,10 +2,11 @@
 // The configuration check the pick-and-place plans against: is the robot, with its gripper
 // opening and the object it holds, clear of the scene by a margin? Internal to control.
 //
-// Today this checks the gripper box, both fingers and the held cylinder against the shelf boxes
-// and the floor; it is the seam where the full-arm checker of kr210::collision plugs in (same
-// shape: is_free for the planner, check naming the contact for a refusal).
+// An adapter over kr210::collision's Checker (every link, both fingers, the held cylinder against
+// the scene and the self-collision pairs) in the terms of the task: finger position and what is
+// carried.
 
+#include "kr210/collision/collision.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/kinematics/model.hpp"
@@ -25,31 +26,33 @@ struct Carry {
 };
 
 struct Contact {
-  std::string part;      ///< "gripper", "right finger", "link 3", "held cylinder"
-  std::string obstacle;  ///< "board 2", "upright 3", "floor"
+  std::string part;      ///< "gripper", "finger_left", "link_3", "held_object"
+  std::string obstacle;  ///< "shelf.board_2", "shelf.upright_3", "floor", "bin", "link_1"
 };
 
-/// Set-up allocates; is_free and check allocate nothing but the returned names and may be called
-/// from several threads at once (the object is immutable).
+/// Set-up allocates; is_free allocates nothing, check only the returned names. One thread at a
+/// time (the collision checker's workspace).
 class SceneCheck {
  public:
   SceneCheck(const config::RobotConfig& robot, const config::SceneConfig& scene);
+  SceneCheck(const SceneCheck&) = delete;
+  SceneCheck& operator=(const SceneCheck&) = delete;
 
   [[nodiscard]] bool is_free(const kinematics::JointVector& q, const Carry& carry,
-                             double clearance_m) const noexcept;
+                             double clearance_m) noexcept;
   /// The first contact closer than clearance_m, if any.
   [[nodiscard]] std::optional<Contact> check(const kinematics::JointVector& q, const Carry& carry,
-                                             double clearance_m) const;
+                                             double clearance_m);
 
  private:
-  /// Index of the first part/obstacle pair closer than the margin, or -1.
-  [[nodiscard]] int first_contact(const kinematics::JointVector& q, const Carry& carry,
-                                  double clearance_m, int& obstacle) const noexcept;
+  /// Inner gap of the fingers [m] at the carry's finger position.
+  [[nodiscard]] double opening(const Carry& carry) const noexcept {
+    return gap_at_zero_m_ - 2.0 * carry.finger_q_m;
+  }
 
-  const config::RobotConfig& robot_;
-  const config::SceneConfig& scene_;
-  std::vector<config::AlignedBox> boxes_;
-  std::size_t boards_ = 0;
+  double gap_at_zero_m_;
+  collision::World world_;
+  collision::Checker checker_;
 };
 
 }  // namespace kr210::control::detail

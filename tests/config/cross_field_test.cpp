@@ -1,6 +1,7 @@
 // Values each fine on their own that the rest of the system cannot use: refused by the loader,
 // with the line, instead of later at bring-up or on the first move.
 #include "kr210/config/can.hpp"
+#include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/config/yaml_reader.hpp"
@@ -157,6 +158,22 @@ TEST(CrossFieldConfig, PdoObjectsOfTheWrongSizeOrDirectionAreRefused) {
   EXPECT_EQ(missing->key_path(), "pdo.rpdo");
   EXPECT_NE(missing->found().find("0x607A (target position) mapped 0 times"), std::string::npos)
       << missing->what();
+}
+
+// The case: 8388608 passed the loader (up to 64 MiB) and crashed the control thread, whose
+// own stack it is, with the drives enabled.
+TEST(CrossFieldConfig, PrefaultStackBeyondTheControlThreadsStackIsRefused) {
+  try {
+    (void)load_controller_from_string("realtime:\n  prefault_stack_bytes: 8388608\n", "c.yaml");
+    FAIL() << "8 MiB of stack prefault accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key_path(), "realtime.prefault_stack_bytes");
+    EXPECT_EQ(e.line(), 2);
+    EXPECT_NE(e.expected().find("[0, 1048576]"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(load_controller_from_string("realtime: {prefault_stack_bytes: 1048576}\n", "c.yaml")
+                .realtime.prefault_stack_bytes,
+            1048576);
 }
 
 }  // namespace

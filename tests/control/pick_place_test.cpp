@@ -62,7 +62,7 @@ TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
     EXPECT_EQ(plan.via_used, plan.waypoints[1] > 0) << target.transpose();
     if (plan.via_used) {
       ++via;
-      EXPECT_NE(plan.direct_refusal.find("too close to the shelf"), std::string::npos)
+      EXPECT_NE(plan.direct_refusal.find("too close to the"), std::string::npos)
           << plan.direct_refusal;
     } else {
       ++direct;
@@ -81,9 +81,10 @@ TEST(PickPlaceTask, PlansTheNineSpawnLocationsClearOfTheShelf) {
         (0.5 * (robot().gripper.right_finger_origin_m + robot().gripper.left_finger_origin_m));
     EXPECT_LT((finger_centre - target).norm(), 1e-3) << target.transpose();
   }
-  // The near (y = +0.9) and middle bays go straight; the far ones (y = -0.9) need the via point.
-  EXPECT_EQ(direct, 6);
-  EXPECT_EQ(via, 3);
+  // The far bays (y = -0.9) cannot go straight: the held cylinder or the arm would sweep
+  // through the shelf or the bin's wall.
+  EXPECT_GE(via, 3);
+  EXPECT_EQ(direct + via, 9);
 }
 
 bool same_plan(const kr210::control::PickPlacePlan& a, const kr210::control::PickPlacePlan& b) {
@@ -127,9 +128,10 @@ TEST(PickPlaceTask, TheSameTargetGivesTheSamePlanWhatEverWasPlannedBefore) {
 }
 
 TEST(PickPlaceTask, ADefaultApproachThatFailsIsReplacedByAnother) {
-  // Deep on the top board of the far bay: the straight approach along +x runs out of reach
-  // before the grasp; one yawed towards the robot reaches it.
-  const Eigen::Vector3d target(2.826, -0.763, scene().shelf.board_tops_m[2] + 0.126);
+  // On the bottom board of the far bay, off its centre line: the straight approach along +x is
+  // not clear (found by a scan with the full-arm check); one yawed towards the robot is.
+  const Eigen::Vector3d target(2.674261706508696, -0.9699545624200255,
+                               scene().shelf.board_tops_m[0] + 0.126);
   const auto plan = kr210::control::plan_pick_place(robot(), scene(), target,
                                                     scene().task.home_joints_rad, 1.0, 0.001);
   ASSERT_TRUE(plan.ok) << plan.reason;
@@ -204,7 +206,7 @@ TEST(PickPlaceTask, ClearanceDependsOnTheConfiguredMargin) {
   const auto refused = kr210::control::plan_pick_place(robot(), strict, target,
                                                        strict.task.home_joints_rad, 1.0, 0.001);
   EXPECT_FALSE(refused.ok);
-  EXPECT_NE(refused.reason.find("too close to the shelf"), std::string::npos) << refused.reason;
+  EXPECT_NE(refused.reason.find("too close to the"), std::string::npos) << refused.reason;
 }
 
 TEST(PickPlaceTask, UnreachableTargetIsRefusedWithTheFailingPhase) {

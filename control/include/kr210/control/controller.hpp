@@ -44,16 +44,17 @@
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/control/loop.hpp"
+#include "kr210/control/motion.hpp"
 #include "kr210/control/phase.hpp"
 #include "kr210/control/safety.hpp"
 #include "kr210/control/sequence.hpp"
 #include "kr210/control/stats.hpp"
-#include "kr210/control/trajectory.hpp"
 #include "kr210/hal/hardware.hpp"
 
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 namespace kr210::control {
@@ -153,6 +154,13 @@ class CycleHook {
   virtual ~CycleHook() = default;
   virtual void on_cycle(double t_s, const hal::JointState& measured,
                         JointState& setpoint) noexcept = 0;
+};
+
+/// A lifecycle call of the backend failed (configure, activate, deactivate): the hardware, not
+/// the input, is at fault, so a command reports it with exit status 1, not the usage code 2.
+class HardwareError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 class Controller {
