@@ -397,6 +397,10 @@ class Controller::Impl {
     const bool read_ok = read == hal::ReturnType::ok;
     if (read_ok) {
       measured_q_ = state.position_rad;
+      const hal::CollisionReport& collision = hw_.collision();
+      if (collision.active && !fault_.latched()) {
+        latch_collision(collision);
+      }
     } else {
       latch({FaultReason::backend_read_error, -1, 0.0, 0.0}, hw_.error_message());
     }
@@ -654,6 +658,18 @@ class Controller::Impl {
     rest_phase_ = Phase::idle;
     consecutive_overruns_ = 0;
     push_event(make_event(EventKind::fault_acknowledged));
+  }
+
+  // The collision detection of the backend: the jerk-limited stop from the last command (the
+  // contact may hold the arm back; the stop never drives further than braking needs).
+  void latch_collision(const hal::CollisionReport& c) noexcept {
+    char message[160];
+    std::snprintf(message, sizeof message, "%s hit %s (depth %.1f mm at %.3f, %.3f, %.3f)",
+                  c.part.data(), c.other.data(), 1e3 * c.depth_m, c.position_m.x(),
+                  c.position_m.y(), c.position_m.z());
+    std::snprintf(fault_.part.data(), fault_.part.size(), "%s", c.part.data());
+    std::snprintf(fault_.obstacle.data(), fault_.obstacle.size(), "%s", c.other.data());
+    latch({FaultReason::collision, -1, c.depth_m, 0.0}, message);
   }
 
   void latch(const Violation& v, const char* backend_message) noexcept {

@@ -34,6 +34,8 @@ const char* to_string(FaultReason reason) noexcept {
       return "backend_write_error";
     case FaultReason::overrun:
       return "overrun";
+    case FaultReason::collision:
+      return "collision";
   }
   return "unknown";
 }

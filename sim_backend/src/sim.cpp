@@ -1,11 +1,14 @@
 #include "kr210/sim_backend/sim.hpp"
 
+#include "kr210/config/collision_model.hpp"
+
 #include <ode/ode.h>
 
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <numbers>
 #include <stdexcept>
@@ -49,22 +52,81 @@ Eigen::Vector3d to_eigen(const dReal* v) {
   return {v[0], v[1], v[2]};
 }
 
-// Which surface a geom is; stored as the geom's data pointer.
-enum class Surface : std::uintptr_t {
+// Which surface a geom is (friction, and whether a contact is a collision).
+enum class Surface : std::uint8_t {
   shelf = 1,
   bin,
   ground,
+  obstacle,
   object,
   finger_right,
   finger_left,
-  gripper
+  gripper,
+  link,  // base_link .. link_6
 };
+
+// What a geom is; its data pointer points at one of these (kept in World::geom_info).
+struct GeomInfo {
+  Surface surface = Surface::shelf;
+  int part = -1;          // config::RobotPart index for robot geoms, else -1
+  const char* name = "";  // the collision model's name ("link_3", "shelf.board_2", "object")
+};
+
+// ODE category bits: the space skips a pair unless one side's category is in the other's mask.
+constexpr unsigned long kCatScene = 1;
+constexpr unsigned long kCatBase = 2;  // base_link: static, part of the robot
+constexpr unsigned long kCatMoving = 4;
+constexpr unsigned long kCatObject = 8;
+
+bool is_scene(Surface s) noexcept {
+  return s == Surface::shelf || s == Surface::bin || s == Surface::ground || s == Surface::obstacle;
+}
+
+void copy_name(std::array<char, 32>& out, const char* in) noexcept {
+  std::snprintf(out.data(), out.size(), "%s", in);
+}
+void copy_name(std::array<char, 48>& out, const char* in) noexcept {
+  std::snprintf(out.data(), out.size(), "%s", in);
+}
+
+void set_geom_rotation(dGeomID geom, const Eigen::Matrix3d& r, bool offset) {
+  dMatrix3 m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      m[4 * i + j] = r(i, j);
+    }
+    m[4 * i + 3] = 0.0;
+  }
+  if (offset) {
+    dGeomSetOffsetRotation(geom, m);
+  } else {
+    dGeomSetRotation(geom, m);
+  }
+}
+
+// An ODE geom for a shape of the collision model (not yet placed).
+dGeomID create_geom(dSpaceID space, const config::Shape& shape) {
+  switch (shape.kind) {
+    case config::ShapeKind::box:
+      return dCreateBox(space, shape.size_m.x(), shape.size_m.y(), shape.size_m.z());
+    case config::ShapeKind::capsule:
+      return dCreateCapsule(space, shape.radius_m, shape.length_m);
+    case config::ShapeKind::cylinder:
+      return dCreateCylinder(space, shape.radius_m, shape.length_m);
+    case config::ShapeKind::half_space: {
+      const Eigen::Vector3d n = shape.pose.linear().col(2);
+      return dCreatePlane(space, n.x(), n.y(), n.z(), n.dot(shape.pose.translation()));
+    }
+  }
+  return nullptr;
+}
 
 }  // namespace
 
 struct SimBackend::World {
   dWorldID world = nullptr;
   dSpaceID static_space = nullptr;
+  dSpaceID robot_space = nullptr;  // base_link, the links, the gripper and the fingers
   dJointGroupID contact_group = nullptr;
   std::array<dBodyID, kArm> links{};
   std::array<dJointID, kArm> hinges{};
@@ -75,7 +137,11 @@ struct SimBackend::World {
   std::array<dJointID, 2> sliders{};
   std::array<dJointFeedback, 2> slider_feedback{};
   std::array<dGeomID, 2> finger_geoms{};
-  std::vector<dGeomID> gripper_geoms;  // everything on the arm that may touch the object
+  std::vector<dGeomID> robot_geoms;  // in robot_space (destroyed with it)
+  std::vector<GeomInfo> geom_info;   // reserved up front: geoms point into it
+  std::vector<std::string> scene_names;
+  // Self-collision pairs that are checked (config collision.self_pairs), by RobotPart index.
+  std::array<std::array<bool, config::kRobotParts>, config::kRobotParts> self_checked{};
   dBodyID object = nullptr;
   dGeomID object_geom = nullptr;
   bool object_present = false;
@@ -96,6 +162,17 @@ struct SimBackend::World {
   std::array<int, 2> finger_contacts{};
   std::array<int, 2> finger_contacts_step{};
 
+  // Collisions (robot against the scene, the object or itself) since the last read.
+  bool collided = false;       // in the steps since the last read
+  bool colliding = false;      // in the last step
+  bool was_colliding = false;  // in the step before
+  std::uint64_t collision_events = 0;
+  const char* collision_part = "";
+  const char* collision_other = "";
+  double collision_depth_m = 0.0;
+  Eigen::Vector3d collision_position = Eigen::Vector3d::Zero();
+  std::int64_t collision_contacts = 0;  // contact points of collisions over the run
+
   // Contact generation scratch (no allocation on the cycle).
   std::array<dContactGeom, kMaxContactsPerPair> contact_geoms{};
   double contact_erp = 0.4;
@@ -104,6 +181,8 @@ struct SimBackend::World {
   double shelf_mu = 0.6;
   double bin_mu = 0.6;
   double finger_mu = 1.0;
+  double obstacle_mu = 0.6;
+  double link_mu = 0.5;
   double rolling_m = 0.002;
 
   // Clock.
@@ -122,8 +201,8 @@ struct SimBackend::World {
     if (static_space != nullptr) {
       dSpaceDestroy(static_space);  // destroys the static geoms with it
     }
-    for (dGeomID geom : gripper_geoms) {
-      dGeomDestroy(geom);
+    if (robot_space != nullptr) {
+      dSpaceDestroy(robot_space);
     }
     if (object_geom != nullptr) {
       dGeomDestroy(object_geom);
@@ -140,14 +219,41 @@ struct SimBackend::World {
       case Surface::bin:
       case Surface::ground:
         return bin_mu;
+      case Surface::obstacle:
+        return obstacle_mu;
       case Surface::finger_right:
       case Surface::finger_left:
       case Surface::gripper:
         return finger_mu;
+      case Surface::link:
+        return link_mu;
       case Surface::object:
         return object_mu;
     }
     return 0.5;
+  }
+
+  static const GeomInfo& info(dGeomID geom) noexcept {
+    return *static_cast<const GeomInfo*>(dGeomGetData(geom));
+  }
+
+  // A robot part's contact that is not part of the job: anything of the robot against the scene
+  // or against itself, and the links (not the gripper or the fingers) against the object.
+  static bool is_collision(const GeomInfo& a, const GeomInfo& b) noexcept {
+    const bool robot_a = a.part >= 0;
+    const bool robot_b = b.part >= 0;
+    if (robot_a && robot_b) {
+      return true;  // only checked self pairs get here
+    }
+    if (!robot_a && !robot_b) {
+      return false;  // the object on the scene
+    }
+    const GeomInfo& robot = robot_a ? a : b;
+    const GeomInfo& other = robot_a ? b : a;
+    if (other.surface == Surface::object) {
+      return robot.surface == Surface::link && robot.part != 0;  // the base may carry it
+    }
+    return true;
   }
 
   void add_contacts(dGeomID a, dGeomID b) noexcept {
@@ -155,8 +261,12 @@ struct SimBackend::World {
     if (n <= 0) {
       return;
     }
-    const auto sa = static_cast<Surface>(reinterpret_cast<std::uintptr_t>(dGeomGetData(a)));
-    const auto sb = static_cast<Surface>(reinterpret_cast<std::uintptr_t>(dGeomGetData(b)));
+    const GeomInfo& ia = info(a);
+    const GeomInfo& ib = info(b);
+    const Surface sa = ia.surface;
+    const Surface sb = ib.surface;
+    const bool object_on_scene =
+        (sa == Surface::object && is_scene(sb)) || (sb == Surface::object && is_scene(sa));
     for (int i = 0; i < n; ++i) {
       dContact contact{};
       contact.geom = contact_geoms[static_cast<std::size_t>(i)];
@@ -164,9 +274,7 @@ struct SimBackend::World {
       contact.surface.mu = std::min(mu_of(sa), mu_of(sb));
       contact.surface.soft_erp = contact_erp;
       contact.surface.soft_cfm = contact_cfm;
-      const bool scene = sa == Surface::shelf || sa == Surface::bin || sa == Surface::ground ||
-                         sb == Surface::shelf || sb == Surface::bin || sb == Surface::ground;
-      if (scene && rolling_m > 0.0) {
+      if (object_on_scene && rolling_m > 0.0) {
         contact.surface.mode |= dContactRolling;
         contact.surface.rho = rolling_m;
         contact.surface.rho2 = rolling_m;
@@ -174,6 +282,33 @@ struct SimBackend::World {
       }
       const dJointID joint = dJointCreateContact(world, contact_group, &contact);
       dJointAttach(joint, dGeomGetBody(a), dGeomGetBody(b));
+    }
+    if (is_collision(ia, ib)) {
+      // The robot part first, then what it met (for two robot parts, the lower part index).
+      const bool a_first = ia.part >= 0 && (ib.part < 0 || ia.part < ib.part);
+      const GeomInfo& part = a_first ? ia : ib;
+      const GeomInfo& other = a_first ? ib : ia;
+      double depth = 0.0;
+      std::size_t deepest = 0;
+      for (int i = 0; i < n; ++i) {
+        const double d = contact_geoms[static_cast<std::size_t>(i)].depth;
+        if (d > depth) {
+          depth = d;
+          deepest = static_cast<std::size_t>(i);
+        }
+      }
+      if (!collided) {
+        collision_part = part.name;
+        collision_other = other.name;
+        collision_depth_m = 0.0;
+        collision_position = to_eigen(contact_geoms[deepest].pos);
+      }
+      if (!collided || (collision_part == part.name && collision_other == other.name)) {
+        collision_depth_m = std::max(collision_depth_m, depth);
+      }
+      collided = true;
+      colliding = true;
+      collision_contacts += n;
     }
     for (const Surface s : {sa, sb}) {
       if (s == Surface::finger_right) {
@@ -184,32 +319,39 @@ struct SimBackend::World {
     }
   }
 
-  static void near_static(void* data, dGeomID a, dGeomID b) noexcept {
+  static void near_pair(void* data, dGeomID a, dGeomID b) noexcept {
     static_cast<World*>(data)->add_contacts(a, b);
+  }
+
+  // Pairs within the robot: only the checked self pairs (adjacent links always overlap).
+  static void near_self(void* data, dGeomID a, dGeomID b) noexcept {
+    World& w = *static_cast<World*>(data);
+    const int pa = info(a).part;
+    const int pb = info(b).part;
+    if (pa >= 0 && pb >= 0 &&
+        w.self_checked[static_cast<std::size_t>(pa)][static_cast<std::size_t>(pb)]) {
+      w.add_contacts(a, b);
+    }
   }
 
   void collide() noexcept {
     finger_contacts_step = {0, 0};
-    if (!object_present) {
-      return;
-    }
-    // Only the cylinder moves among things it can touch: itself vs the static scene, and vs the
-    // gripper. The arm never touches the scene in a checked task, so it is not tested.
-    // A sleeping cylinder needs no support contacts; only the gripper can wake it.
-    if (dBodyIsEnabled(object) != 0) {
-      dSpaceCollide2(object_geom, reinterpret_cast<dGeomID>(static_space), this, &near_static);
-    }
-    dReal object_box[6];
-    dGeomGetAABB(object_geom, object_box);
-    for (dGeomID geom : gripper_geoms) {
-      // dCollide runs the full (costly) cylinder-box test: cull by bounding boxes first.
-      dReal box[6];
-      dGeomGetAABB(geom, box);
-      if (box[0] > object_box[1] || box[1] < object_box[0] || box[2] > object_box[3] ||
-          box[3] < object_box[2] || box[4] > object_box[5] || box[5] < object_box[4]) {
-        continue;
+    was_colliding = colliding;
+    colliding = false;
+    // The spaces cull by bounding boxes and category bits (base_link never meets the scene).
+    const auto robot = reinterpret_cast<dGeomID>(robot_space);
+    const auto scene = reinterpret_cast<dGeomID>(static_space);
+    dSpaceCollide2(robot, scene, this, &near_pair);
+    dSpaceCollide(robot_space, this, &near_self);
+    if (object_present) {
+      // A sleeping cylinder needs no support contacts; only the gripper can wake it.
+      if (dBodyIsEnabled(object) != 0) {
+        dSpaceCollide2(object_geom, scene, this, &near_pair);
       }
-      add_contacts(object_geom, geom);
+      dSpaceCollide2(object_geom, robot, this, &near_pair);
+    }
+    if (colliding && !was_colliding) {
+      ++collision_events;
     }
   }
 };
@@ -235,6 +377,7 @@ hal::Status SimBackend::configure() {
   w.shelf_mu = scene_.shelf.friction;
   w.bin_mu = scene_.bin.friction;
   w.finger_mu = robot_.gripper.friction_mu;
+  w.obstacle_mu = scene_.shelf.friction;
   w.rolling_m = physics.rolling_friction_m;
 
   // QuickStep shuffles constraints with ODE's global generator: seed it for repeatable runs.
@@ -247,41 +390,68 @@ hal::Status SimBackend::configure() {
   dWorldSetERP(w.world, 0.2);
   dWorldSetCFM(w.world, 1e-9);
   w.static_space = dSimpleSpaceCreate(nullptr);
+  w.robot_space = dSimpleSpaceCreate(nullptr);
+  dSpaceSetCleanup(w.robot_space, 1);
   w.contact_group = dJointGroupCreate(0);
 
-  // Static scene: ground, shelf boxes, bin floor and wall segments.
-  auto tag = [](dGeomID geom, Surface surface) {
-    dGeomSetData(geom, reinterpret_cast<void*>(static_cast<std::uintptr_t>(surface)));
+  // Every geom's GeomInfo lives in geom_info: reserve it all now, the geoms keep pointers.
+  const std::vector<config::SceneShape> scene_shapes = config::scene_shapes(scene_);
+  w.geom_info.reserve(scene_shapes.size() + config::kRobotParts + 1);
+  w.scene_names.reserve(scene_shapes.size());
+  auto tag = [&w](dGeomID geom, Surface surface, int part, const char* name, unsigned long category,
+                  unsigned long collide_with) {
+    w.geom_info.push_back({surface, part, name});
+    dGeomSetData(geom, &w.geom_info.back());
+    dGeomSetCategoryBits(geom, category);
+    dGeomSetCollideBits(geom, collide_with);
   };
-  tag(dCreatePlane(w.static_space, 0, 0, 1, 0), Surface::ground);
-  for (const auto& box : scene_.shelf.boxes()) {
-    dGeomID geom = dCreateBox(w.static_space, box.size_m.x(), box.size_m.y(), box.size_m.z());
-    dGeomSetPosition(geom, box.center_m.x(), box.center_m.y(), box.center_m.z());
-    tag(geom, Surface::shelf);
-  }
-  const auto& bin = scene_.bin;
-  {
-    const double side = 2.0 * bin.outer_radius_m;
-    dGeomID floor = dCreateBox(w.static_space, side, side, bin.floor_thickness_m);
-    dGeomSetPosition(floor, bin.center_xy_m.x(), bin.center_xy_m.y(),
-                     bin.bottom_z_m + 0.5 * bin.floor_thickness_m);
-    tag(floor, Surface::bin);
-    const double thickness = bin.outer_radius_m - bin.inner_radius_m;
-    const double mid_radius = 0.5 * (bin.inner_radius_m + bin.outer_radius_m);
-    const double half_angle = std::numbers::pi / bin.wall_segments;
-    // Segments long enough to close the polygon at the outer radius.
-    const double length = 2.0 * bin.outer_radius_m * std::tan(half_angle);
-    for (int i = 0; i < bin.wall_segments; ++i) {
-      const double angle = 2.0 * half_angle * i;
-      dGeomID wall = dCreateBox(w.static_space, thickness, length, bin.height_m);
-      dGeomSetPosition(wall, bin.center_xy_m.x() + mid_radius * std::cos(angle),
-                       bin.center_xy_m.y() + mid_radius * std::sin(angle),
-                       bin.bottom_z_m + 0.5 * bin.height_m);
-      dMatrix3 r;
-      dRFromAxisAndAngle(r, 0, 0, 1, angle);
-      dGeomSetRotation(wall, r);
-      tag(wall, Surface::bin);
+
+  // Static scene: the collision model's floor, shelf, bin and obstacles.
+  for (const config::SceneShape& shape : scene_shapes) {
+    w.scene_names.push_back(shape.name);
+    dGeomID geom = create_geom(w.static_space, shape.shape);
+    if (shape.shape.kind != config::ShapeKind::half_space) {
+      const Eigen::Vector3d& t = shape.shape.pose.translation();
+      dGeomSetPosition(geom, t.x(), t.y(), t.z());
+      set_geom_rotation(geom, shape.shape.pose.linear(), false);
     }
+    Surface surface = Surface::shelf;
+    switch (shape.surface) {
+      case config::SceneSurface::floor:
+        surface = Surface::ground;
+        break;
+      case config::SceneSurface::shelf:
+        surface = Surface::shelf;
+        break;
+      case config::SceneSurface::bin:
+        surface = Surface::bin;
+        break;
+      case config::SceneSurface::obstacle:
+        surface = Surface::obstacle;
+        break;
+    }
+    tag(geom, surface, -1, w.scene_names.back().c_str(), kCatScene, kCatMoving | kCatObject);
+  }
+  for (int a = 0; a < config::kRobotParts; ++a) {
+    w.self_checked[static_cast<std::size_t>(a)].fill(false);
+  }
+  for (const config::PartPair& pair : robot_.collision.self_pairs) {
+    const auto a = static_cast<std::size_t>(pair.a);
+    const auto b = static_cast<std::size_t>(pair.b);
+    w.self_checked[a][b] = true;
+    w.self_checked[b][a] = true;
+  }
+  const std::array<config::Shape, config::kRobotParts> shapes = config::robot_shapes(robot_);
+  constexpr unsigned long kMovingCollides = kCatScene | kCatBase | kCatMoving | kCatObject;
+  {
+    // base_link: static, in the robot's space; it meets the moving parts and the object only.
+    const config::Shape& shape = shapes[0];
+    dGeomID base = create_geom(w.robot_space, shape);
+    const Eigen::Vector3d& t = shape.pose.translation();
+    dGeomSetPosition(base, t.x(), t.y(), t.z());
+    set_geom_rotation(base, shape.pose.linear(), false);
+    tag(base, Surface::link, 0, config::part_name(0), kCatBase, kCatMoving | kCatObject);
+    w.robot_geoms.push_back(base);
   }
 
   // Arm bodies at q = 0: every URDF origin has rpy = 0, so each link frame is a translation.
@@ -350,19 +520,29 @@ hal::Status SimBackend::configure() {
     w.hinges[idx] = hinge;
   }
 
+  // Link geoms on their bodies (whose origin is the link's centre of mass, axes the link's).
+  auto attach = [&](int part, dBodyID body, const config::Shape& shape,
+                    const Eigen::Vector3d& frame_in_body, Surface surface) {
+    dGeomID geom = create_geom(w.robot_space, shape);
+    dGeomSetBody(geom, body);
+    const Eigen::Vector3d offset = frame_in_body + shape.pose.translation();
+    dGeomSetOffsetPosition(geom, offset.x(), offset.y(), offset.z());
+    set_geom_rotation(geom, shape.pose.linear(), true);
+    tag(geom, surface, part, config::part_name(part), kCatMoving, kMovingCollides);
+    w.robot_geoms.push_back(geom);
+  };
+  for (int i = 0; i < kArm; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    attach(i + 1, w.links[idx], shapes[idx + 1], -w.com_in_link[idx], Surface::link);
+  }
+
   // Gripper geometry on link_6: the gripper_link box, then the two fingers on sliders.
   const auto& gripper = robot_.gripper;
   const Eigen::Vector3d gripper_origin = frame_origin[kArm - 1] + gripper_in_l6;
   const Eigen::Vector3d l6_com = w.com_in_link[kArm - 1];
-  {
-    dGeomID base =
-        dCreateBox(nullptr, gripper.base_box_m.x(), gripper.base_box_m.y(), gripper.base_box_m.z());
-    dGeomSetBody(base, w.links[kArm - 1]);
-    const Eigen::Vector3d offset = gripper_in_l6 - l6_com;
-    dGeomSetOffsetPosition(base, offset.x(), offset.y(), offset.z());
-    tag(base, Surface::gripper);
-    w.gripper_geoms.push_back(base);
-  }
+  attach(static_cast<int>(config::RobotPart::gripper), w.links[kArm - 1],
+         shapes[static_cast<std::size_t>(config::RobotPart::gripper)], gripper_in_l6 - l6_com,
+         Surface::gripper);
   for (int f = 0; f < 2; ++f) {
     const Eigen::Vector3d origin =
         gripper_origin + (f == 0 ? gripper.right_finger_origin_m : gripper.left_finger_origin_m);
@@ -375,11 +555,14 @@ hal::Status SimBackend::configure() {
     dBodySetMass(body, &mass);
     set_body_pose(body, origin, Eigen::Matrix3d::Identity());
     dBodySetAutoDisableFlag(body, 0);
-    dGeomID geom = dCreateBox(nullptr, gripper.finger_box_m.x(), gripper.finger_box_m.y(),
+    dGeomID geom = dCreateBox(w.robot_space, gripper.finger_box_m.x(), gripper.finger_box_m.y(),
                               gripper.finger_box_m.z());
     dGeomSetBody(geom, body);
-    tag(geom, f == 0 ? Surface::finger_right : Surface::finger_left);
-    w.gripper_geoms.push_back(geom);
+    const int part =
+        static_cast<int>(f == 0 ? config::RobotPart::finger_right : config::RobotPart::finger_left);
+    tag(geom, f == 0 ? Surface::finger_right : Surface::finger_left, part, config::part_name(part),
+        kCatMoving, kMovingCollides);
+    w.robot_geoms.push_back(geom);
     w.finger_geoms[static_cast<std::size_t>(f)] = geom;
     dJointID slider = dJointCreateSlider(w.world, nullptr);
     dJointAttach(slider, body, w.links[kArm - 1]);
@@ -437,7 +620,8 @@ hal::Status SimBackend::configure() {
     dBodySetAutoDisableTime(w.object, 0);
     w.object_geom = dCreateCylinder(nullptr, t.radius_m, t.length_m);
     dGeomSetBody(w.object_geom, w.object);
-    tag(w.object_geom, Surface::object);
+    tag(w.object_geom, Surface::object, -1, "object", kCatObject,
+        kCatScene | kCatBase | kCatMoving);
     w.object_present = true;
   }
 
@@ -490,6 +674,18 @@ void SimBackend::update_state() noexcept {
   gripper_state_.done = w.done;
   gripper_state_.holding = w.holding;
   w.finger_contacts = w.finger_contacts_step;
+  // Collisions of the steps since the last read, as a drive's collision detection reports them.
+  collision_.active = w.collided;
+  collision_.events = w.collision_events;
+  if (w.collided) {
+    copy_name(collision_.part, w.collision_part);
+    copy_name(collision_.other, w.collision_other);
+    collision_.depth_m = w.collision_depth_m;
+    collision_.position_m = w.collision_position;
+  }
+  w.collided = false;
+  stats_.collision_events = static_cast<std::int64_t>(w.collision_events);
+  stats_.collision_contacts = w.collision_contacts;
 }
 
 void SimBackend::step_once() noexcept {

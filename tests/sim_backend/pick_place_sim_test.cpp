@@ -54,6 +54,8 @@ struct PickSetup {
   double gripper_force_limit_n = std::numeric_limits<double>::infinity();
   double remove_at_s = -1.0;
   bool realtime = false;
+  const kr210::config::SceneConfig* scene = nullptr;  ///< default: config/scene.yaml
+  std::int64_t* collision_events = nullptr;           ///< out: collisions the simulator saw
 };
 
 PickPlaceResult pick(const Eigen::Vector3d& target, const PickSetup& setup = {}) {
@@ -61,20 +63,31 @@ PickPlaceResult pick(const Eigen::Vector3d& target, const PickSetup& setup = {})
   options.object_position_m = target;
   options.gripper_force_limit_n = setup.gripper_force_limit_n;
   options.clock = setup.realtime ? kr210::sim::ClockMode::realtime : kr210::sim::ClockMode::stepped;
-  kr210::sim::SimBackend sim(robot(), scene(), options);
+  const kr210::config::SceneConfig& world = setup.scene != nullptr ? *setup.scene : scene();
+  kr210::sim::SimBackend sim(robot(), world, options);
   RemoveAt remover(sim, setup.remove_at_s);
   kr210::control::PickPlaceOptions run;
   run.realtime = setup.realtime;
   run.extra_hook = setup.remove_at_s >= 0.0 ? &remover : nullptr;
-  return kr210::control::run_pick_place(robot(), controller_config(), scene(), sim, target, run);
+  const PickPlaceResult result =
+      kr210::control::run_pick_place(robot(), controller_config(), world, sim, target, run);
+  if (setup.collision_events != nullptr) {
+    *setup.collision_events = sim.stats().collision_events;
+  }
+  return result;
 }
 
 TEST(PickPlaceSim, EverySpawnLocationIsPlacedTheSameWayThreeTimes) {
   const auto& spawns = scene().target.spawn_locations_m;
   ASSERT_EQ(spawns.size(), 9u);
   for (std::size_t i = 0; i < spawns.size(); ++i) {
-    const PickPlaceResult first = pick(spawns[i]);
+    std::int64_t collisions = -1;
+    PickSetup setup;
+    setup.collision_events = &collisions;
+    const PickPlaceResult first = pick(spawns[i], setup);
     EXPECT_TRUE(first.placed) << "target " << i + 1 << ": " << first.reason;
+    // The simulator sees every link, the gripper and the fingers against the whole scene.
+    EXPECT_EQ(collisions, 0) << "target " << i + 1;
     ASSERT_TRUE(first.object_final_m.has_value());
     EXPECT_TRUE(kr210::control::inside_bin(scene().bin, *first.object_final_m));
     EXPECT_LT(first.max_following_error_rad, 0.01);  // the loop's bound is 0.05 rad
@@ -90,6 +103,24 @@ TEST(PickPlaceSim, EverySpawnLocationIsPlacedTheSameWayThreeTimes) {
       // Stepped ODE with a seeded solver is bit-for-bit repeatable.
       EXPECT_EQ(*again.object_final_m, *first.object_final_m) << "target " << i + 1;
     }
+  }
+}
+
+// Issue 17: a pillar between the robot and the bin and a box on board 2 beside target 5
+// (config/scene_obstacles.yaml). Today's scripted routes sweep link_3 and link_4 through the
+// pillar on the way to the bin and home; enable this once the planner routes around the scene.
+TEST(PickPlaceSim, DISABLED_EverySpawnLocationIsPlacedAmongExtraObstacles) {
+  const auto obstacles =
+      kr210::config::load_scene(std::string(KR210_SOURCE_DIR) + "/config/scene_obstacles.yaml");
+  ASSERT_FALSE(obstacles.obstacles.empty());
+  for (std::size_t i = 0; i < obstacles.target.spawn_locations_m.size(); ++i) {
+    std::int64_t collisions = -1;
+    PickSetup setup;
+    setup.scene = &obstacles;
+    setup.collision_events = &collisions;
+    const PickPlaceResult r = pick(obstacles.target.spawn_locations_m[i], setup);
+    EXPECT_TRUE(r.placed) << "target " << i + 1 << ": " << r.reason;
+    EXPECT_EQ(collisions, 0) << "target " << i + 1;
   }
 }
 

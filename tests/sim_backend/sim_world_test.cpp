@@ -87,7 +87,9 @@ TEST(SimWorldSim, FollowsFullSpeedJointMovesClosely) {
   ASSERT_TRUE(sim.configure().ok);
   ASSERT_TRUE(sim.activate().ok);
   JointVector far;
-  far << 1.6, 0.9, -1.2, 2.5, 1.5, 3.0;  // beyond +-pi on no joint, large on all
+  // Beyond +-pi on no joint, large on all; swung away from the shelf (which the gripper would
+  // hit leaning forward) and from the bin.
+  far << -1.6, -0.4, -1.2, 2.5, 1.5, 3.0;
   EXPECT_LT(follow_ptp(sim, far, 1.0), 0.01);
   EXPECT_LT((sim.state().position_rad - far).cwiseAbs().maxCoeff(), 1e-3);
   JointVector wrapped;
@@ -95,6 +97,8 @@ TEST(SimWorldSim, FollowsFullSpeedJointMovesClosely) {
   EXPECT_LT(follow_ptp(sim, wrapped, 1.0), 0.01);
   EXPECT_LT((sim.state().position_rad - wrapped).cwiseAbs().maxCoeff(), 1e-3);
   EXPECT_EQ(sim.stats().saturated_steps, 0);
+  EXPECT_EQ(sim.stats().collision_events, 0)
+      << sim.collision().part.data() << " with " << sim.collision().other.data();
 }
 
 TEST(SimWorldSim, GripperClosesOnNothingAndReportsNotHolding) {

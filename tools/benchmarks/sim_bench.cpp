@@ -1,5 +1,7 @@
 // The ODE simulator: the cost of one physics step, and a whole pick-and-place in the stepped
 // clock (physics + control loop + motion), with its simulated cycle time and joint-limit check.
+// The world has the full collision model (every link, the gripper and the fingers against the
+// shelf, bin, floor, object and the checked self pairs); `collisions` counts what it reported.
 //   tools/bench --benchmark_filter=Sim
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
@@ -101,6 +103,7 @@ void BM_SimPickPlaceStepped(benchmark::State& state) {
   double cycle_time_s = 0.0;
   double placed = 1.0;
   double cycles = 0.0;
+  double collisions = 0.0;
   LimitWatch limits;
   for (auto _ : state) {
     kr210::sim::SimOptions options;
@@ -115,12 +118,14 @@ void BM_SimPickPlaceStepped(benchmark::State& state) {
     cpu_s += thread_cpu_s() - cpu_start;
     wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     sim_s += sim.sim_time_s();
+    collisions += static_cast<double>(sim.stats().collision_events);
     cycles += static_cast<double>(result.cycles);
     cycle_time_s = result.cycle_time_s;
     placed = std::min(placed, result.placed ? 1.0 : 0.0);
   }
   state.counters["cycle_time_s"] = cycle_time_s;
   state.counters["placed"] = placed;
+  state.counters["collisions"] = collisions;
   state.counters["x_realtime"] = sim_s / wall_s;
   state.counters["us_per_cycle"] = 1e6 * wall_s / cycles;
   // On a shared machine the wall clock counts other people's work; the thread's CPU time not.

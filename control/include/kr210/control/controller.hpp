@@ -36,6 +36,10 @@
 /// event thread; status and statistics from any thread. In stepped mode all of these usually run
 /// on the caller's one thread, which is fine.
 ///
+/// Collisions: a backend's collision report (hal::HardwareInterface::collision(), e.g. the
+/// simulator's contacts) latches the fault `collision` with the part and the obstacle, and makes
+/// the same controlled stop as every other command-side fault.
+///
 /// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
 /// starts the jerk-limited stop from the last command (or holds position when the backend itself
 /// failed) and refuses new motion until acknowledge_fault() (effective once the stop has ended;
@@ -78,6 +82,9 @@ struct FaultInfo {
   double value = 0.0;
   double limit = 0.0;
   std::array<char, 192> message{};  ///< human-readable, includes hw.error_message() if any
+  /// collision: the robot part and what it hit (hal::CollisionReport), value = depth [m].
+  std::array<char, 32> part{};
+  std::array<char, 48> obstacle{};
   [[nodiscard]] bool latched() const noexcept { return reason != FaultReason::none; }
 };
 

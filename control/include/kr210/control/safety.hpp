@@ -27,7 +27,8 @@ enum class FaultReason : std::uint8_t {
   drive_fault,  ///< the backend reports a drive in fault
   backend_read_error,
   backend_write_error,
-  overrun,  ///< too many consecutive overruns
+  overrun,    ///< too many consecutive overruns
+  collision,  ///< the backend detected a collision (hal::CollisionReport: part and obstacle)
 };
 
 /// Lower-case name ("following_error").

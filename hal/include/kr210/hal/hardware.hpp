@@ -57,6 +57,17 @@ struct GripperState {
   bool holding = false;    ///< fingers stopped on an object (not closed on nothing)
 };
 
+/// A collision the backend detected (a simulator's contacts, a drive's collision detection), in
+/// the newest feedback. Fixed-size names: filled on the control thread without allocating.
+struct CollisionReport {
+  bool active = false;          ///< a collision in the last read (cleared by the next read if none)
+  std::uint64_t events = 0;     ///< collision onsets since configure (a contact that began)
+  std::array<char, 32> part{};  ///< robot part, e.g. "link_3", "finger_left"
+  std::array<char, 48> other{};  ///< what it hit: "shelf.board_2", "bin", "floor", "link_1"
+  double depth_m = 0.0;          ///< deepest penetration seen in that contact [m]
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  ///< a contact point (base_link)
+};
+
 /// Result of a lifecycle call: ok, or a message a user can act on.
 struct Status {
   bool ok = true;
@@ -99,6 +110,10 @@ class HardwareInterface {
     return false;
   }
 
+  /// Collision detection of the backend, updated by read(); inactive where the backend has
+  /// none (loopback). Control thread.
+  [[nodiscard]] const CollisionReport& collision() const noexcept { return collision_; }
+
   /// Why the last read/write returned error (names the joint or node); empty when none.
   [[nodiscard]] const char* error_message() const noexcept { return error_.data(); }
 
@@ -118,6 +133,7 @@ class HardwareInterface {
   JointCommand command_{};
   GripperState gripper_state_{};
   GripperCommand gripper_command_{};
+  CollisionReport collision_{};
 
  private:
   std::array<char, 256> error_{};

@@ -13,6 +13,13 @@
 ///   min(command.max_force_n, finger effort, set_gripper_force_limit). Grasping is contact and
 ///   friction only. `done` = both fingers stopped for gripper_stop_time; `holding` = done while
 ///   closing, short of the close position, pushing with at least half the force limit.
+/// - Collision geometry: the collision model of the configs (config/collision_model.hpp), the
+///   same shapes the planner's checker uses: every link, the gripper base and the fingers collide
+///   with the floor, the shelf, the bin and the obstacles (a static ODE space, culled by
+///   bounding boxes and category bits), with the object, and with each other in the checked self
+///   pairs. Every such contact is physical; all but the gripper's and the fingers' with the object
+///   are collisions, reported through HardwareInterface::collision() (the first pair since the
+///   last read, with its depth) as a drive's collision detection would.
 /// - Clocks: stepped (each write steps period / step fixed steps: deterministic) or realtime
 ///   (each write steps as many fixed steps as wall time passed, at most realtime_max_steps).
 ///
@@ -47,6 +54,10 @@ struct SimStats {
   hal::JointVector max_abs_torque_nm;  ///< largest drive torque seen, per joint
   hal::JointVector torque_limit_nm;    ///< the drive torque bound, per joint
   std::int64_t saturated_steps = 0;    ///< steps where any arm drive was at its torque bound
+  /// Collision onsets (a robot contact other than the gripper and fingers with the object) and
+  /// their contact points, over the run; the last one is in collision() after each read.
+  std::int64_t collision_events = 0;
+  std::int64_t collision_contacts = 0;
 };
 
 class SimBackend final : public hal::HardwareInterface {
