@@ -9,6 +9,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+option(KR210_WERROR "Treat compiler warnings as errors (the presets and CI turn it on)" OFF)
 option(KR210_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(KR210_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 # The sanitizer build runs the unit tests only: it leaves out the benchmarks and the drive
@@ -25,6 +26,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
@@ -35,13 +37,14 @@ find_package(fcl REQUIRED)  # Debian libfcl-dev: the imported target `fcl`
 include(cmake/kr210.cmake)
 
 # Modules in dependency order; each is one library target kr210::<name>.
-foreach(module IN ITEMS kinematics config collision hal control sim_backend can_backend)
+foreach(module IN ITEMS kinematics motion config collision hal planning control sim_backend can_backend)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
 endforeach()
 
 add_subdirectory(tools)
+include(cmake/install.cmake)
 
 enable_testing()
 add_subdirectory(tests)

@@ -1,6 +1,7 @@
 // Loader of the robot file (config/kr210.yaml): every value read through YamlNode, so every
 // error names file, key path, line and column, what was found and what is allowed.
 #include "kr210/config/robot.hpp"
+#include "kr210/config/paths.hpp"
 
 #include "collision_reader.hpp"
 #include "kr210/config/yaml_reader.hpp"
@@ -254,8 +255,13 @@ void check_chains_agree(const YamlNode& urdf_node, const RobotConfig& robot) {
   }
 }
 
+// The top-level keys: checked while parsing (a file of unknown keys fails at its first line) and
+// again by expect_keys.
+constexpr std::string_view kRobotKeys[] = {"kinematics",  "limits",  "ik",       "links",
+                                           "urdf_joints", "gripper", "collision"};
+
 RobotConfig read_robot(const YamlNode& root) {
-  root.expect_keys({"kinematics", "limits", "ik", "links", "urdf_joints", "gripper", "collision"});
+  root.expect_keys(kRobotKeys);
   RobotConfig robot;
   read_kinematics(root["kinematics"], robot.model);
   read_limits(root["limits"], robot.model.limits);
@@ -272,15 +278,15 @@ RobotConfig read_robot(const YamlNode& root) {
 }  // namespace
 
 RobotConfig load_robot(const std::string& path) {
-  return read_robot(YamlNode::load_file(path));
+  return read_robot(YamlNode::load_file(path, kRobotKeys));
 }
 
 RobotConfig load_robot_from_string(const std::string& text, const std::string& name) {
-  return read_robot(YamlNode::load_string(text, name));
+  return read_robot(YamlNode::load_string(text, name, kRobotKeys));
 }
 
 std::string default_robot_path() {
-  return KR210_CONFIG_DIR "/kr210.yaml";
+  return default_config_dir() + "/kr210.yaml";
 }
 
 void urdf_link_frames(const RobotConfig& robot, const kinematics::JointVector& q,

@@ -2,11 +2,11 @@
 /// LIN: straight-line Cartesian motion, planned and checked in full before it runs.
 /// Planning allocates and is not real-time; the result is a Trajectory table sampled on the cycle.
 
-#include "kr210/control/trajectory.hpp"
+#include "kr210/motion/trajectory.hpp"
 
 #include <string>
 
-namespace kr210::control {
+namespace kr210::motion {
 
 /// Cartesian limits of a LIN at 100 % speed. The path parameter u in [0, 1] follows a 1-D
 /// jerk-limited profile whose limits are the tighter of translation (over the line length) and
@@ -25,6 +25,9 @@ struct LinLimits {
   double max_joint_step_rad = 0.1;
   /// Lowest speed fraction the automatic speed reduction may go to before refusing.
   double min_speed_fraction = 0.01;
+  /// Most samples a LIN table may hold (at 1 ms: 10 min): a longer line (a tiny speed) is refused
+  /// as invalid_input instead of allocating without bound.
+  long max_samples = 600000;
 };
 
 struct LinPlan {
@@ -47,4 +50,4 @@ struct LinPlan {
                                const Pose& target, double speed_fraction, double period_s,
                                const LinLimits& lin_limits);
 
-}  // namespace kr210::control
+}  // namespace kr210::motion
