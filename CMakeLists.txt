@@ -26,6 +26,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
@@ -43,6 +44,7 @@ foreach(module IN ITEMS kinematics motion config collision hal planning control 
 endforeach()
 
 add_subdirectory(tools)
+include(cmake/install.cmake)
 
 enable_testing()
 add_subdirectory(tests)
