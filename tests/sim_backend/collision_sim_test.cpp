@@ -3,7 +3,7 @@
 // naming the link and the board and makes a controlled stop. And the reverse: moves clear of
 // the scene report nothing.
 #include "kr210/control/controller.hpp"
-#include "kr210/control/trajectory.hpp"
+#include "kr210/motion/trajectory.hpp"
 #include "kr210/sim_backend/sim.hpp"
 
 #include "kr210/config/controller.hpp"
@@ -57,11 +57,11 @@ MoveRun run_ptp(kr210::sim::SimBackend& sim, const JointVector& goal, double spe
   Controller controller(robot(), config, sim);
   controller.configure();
   controller.activate();
-  kr210::control::JointState start;
+  kr210::motion::JointState start;
   start.q = controller.status().q_cmd;
-  kr210::control::Trajectory trajectory;
-  EXPECT_EQ(kr210::control::plan_ptp(robot().model.limits, start, goal, speed, trajectory),
-            kr210::control::PlanStatus::ok);
+  kr210::motion::Trajectory trajectory;
+  EXPECT_EQ(kr210::motion::plan_ptp(robot().model.limits, start, goal, speed, trajectory),
+            kr210::motion::PlanStatus::ok);
   EXPECT_TRUE(controller.submit(trajectory).ok());
   MoveRun run;
   const auto cycles =
