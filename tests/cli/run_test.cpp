@@ -66,7 +66,9 @@ TEST(Kr210ctlRunSim, TelemetryWriteErrorFailsTheRun) {
       "--json");
   EXPECT_EQ(pick.status, 1) << pick.err;
   json p = parse_json(pick);
-  EXPECT_TRUE(p["runs"][0]["telemetry_error"].is_string()) << pick.out;
+  // Each run goes to FILE.part first and is merged into FILE: the merge is what fails here.
+  EXPECT_TRUE(p["telemetry_error"].is_string() || p["runs"][0]["telemetry_error"].is_string())
+      << pick.out;
 
   // A path that cannot be opened is bad input, found before any backend comes up.
   const Output bad = run_split("run --stepped --telemetry /nonexistent-dir/t.csv");

@@ -4,7 +4,7 @@
 // plan, a fault, a grasp that failed, and also hardware or a machine that fails it: no
 // SocketCAN, a drive that does not answer, a telemetry file that cannot be written to the end);
 // 2 bad input: arguments (CLI11 parse and validation errors, UsageError) or a bad
-// configuration file (config::ConfigError, yaml-cpp, std::invalid_argument from a loader).
+// configuration file (config::ConfigError, std::invalid_argument from a loader).
 // With --json, stdout carries JSON even then: {"error":"...","exit_status":N}. Every log line
 // (spdlog, every command and backend) goes to stderr.
 #include "command.hpp"
@@ -93,8 +93,6 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     return fail(kExitUsage, e.what(), json);
   } catch (const kr210::config::ConfigError& e) {
-    return fail(kExitUsage, std::string("error: ") + e.what(), json);
-  } catch (const YAML::Exception& e) {
     return fail(kExitUsage, std::string("error: ") + e.what(), json);
   } catch (const std::invalid_argument& e) {
     return fail(kExitUsage, std::string("error: ") + e.what(), json);
