@@ -359,6 +359,10 @@ test('a file of several runs marks each run and its result', { skip: !existsSync
     const want = runs[k].t_end_s - runs[0].t_start_s;
     assert.ok(Math.abs(state.time - want) < 0.05, `at ${state.time} s; run ${runs[k].run} ends at ${want} s`);
     assert.match(await page.textContent('#result'), new RegExp(`^run ${runs[k].run} of ${runs.length}: `));
+    // At that run's end its cylinder lies in the bin (not blended towards the next run's spawn).
+    const [x, y] = state.cylinder;
+    assert.ok(Math.hypot(x - state.bin.center[0], y - state.bin.center[1]) < state.bin.inner_radius,
+      `cylinder at (${x}, ${y}) at the end of run ${runs[k].run}`);
     await shot(page, 'all-run3');
   });
 });

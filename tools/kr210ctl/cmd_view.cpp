@@ -120,11 +120,14 @@ class Json {
 std::vector<std::size_t> replay_rows(const telemetry::Table& table, double rate_hz) {
   const auto& t = table.column("t_s");
   const auto& phase = table.column("phase");
+  // The last row of each run too: else the replay would blend one run's end into the next one.
+  const std::vector<double>* run = table.has("run") ? &table.column("run") : nullptr;
   std::vector<std::size_t> keep;
   const double step = 1.0 / rate_hz;
   double next = t.front();
   for (std::size_t i = 0; i < t.size(); ++i) {
-    const bool phase_change = i > 0 && phase[i] != phase[i - 1];
+    const bool phase_change = (i > 0 && phase[i] != phase[i - 1]) ||
+                              (run != nullptr && i + 1 < t.size() && (*run)[i + 1] != (*run)[i]);
     if (t[i] >= next - 1e-9 || phase_change || i + 1 == t.size()) {
       keep.push_back(i);
       if (t[i] >= next - 1e-9)
