@@ -13,7 +13,7 @@ set(KR210_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/kr210)
 set(KR210_INSTALL_CONFIGDIR ${CMAKE_INSTALL_DATADIR}/kr210/config)
 
 # One export set per module, so that a component loads only its own outside dependencies.
-foreach(module IN ITEMS kinematics motion config collision hal control sim_backend can_backend)
+foreach(module IN ITEMS kinematics motion config collision hal planning control sim_backend can_backend)
   if(NOT TARGET kr210_${module})
     continue()
   endif()

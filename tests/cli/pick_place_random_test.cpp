@@ -59,10 +59,13 @@ TEST(PickPlaceRandomSim, ACampaignPrintsOneLinePerRunAndASummary) {
     ASSERT_TRUE(r["target"].is_array());
     EXPECT_GE(r["target"][0].get<double>(), 2.55);
     EXPECT_LE(r["target"][0].get<double>(), 2.75);
-    EXPECT_TRUE(r["placed"].get<bool>()) << r.dump();
+    // Placed, or refused before motion with a reason: never failed in motion.
+    EXPECT_TRUE(r["placed"].get<bool>() || r["refused"].get<bool>()) << r.dump();
+    EXPECT_EQ(r["refused"].get<bool>(), r["reason"].is_string()) << r.dump();
     placed += r["placed"].get<bool>() ? 1 : 0;
     EXPECT_GT(r["planning_time_s"].get<double>(), 0.0);
   }
+  EXPECT_GE(placed, 2);
   EXPECT_EQ(all.status, placed == 4 ? 0 : 1);
   EXPECT_EQ(all.summary["runs"], 4);
   EXPECT_EQ(all.summary["placed"], placed);

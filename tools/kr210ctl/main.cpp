@@ -13,6 +13,7 @@
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <yaml-cpp/exceptions.h>
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
