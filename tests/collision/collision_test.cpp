@@ -264,10 +264,11 @@ TEST(CollisionChecker, QueriesDoNotAllocate) {
   EXPECT_GT(free, 0);
 }
 
-// The pick-and-place's own clearance check (gripper and fingers against the shelf boxes) and
-// the checker must agree: where it refuses a target for the gripper against an upright, the
-// checker finds a gripper part within the clearance of that upright on the same path.
-TEST(CollisionChecker, AgreesWithThePickPlaceGripperClearanceCheck) {
+// The pick-and-place plans against this checker, so its refusals must be the checker's own
+// findings: a target next to an upright is refused for a gripper part near that upright, and at
+// the grasp pose itself (every IK solution within limits, fingers open) the checker finds that
+// part within the clearance of that upright.
+TEST(CollisionChecker, AgreesWithThePickPlaceRefusalNextToAnUpright) {
   const World world(robot(), scene());
   Checker checker(world);
   const double clearance = scene().task.clearance_m;
@@ -275,24 +276,26 @@ TEST(CollisionChecker, AgreesWithThePickPlaceGripperClearanceCheck) {
   const auto plan = kr210::control::plan_pick_place(robot(), scene(), against_upright,
                                                     scene().task.home_joints_rad, 1.0, 0.004);
   ASSERT_FALSE(plan.ok);
-  ASSERT_NE(plan.reason.find("upright"), std::string::npos) << plan.reason;
-  bool found = false;
-  kr210::control::JointState sample;
-  for (int s = 0; s < plan.sequence.size() && !found; ++s) {
-    const auto& step = plan.sequence.step(s);
-    if (step.kind == kr210::control::MotionSequence::StepKind::gripper ||
-        step.kind == kr210::control::MotionSequence::StepKind::wait) {
+  ASSERT_NE(plan.reason.find("shelf.upright"), std::string::npos) << plan.reason;
+  kr210::kinematics::IkResult ik;
+  ASSERT_EQ(
+      kr210::kinematics::inverse(robot().model, plan.poses.grasp, scene().task.home_joints_rad, ik),
+      kr210::kinematics::IkStatus::ok);
+  int within_limits = 0;
+  for (int i = 0; i < ik.count; ++i) {
+    const auto& solution = ik.solutions[static_cast<std::size_t>(i)];
+    if (!solution.within_limits) {
       continue;
     }
-    for (double t = 0.0; t <= step.trajectory.duration_s() && !found; t += 0.01) {
-      step.trajectory.sample(t, sample);
-      const Contact c = checker.check(sample.q, open_gap(), nullptr, clearance);
-      const std::string part = c.part;
-      found = c.collides && std::string(c.other).starts_with("shelf.upright") &&
-              (part == "gripper" || part.starts_with("finger"));
-    }
+    ++within_limits;
+    const Contact c = checker.check(solution.q, open_gap(), nullptr, clearance);
+    const std::string part = c.part;
+    EXPECT_TRUE(c.collides && std::string(c.other).starts_with("shelf.upright") &&
+                (part == "gripper" || part.starts_with("finger")))
+        << "solution " << i << ": " << (c.collides ? part + " vs " + c.other : "free") << "; "
+        << plan.reason;
   }
-  EXPECT_TRUE(found) << plan.reason;
+  EXPECT_GT(within_limits, 0);
 }
 
 }  // namespace

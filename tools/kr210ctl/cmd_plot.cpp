@@ -9,6 +9,7 @@
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/control/phase.hpp"
+#include "telemetry_input.hpp"
 
 #include <spawn.h>
 #include <sys/wait.h>
@@ -183,7 +184,7 @@ std::string phase_tics() {
 }
 
 int run_plot(const PlotOptions& options) {
-  const auto table = telemetry::read(options.telemetry);
+  const auto table = read_telemetry_input(options.telemetry);
   const auto robot =
       config::load_robot(options.config.empty() ? config::default_robot_path() : options.config);
   const auto& limits = robot.model.limits;

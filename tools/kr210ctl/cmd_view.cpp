@@ -10,6 +10,7 @@
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/phase.hpp"
+#include "telemetry_input.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -275,8 +276,8 @@ std::string fill_page(const std::string& page, const fs::path& page_path, const 
   const std::string marker = "<!--KR210_DATA-->";
   const auto at = page.find(marker);
   if (at == std::string::npos)
-    throw std::runtime_error(page_path.string() +
-                             ": no data marker; rebuild the page with tools/viewer/build");
+    throw UsageError(page_path.string() +
+                     ": no data marker; rebuild the page with tools/viewer/build");
   return page.substr(0, at) + "<script id=\"kr210-data\" type=\"application/json\">" + data +
          "</script>" + page.substr(at + marker.size());
 }
@@ -396,7 +397,7 @@ int serve(const std::string& html, int port) {
 }
 
 int run_view(const ViewOptions& options) {
-  const auto table = telemetry::read(options.telemetry);
+  const auto table = read_telemetry_input(options.telemetry);
   const auto robot =
       config::load_robot(options.config.empty() ? config::default_robot_path() : options.config);
   const auto scene = config::load_scene(
