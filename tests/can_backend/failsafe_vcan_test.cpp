@@ -602,8 +602,9 @@ TEST_F(FailSafeVcan, SigintToPickPlaceStopsDisablesAndExits1) {
   start_drives();
   auto ctl = start_ctl(pick_place_args());
   wait_enabled();
-  // pick-place plans after enabling: wait for the loop to run and write telemetry.
-  ASSERT_TRUE(wait_for_rows(dir_ + "/pick.csv", 200, 90s)) << ctl->err();
+  // pick-place plans after enabling: wait for the loop to run and write telemetry (into
+  // FILE.part while the run lasts; FILE is the merged result at the end).
+  ASSERT_TRUE(wait_for_rows(dir_ + "/pick.csv.part", 200, 90s)) << ctl->err();
   const double t = signal_stops_every_drive(*this, *ctl, *recorder_, SIGINT);
   std::printf("[bound] pick-place SIGINT: signal to every drive disabled %.0f ms (bound 10000)\n",
               t);
@@ -618,8 +619,9 @@ TEST_F(FailSafeVcan, SigtermToPickPlaceStopsDisablesAndExits1) {
   start_drives();
   auto ctl = start_ctl(pick_place_args());
   wait_enabled();
-  // pick-place plans after enabling: wait for the loop to run and write telemetry.
-  ASSERT_TRUE(wait_for_rows(dir_ + "/pick.csv", 200, 90s)) << ctl->err();
+  // pick-place plans after enabling: wait for the loop to run and write telemetry (into
+  // FILE.part while the run lasts; FILE is the merged result at the end).
+  ASSERT_TRUE(wait_for_rows(dir_ + "/pick.csv.part", 200, 90s)) << ctl->err();
   const double t = signal_stops_every_drive(*this, *ctl, *recorder_, SIGTERM);
   std::printf("[bound] pick-place SIGTERM: signal to every drive disabled %.0f ms (bound 10000)\n",
               t);
