@@ -141,16 +141,22 @@ RobotCollisionConfig read_robot_collision(const YamlNode& node) {
     const auto pair = item.items(2);
     const RobotPart a = read_part(pair[0]);
     const RobotPart b = read_part(pair[1]);
+    // Appended piece by piece: GCC 12 at -O3 reports a false -Wrestrict (PR 105329) for the
+    // operator+ chain of the same string.
+    std::string shown = "[";
+    shown += pair[0].text();
+    shown += ", ";
+    shown += pair[1].text();
+    shown += "]";
     if (a == b || adjacent(a, b)) {
-      item.fail("[" + pair[0].text() + ", " + pair[1].text() + "]",
+      item.fail(shown,
                 "two parts that are not the same or adjacent (adjacent parts always "
                 "touch at their joint and are never checked)");
     }
     const std::pair<int, int> key{std::min(static_cast<int>(a), static_cast<int>(b)),
                                   std::max(static_cast<int>(a), static_cast<int>(b))};
     if (!seen.insert(key).second) {
-      item.fail("[" + pair[0].text() + ", " + pair[1].text() + "] (listed twice)",
-                "each pair once");
+      item.fail(shown + " (listed twice)", "each pair once");
     }
     out.self_pairs.push_back({a, b});
   }
