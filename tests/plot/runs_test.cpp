@@ -269,8 +269,12 @@ TEST(PlotLegend, AStepRunWithoutWakeUpsHasNoLatencyPanel) {
   while (std::getline(in, line)) {
     auto fields = kr210::telemetry::detail::split_commas(line);
     std::string row;
-    for (std::size_t k = 0; k < fields.size(); ++k)
-      row += (k ? "," : "") + (k == c ? std::string("0") : std::string(fields[k]));
+    // Appended piece by piece: GCC 12 at -O3 reports a false -Wrestrict (PR 105329) for
+    // "literal" + std::string&&.
+    for (std::size_t k = 0; k < fields.size(); ++k) {
+      row += k ? "," : "";
+      row += k == c ? std::string("0") : std::string(fields[k]);
+    }
     out << row << '\n';
   }
   out.close();
