@@ -20,6 +20,25 @@ drive_heartbeat_consumer_ms: 300  # each drive's 0x1016: the master silent this 
 abort_connection_option: 3   # 0x6007 on that loss: 0 none, 1 fault, 2 disable voltage, 3 quick stop
 quick_stop_option: 2         # 0x605A: 2 = quick-stop ramp, then Switch on disabled
 fault_reset_at_startup: false  # a drive found in fault at activation fails it (true: reset, logged)
+# Drive-side safety layer (written at bring-up, each read back):
+following_error_window_counts: 2000000  # 0x6065 [counts] (about 2.7 deg at joint 1); omit: not written
+following_error_timeout_ms: 100         # 0x6066 [ms]
+software_position_limits: true          # 0x607D from the joint limits of kr210.yaml ...
+software_limit_margin_rad: 0.02         # ... widened by this, so the controller's own check comes first
+sto_input_mask: 0x00000008   # 0x60FD bits that read 1 while Safe Torque Off is active (vendor specific; 0: not shown)
+hold_with_brake: false       # true: brakes on and drives off after standing still hold_after_s
+hold_after_s: 2.0
+# sdo: set-up writes for every drive after the PDO mapping, each read back (vendor objects):
+#   - {index: 0x2000, sub: 0, type: u16, value: 500}     # types u8 u16 u32 i8 i16 i32
+# Per node (in its entry under `nodes:`), all optional:
+#   identity: {vendor_id: 0x..., product_code: 0x..., revision_min: 0x..., revision_max: 0x...}
+#             checked (0x1018) before anything is written; a different drive is refused
+#   homing: none (default: absolute encoder, position checked against the joint limits at start-up)
+#   homing: {method: 37, offset_counts: 0, timeout_ms: 30000, on_start_up: false}
+#           (methods that move also need speed_switch, speed_zero [counts/s], acceleration)
+#   brake: {mode: drive|master|none, release_ms: 100, engage_ms: 100}
+#          (master: 0x60FE sub 1 bit 0 mapped in an RPDO)
+#   sdo: [...] as above, after the common list
 
 pdo:                         # the same mapping on every drive; transmission type 1 = every SYNC
   rpdo:                      # master -> drive, COB-ID 0x200 + node

@@ -133,9 +133,173 @@ std::vector<CanPdoConfig> read_pdos(const YamlNode& node, bool fd, bool transmit
   return out;
 }
 
+struct SdoTypeInfo {
+  std::string_view name;
+  CanSdoType type;
+  std::int64_t min;
+  std::int64_t max;
+};
+constexpr SdoTypeInfo kSdoTypes[] = {
+    {"u8", CanSdoType::u8, 0, 0xFF},          {"u16", CanSdoType::u16, 0, 0xFFFF},
+    {"u32", CanSdoType::u32, 0, 0xFFFFFFFFLL}, {"i8", CanSdoType::i8, -128, 127},
+    {"i16", CanSdoType::i16, -32768, 32767},  {"i32", CanSdoType::i32, kInt32Min, kInt32Max},
+};
+
+// Objects the master writes itself: a set-up list entry for one of them would be overwritten or
+// would fight the bring-up, so it is refused with the key that sets it.
+struct OwnedObject {
+  std::uint16_t index;
+  const char* by;
+};
+constexpr OwnedObject kOwnedObjects[] = {
+    {0x1016, "drive_heartbeat_consumer_ms"},
+    {0x1017, "heartbeat_producer_ms"},
+    {0x6007, "abort_connection_option"},
+    {0x605A, "quick_stop_option"},
+    {0x6040, "the CiA 402 state machine (controlword)"},
+    {0x6060, "the master (mode 8, CSP; 6 while homing)"},
+    {0x607D, "software_position_limits (from the joint limits)"},
+    {0x6065, "following_error_window_counts"},
+    {0x6066, "following_error_timeout_ms"},
+    {0x6098, "homing.method"},
+    {0x6099, "homing.speed_switch / speed_zero"},
+    {0x609A, "homing.acceleration"},
+    {0x607C, "homing.offset_counts"},
+    {0x60C2, "rate_hz"},
+};
+
+std::vector<CanSdoWrite> read_sdo_list(const YamlNode& node) {
+  std::vector<CanSdoWrite> out;
+  for (const YamlNode& item : node.items()) {
+    item.expect_keys({"index", "sub", "type", "value"});
+    CanSdoWrite w;
+    w.index = static_cast<std::uint16_t>(item["index"].as_int(0x1000, 0xFFFF));
+    w.sub = static_cast<std::uint8_t>(item["sub"].as_int(0, 255));
+    const YamlNode t = item["type"];
+    const std::string type = t.as_choice({"u8", "u16", "u32", "i8", "i16", "i32"});
+    const SdoTypeInfo* info = nullptr;
+    for (const SdoTypeInfo& k : kSdoTypes) {
+      if (k.name == type) {
+        info = &k;
+      }
+    }
+    w.type = info->type;
+    w.value = item["value"].as_int(info->min, info->max);
+    w.line = item.line();
+    const bool pdo = (w.index >= 0x1400 && w.index <= 0x1403) ||
+                     (w.index >= 0x1600 && w.index <= 0x1603) ||
+                     (w.index >= 0x1800 && w.index <= 0x1803) ||
+                     (w.index >= 0x1A00 && w.index <= 0x1A03);
+    if (pdo) {
+      item["index"].fail(hex4(w.index) + " (a PDO object)",
+                         "an object the PDO mapping under `pdo:` does not set");
+    }
+    for (const OwnedObject& o : kOwnedObjects) {
+      if (o.index == w.index) {
+        item["index"].fail(hex4(w.index),
+                           std::string("an object the master does not write itself (") + o.by +
+                               " sets " + hex4(w.index) + ")");
+      }
+    }
+    out.push_back(w);
+  }
+  return out;
+}
+
+std::uint32_t read_u32(const YamlNode& n) {
+  return static_cast<std::uint32_t>(n.as_int(0, 0xFFFFFFFFLL));
+}
+
+CanIdentity read_identity(const YamlNode& node) {
+  node.expect_keys({"vendor_id", "product_code", "revision_min", "revision_max"});
+  CanIdentity id;
+  if (auto v = node.get("vendor_id")) {
+    id.vendor_id = read_u32(*v);
+  }
+  if (auto v = node.get("product_code")) {
+    id.product_code = read_u32(*v);
+  }
+  if (auto v = node.get("revision_min")) {
+    id.revision_min = read_u32(*v);
+  }
+  if (auto v = node.get("revision_max")) {
+    id.revision_max = read_u32(*v);
+    if (id.revision_min && *id.revision_max < *id.revision_min) {
+      v->fail(v->text(), "revision_max >= revision_min (" + std::to_string(*id.revision_min) + ")");
+    }
+  }
+  if (!id.any()) {
+    node.fail("an empty identity", "at least one of vendor_id, product_code, revision_min, "
+                                   "revision_max (or no identity key)");
+  }
+  return id;
+}
+
+// Methods the master knows how to run (CiA 402: 1-14 index pulse, 17-30 switches, 33/34 index
+// only, 35/37 current position).
+bool known_homing_method(std::int64_t m) {
+  return (m >= 1 && m <= 14) || (m >= 17 && m <= 30) || m == 33 || m == 34 || m == 35 || m == 37;
+}
+
+CanHoming read_homing(const YamlNode& node) {
+  CanHoming h;
+  if (!node.is_map()) {
+    if (node.as_choice({"none"}) == "none") {
+      return h;
+    }
+  }
+  node.expect_keys({"method", "speed_switch", "speed_zero", "acceleration", "offset_counts",
+                    "timeout_ms", "on_start_up"});
+  h.kind = CanHomingKind::cia402;
+  const YamlNode m = node["method"];
+  const std::int64_t method = m.as_int(-128, 127);
+  if (!known_homing_method(method)) {
+    m.fail(m.text(), "a CiA 402 homing method: 1..14, 17..30, 33, 34, 35 or 37 (35/37: the "
+                     "current position is home)");
+  }
+  h.method = static_cast<int>(method);
+  const bool moves = method != 35 && method != 37;
+  auto speed = [&](const char* key, std::uint32_t& out) {
+    if (auto v = node.get(key)) {
+      out = static_cast<std::uint32_t>(v->as_int(moves ? 1 : 0, 0xFFFFFFFFLL));
+    } else if (moves) {
+      node[key];  // throws: a method that moves needs it
+    }
+  };
+  speed("speed_switch", h.speed_switch);
+  speed("speed_zero", h.speed_zero);
+  speed("acceleration", h.acceleration);
+  if (auto v = node.get("offset_counts")) {
+    h.offset_counts = static_cast<std::int32_t>(v->as_int(kInt32Min, kInt32Max));
+  }
+  if (auto v = node.get("timeout_ms")) {
+    h.timeout_ms = static_cast<int>(v->as_int(100, 600'000));
+  }
+  if (auto v = node.get("on_start_up")) {
+    h.on_start_up = v->as_bool();
+  }
+  return h;
+}
+
+CanBrake read_brake(const YamlNode& node) {
+  node.expect_keys({"mode", "release_ms", "engage_ms"});
+  CanBrake b;
+  const std::string mode = node["mode"].as_choice({"none", "drive", "master"});
+  b.mode = mode == "drive"    ? CanBrakeMode::drive
+           : mode == "master" ? CanBrakeMode::master
+                              : CanBrakeMode::none;
+  if (auto v = node.get("release_ms")) {
+    b.release_ms = static_cast<int>(v->as_int(0, 10'000));
+  }
+  if (auto v = node.get("engage_ms")) {
+    b.engage_ms = static_cast<int>(v->as_int(0, 10'000));
+  }
+  return b;
+}
+
 CanNodeConfig read_node(const YamlNode& node) {
   node.expect_keys({"joint", "node_id", "counts_per_motor_turn", "gear_ratio", "direction",
-                    "zero_offset_counts"});
+                    "zero_offset_counts", "identity", "homing", "brake", "sdo"});
   CanNodeConfig n;
   n.joint = static_cast<int>(node["joint"].as_int(1, kCanJoints));
   n.node_id = static_cast<int>(node["node_id"].as_int(1, 127));
@@ -147,6 +311,18 @@ CanNodeConfig read_node(const YamlNode& node) {
     dir.fail("0", "1 or -1");
   }
   n.zero_offset_counts = node["zero_offset_counts"].as_int(kInt32Min, kInt32Max);
+  if (auto v = node.get("identity")) {
+    n.identity = read_identity(*v);
+  }
+  if (auto v = node.get("homing")) {
+    n.homing = read_homing(*v);
+  }
+  if (auto v = node.get("brake")) {
+    n.brake = read_brake(*v);
+  }
+  if (auto v = node.get("sdo")) {
+    n.sdo = read_sdo_list(*v);
+  }
   return n;
 }
 
@@ -169,6 +345,14 @@ constexpr std::string_view kCanKeys[] = {"interface",
                                          "abort_connection_option",
                                          "quick_stop_option",
                                          "fault_reset_at_startup",
+                                         "following_error_window_counts",
+                                         "following_error_timeout_ms",
+                                         "software_position_limits",
+                                         "software_limit_margin_rad",
+                                         "sto_input_mask",
+                                         "hold_with_brake",
+                                         "hold_after_s",
+                                         "sdo",
                                          "pdo",
                                          "nodes"};
 
@@ -240,6 +424,31 @@ CanConfig read_can(const YamlNode& root) {
     c.fault_reset_at_startup = v->as_bool();
   }
 
+  if (auto v = root.get("following_error_window_counts")) {
+    c.following_error_window_counts = read_u32(*v);
+  }
+  if (auto v = root.get("following_error_timeout_ms")) {
+    c.following_error_timeout_ms = static_cast<int>(v->as_int(0, 65535));
+  }
+  if (auto v = root.get("software_position_limits")) {
+    c.software_position_limits = v->as_bool();
+  }
+  if (auto v = root.get("software_limit_margin_rad")) {
+    c.software_limit_margin_rad = v->as_double(0.0, 1.0);
+  }
+  if (auto v = root.get("sto_input_mask")) {
+    c.sto_input_mask = read_u32(*v);
+  }
+  if (auto v = root.get("hold_with_brake")) {
+    c.hold_with_brake = v->as_bool();
+  }
+  if (auto v = root.get("hold_after_s")) {
+    c.hold_after_s = v->as_double(0.1, 3600.0);
+  }
+  if (auto v = root.get("sdo")) {
+    c.sdo = read_sdo_list(*v);
+  }
+
   const YamlNode pdo = root["pdo"];
   pdo.expect_keys({"rpdo", "tpdo"});
   c.rpdo = read_pdos(pdo["rpdo"], c.fd, false);
@@ -258,6 +467,32 @@ CanConfig read_can(const YamlNode& root) {
       item["node_id"].fail(std::to_string(n.node_id), "a node id no other drive uses");
     }
     c.nodes[static_cast<std::size_t>(n.joint - 1)] = n;
+  }
+  // A master-managed brake is worked from the cycle, so its output must travel in an RPDO.
+  bool brake_output_mapped = false;
+  for (const CanPdoConfig& p : c.rpdo) {
+    for (const CanPdoEntry& e : p.entries) {
+      brake_output_mapped = brake_output_mapped || (e.index == 0x60FE && e.sub == 1);
+    }
+  }
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const CanNodeConfig& n = c.nodes[static_cast<std::size_t>(
+        items[i]["joint"].as_int(1, kCanJoints) - 1)];
+    if (n.brake.mode == CanBrakeMode::master && !brake_output_mapped) {
+      items[i]["brake"]["mode"].fail(
+          "master", "drive or none, or map 0x60FE sub 1 (32 bits, physical outputs) in an RPDO: "
+                    "the master sets the brake output from the cycle");
+    }
+  }
+  if (c.hold_with_brake) {
+    bool any_brake = false;
+    for (const CanNodeConfig& n : c.nodes) {
+      any_brake = any_brake || n.brake.mode != CanBrakeMode::none;
+    }
+    if (!any_brake) {
+      root["hold_with_brake"].fail("true with no joint that has a brake",
+                                   "false, or a `brake:` (drive or master) on the joints");
+    }
   }
   if (ids.count(c.master_node_id) != 0) {
     const std::string found = "master node id " + std::to_string(c.master_node_id);
@@ -285,6 +520,36 @@ std::optional<InterpolationPeriod> interpolation_period(double rate_hz) noexcept
     }
   }
   return std::nullopt;
+}
+
+std::uint8_t sdo_size(CanSdoType t) noexcept {
+  switch (t) {
+    case CanSdoType::u8:
+    case CanSdoType::i8:
+      return 1;
+    case CanSdoType::u16:
+    case CanSdoType::i16:
+      return 2;
+    case CanSdoType::u32:
+    case CanSdoType::i32:
+      return 4;
+  }
+  return 4;
+}
+
+const char* to_string(CanSdoType t) noexcept {
+  for (const SdoTypeInfo& k : kSdoTypes) {
+    if (k.type == t) {
+      return k.name.data();
+    }
+  }
+  return "?";
+}
+
+std::uint32_t CanSdoWrite::raw() const noexcept {
+  const std::uint8_t size = sdo_size(type);
+  const auto v = static_cast<std::uint32_t>(static_cast<std::uint64_t>(value) & 0xFFFFFFFFu);
+  return size == 4 ? v : v & ((1u << (8 * size)) - 1u);
 }
 
 std::size_t CanPdoConfig::byte_length() const noexcept {

@@ -117,3 +117,107 @@ TEST(CanConfig, NeedsSixNodes) {
   text = text.substr(0, text.rfind("  - {joint: 6"));
   EXPECT_THROW((void)parse_can_config(text, "can.yaml"), ConfigError);
 }
+
+TEST(CanConfig, ShippedFileHasTheSafetyLayer) {
+  const CanConfig c = kr210::config::load_can_config(kr210::config::default_can_config_path());
+  ASSERT_TRUE(c.following_error_window_counts.has_value());
+  EXPECT_EQ(*c.following_error_window_counts, 2'000'000u);
+  EXPECT_EQ(c.following_error_timeout_ms, 100);
+  EXPECT_TRUE(c.software_position_limits);
+  EXPECT_EQ(c.sto_input_mask, 0x8u);
+  EXPECT_FALSE(c.hold_with_brake);
+  for (const auto& n : c.nodes) {
+    EXPECT_EQ(n.homing.kind, kr210::config::CanHomingKind::none);
+    EXPECT_EQ(n.brake.mode, kr210::config::CanBrakeMode::none);
+    EXPECT_FALSE(n.identity.any());
+  }
+}
+
+namespace {
+// Joint 2's entry of the shipped file, with extra keys.
+std::string node2_with(const std::string& keys) {
+  return with("{joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, "
+              "direction: 1, zero_offset_counts: 0}",
+              "{joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, "
+              "direction: 1, zero_offset_counts: 0, " +
+                  keys + "}");
+}
+}  // namespace
+
+TEST(CanConfig, ReadsIdentityHomingBrakeAndSdoLists) {
+  const std::string text = node2_with(
+      "identity: {vendor_id: 0x4B523231, product_code: 0x210, revision_min: 2, revision_max: 5}, "
+      "homing: {method: 37, offset_counts: -100, timeout_ms: 2000}, "
+      "brake: {mode: drive, release_ms: 120, engage_ms: 80}, "
+      "sdo: [{index: 0x2001, sub: 0, type: i16, value: -5}]");
+  const std::string all = "sdo:\n  - {index: 0x2000, sub: 1, type: u32, value: 0xDEADBEEF}\npdo:";
+  std::string t = text;
+  t.replace(t.find("\npdo:"), 5, "\n" + all);
+  const CanConfig c = parse_can_config(t, "can.yaml");
+  const auto& n = c.nodes[1];
+  EXPECT_EQ(*n.identity.vendor_id, 0x4B523231u);
+  EXPECT_EQ(*n.identity.product_code, 0x210u);
+  EXPECT_EQ(*n.identity.revision_min, 2u);
+  EXPECT_EQ(*n.identity.revision_max, 5u);
+  EXPECT_EQ(n.homing.kind, kr210::config::CanHomingKind::cia402);
+  EXPECT_EQ(n.homing.method, 37);
+  EXPECT_EQ(n.homing.offset_counts, -100);
+  EXPECT_EQ(n.homing.timeout_ms, 2000);
+  EXPECT_FALSE(n.homing.on_start_up);
+  EXPECT_EQ(n.brake.mode, kr210::config::CanBrakeMode::drive);
+  EXPECT_EQ(n.brake.release_ms, 120);
+  EXPECT_EQ(n.brake.engage_ms, 80);
+  ASSERT_EQ(n.sdo.size(), 1u);
+  EXPECT_EQ(n.sdo[0].index, 0x2001);
+  EXPECT_EQ(n.sdo[0].type, kr210::config::CanSdoType::i16);
+  EXPECT_EQ(n.sdo[0].value, -5);
+  EXPECT_EQ(n.sdo[0].raw(), 0xFFFBu);
+  ASSERT_EQ(c.sdo.size(), 1u);
+  EXPECT_EQ(c.sdo[0].raw(), 0xDEADBEEFu);
+  EXPECT_EQ(c.sdo[0].sub, 1);
+  EXPECT_TRUE(c.nodes[0].sdo.empty());
+}
+
+TEST(CanConfig, RefusesBadCommissioningValues) {
+  // A value outside its type, an unknown type, an object the master owns, a PDO object.
+  EXPECT_NE(error_of(node2_with("sdo: [{index: 0x2001, sub: 0, type: u8, value: 256}]"))
+                .expected()
+                .find("255"),
+            std::string::npos);
+  EXPECT_EQ(error_of(node2_with("sdo: [{index: 0x2001, sub: 0, type: u9, value: 1}]")).key_path(),
+            "nodes[1].sdo[0].type");
+  EXPECT_NE(error_of(node2_with("sdo: [{index: 0x6065, sub: 0, type: u32, value: 1}]"))
+                .expected()
+                .find("following_error_window_counts"),
+            std::string::npos);
+  EXPECT_NE(error_of(node2_with("sdo: [{index: 0x1A00, sub: 0, type: u8, value: 0}]"))
+                .expected()
+                .find("pdo"),
+            std::string::npos);
+  EXPECT_EQ(error_of(node2_with("sdo: [{index: 0x2001, sub: 0, typ: u8, value: 1}]")).key_path(),
+            "nodes[1].sdo[0].typ");
+  // Identity: empty, a range the wrong way round.
+  (void)error_of(node2_with("identity: {}"));
+  EXPECT_NE(error_of(node2_with("identity: {revision_min: 5, revision_max: 2}"))
+                .expected()
+                .find("revision_min"),
+            std::string::npos);
+  // Homing: unknown method, a moving method without speeds, a word other than none.
+  EXPECT_NE(error_of(node2_with("homing: {method: 36}")).expected().find("35 or 37"),
+            std::string::npos);
+  EXPECT_EQ(error_of(node2_with("homing: {method: 17}")).key_path(), "nodes[1].homing.speed_switch");
+  (void)error_of(node2_with("homing: absolute"));
+  // A master-managed brake needs its output in an RPDO; hold_with_brake needs a brake.
+  EXPECT_NE(error_of(node2_with("brake: {mode: master}")).expected().find("0x60FE"),
+            std::string::npos);
+  EXPECT_EQ(error_of(node2_with("brake: {mode: on}")).key_path(), "nodes[1].brake.mode");
+  EXPECT_NE(error_of(with("hold_with_brake: false", "hold_with_brake: true")).expected().find("brake"),
+            std::string::npos);
+  const ConfigError e = error_of(with("sto_input_mask: 0x00000008", "sto_input_mask: -1"));
+  EXPECT_GT(e.line(), 20);
+}
+
+TEST(CanConfig, HomingNoneIsTheDefaultAndCanBeSaid) {
+  const CanConfig c = parse_can_config(node2_with("homing: none"), "can.yaml");
+  EXPECT_EQ(c.nodes[1].homing.kind, kr210::config::CanHomingKind::none);
+}
