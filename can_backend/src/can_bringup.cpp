@@ -5,6 +5,7 @@
 #include "kr210/can_backend/busload.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <thread>
@@ -13,7 +14,23 @@
 namespace kr210::can_backend {
 
 namespace {
-constexpr int kDisableCycles = 5;  // set-up cycles of "disable voltage" on a failure path
+constexpr int kDisableCycles = 5;
+constexpr std::uint16_t kObjSoftwareLimit = 0x607D;
+constexpr std::uint16_t kObjFollowingErrorWindow = 0x6065;
+constexpr std::uint16_t kObjFollowingErrorTimeout = 0x6066;
+constexpr std::uint16_t kObjDigitalInputs = 0x60FD;
+constexpr std::uint16_t kObjHomeOffset = 0x607C;
+constexpr std::uint16_t kObjHomingMethod = 0x6098;
+constexpr std::uint16_t kObjHomingSpeeds = 0x6099;
+constexpr std::uint16_t kObjHomingAcceleration = 0x609A;
+constexpr std::int8_t kModeHoming = 6;
+constexpr std::uint16_t kCwHomingStart = 1u << 4;
+constexpr std::uint16_t kSwHomingAttained = 1u << 12;
+constexpr std::uint16_t kSwHomingError = 1u << 13;
+/// The drive at a node id is not the one can.yaml expects: nothing may be written to it.
+struct IdentityMismatch : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};  // set-up cycles of "disable voltage" on a failure path
 using canopen::CobClass;
 using canopen::NmtCommand;
 using canopen::NmtState;
@@ -161,17 +178,128 @@ void CanHardware::sdo_write(const Node& node, std::uint16_t index, std::uint8_t 
   throw std::runtime_error(failure);
 }
 
-void CanHardware::configure_node(Node& node) {
+namespace {
+
+// 0x6502 bits by name (CiA 402): what a drive says it supports, for the refusal message.
+std::string mode_names(std::uint32_t modes) {
+  static constexpr std::pair<int, const char*> kModes[] = {
+      {0, "profile position (pp)"},  {1, "velocity (vl)"},
+      {2, "profile velocity (pv)"},  {3, "profile torque (tq)"},
+      {5, "homing (hm)"},            {6, "interpolated position (ip)"},
+      {7, "cyclic synchronous position (csp)"}, {8, "cyclic synchronous velocity (csv)"},
+      {9, "cyclic synchronous torque (cst)"}};
+  std::string out;
+  for (const auto& [bit, name] : kModes) {
+    if ((modes & (1u << bit)) != 0) {
+      out += (out.empty() ? "" : ", ") + std::string(name);
+    }
+  }
+  if ((modes & 0xFFFF0000u) != 0) {
+    out += (out.empty() ? "" : ", ") + std::string("vendor modes ") + hex(modes >> 16, 4);
+  }
+  return out.empty() ? "no mode at all" : out;
+}
+
+// The joint limits in counts, ordered (a direction of -1 swaps them).
+std::pair<std::int64_t, std::int64_t> limit_counts(const JointScale& scale, double lower,
+                                                   double upper) {
+  auto counts = [&scale](double rad) {
+    return std::round(static_cast<double>(scale.zero_offset_counts) +
+                      static_cast<double>(scale.direction) * rad * scale.counts_per_rad);
+  };
+  const double a = counts(lower);
+  const double b = counts(upper);
+  const auto clamp = [](double v) {
+    return static_cast<std::int64_t>(std::clamp(v, -2147483648.0, 2147483647.0));
+  };
+  return {clamp(std::min(a, b)), clamp(std::max(a, b))};
+}
+
+}  // namespace
+
+void CanHardware::check_identity(Node& node) {
   // The first request tells a missing drive from a misconfigured one.
   (void)sdo_read(node, kObjDeviceType, 0);
+  const config::CanIdentity& want =
+      config_.nodes[static_cast<std::size_t>(node.joint)].identity;
+  if (!want.any()) {
+    return;
+  }
+  node.stats.vendor_id = sdo_read(node, 0x1018, 1);
+  node.stats.product_code = sdo_read(node, 0x1018, 2);
+  node.stats.revision = sdo_read(node, 0x1018, 3);
+  node.stats.identity_read = true;
+  const std::string found = "vendor id " + hex(node.stats.vendor_id, 8) + ", product code " +
+                            hex(node.stats.product_code, 8) + ", revision " +
+                            hex(node.stats.revision, 8);
+  std::string expected;
+  bool ok = true;
+  if (want.vendor_id) {
+    expected += "vendor id " + hex(*want.vendor_id, 8);
+    ok = ok && node.stats.vendor_id == *want.vendor_id;
+  }
+  if (want.product_code) {
+    expected += (expected.empty() ? "" : ", ") + std::string("product code ") +
+                hex(*want.product_code, 8);
+    ok = ok && node.stats.product_code == *want.product_code;
+  }
+  if (want.revision_min || want.revision_max) {
+    expected += (expected.empty() ? "" : ", ") + std::string("revision ") +
+                hex(want.revision_min.value_or(0), 8) + ".." +
+                hex(want.revision_max.value_or(0xFFFFFFFFu), 8);
+    ok = ok && node.stats.revision >= want.revision_min.value_or(0) &&
+         node.stats.revision <= want.revision_max.value_or(0xFFFFFFFFu);
+  }
+  if (!ok) {
+    throw IdentityMismatch("can: " + node_name(node) + " is a different drive: found " + found +
+                           ", can.yaml expects " + expected +
+                           ". Nothing was written to it. Check the node id (a drive at the wrong "
+                           "address) or update `identity:` in the bus configuration");
+  }
+}
 
+void CanHardware::check_modes(Node& node) {
   const SdoMessage modes =
       sdo_transfer(node, canopen::sdo_read(node.id, cia402::kObjSupportedModes, 0));
   if (modes.kind == SdoKind::upload_response && (modes.value & kSupportsCsp) == 0) {
     throw std::runtime_error("can: " + node_name(node) +
-                             " does not support cyclic synchronous position mode (0x6502 = " +
-                             hex(modes.value, 8) + ")");
+                             " does not support cyclic synchronous position mode (csp, 0x6502 "
+                             "bit 7), which kr210ctl drives it in: it supports " +
+                             mode_names(modes.value) + " (0x6502 = " + hex(modes.value, 8) + ")");
   }
+}
+
+void CanHardware::write_setup_list(const Node& node,
+                                   const std::vector<config::CanSdoWrite>& list) {
+  for (const config::CanSdoWrite& w : list) {
+    try {
+      sdo_write(node, w.index, w.sub, config::sdo_size(w.type), w.raw());
+    } catch (const std::exception& e) {
+      throw std::runtime_error(std::string(e.what()) + " (set-up list entry " +
+                               object_name(w.index, w.sub) + " " + config::to_string(w.type) +
+                               " = " + std::to_string(w.value) + ", line " +
+                               std::to_string(w.line) + " of the bus configuration)");
+    }
+  }
+}
+
+void CanHardware::write_safety_layer(Node& node) {
+  const auto j = static_cast<std::size_t>(node.joint);
+  if (config_.software_position_limits && options_.have_joint_limits) {
+    const double m = config_.software_limit_margin_rad;
+    const auto [lo, hi] = limit_counts(node.scale, options_.joint_lower_rad[j] - m,
+                                       options_.joint_upper_rad[j] + m);
+    sdo_write(node, kObjSoftwareLimit, 1, 4, static_cast<std::uint32_t>(lo));
+    sdo_write(node, kObjSoftwareLimit, 2, 4, static_cast<std::uint32_t>(hi));
+  }
+  if (config_.following_error_window_counts) {
+    sdo_write(node, kObjFollowingErrorWindow, 0, 4, *config_.following_error_window_counts);
+    sdo_write(node, kObjFollowingErrorTimeout, 0, 2,
+              static_cast<std::uint32_t>(config_.following_error_timeout_ms));
+  }
+}
+
+void CanHardware::configure_node(Node& node) {
   sdo_write(node, cia402::kObjModesOfOperation, 0, 1, kModeCsp);
 
   const auto [period_value, period_exponent] = interpolation_period(config_.rate_hz);
@@ -233,6 +361,11 @@ void CanHardware::configure_node(Node& node) {
                 static_cast<std::uint32_t>(config_.drive_heartbeat_consumer_ms)
           : 0u;
   sdo_write(node, kObjHeartbeatConsumer, 1, 4, consumer);
+
+  write_safety_layer(node);
+  // The set-up lists last: a vendor object may depend on what the mapping set.
+  write_setup_list(node, config_.sdo);
+  write_setup_list(node, config_.nodes[static_cast<std::size_t>(node.joint)].sdo);
 }
 
 hal::Status CanHardware::configure() {
@@ -240,6 +373,8 @@ hal::Status CanHardware::configure() {
   fault_ = CanFault::none;
   fault_joint_ = -1;
   configured_ = false;
+  switched_on_ = false;
+  std::array<bool, hal::kNumJoints> identified{};
   try {
     const BusloadResult load = busload(config_);
     if (!load.fits) {
@@ -257,14 +392,28 @@ hal::Status CanHardware::configure() {
     }
     // PDO configuration needs the drives out of Operational.
     send_nmt(NmtCommand::enter_pre_operational, 0);
+    // Every drive is identified and its modes checked before anything is written to any: a
+    // wrong drive at an address gets no write at all.
+    for (Node& node : nodes_) {
+      check_identity(node);
+      identified[static_cast<std::size_t>(node.joint)] = true;
+    }
+    for (Node& node : nodes_) {
+      check_modes(node);
+    }
     for (Node& node : nodes_) {
       configure_node(node);
     }
   } catch (const std::exception& e) {
+    const bool wrong_drive = dynamic_cast<const IdentityMismatch*>(&e) != nullptr;
     if (bus_) {
       // A drive left enabled by an earlier master (killed before its watchdog was configured)
-      // must not stay so because this bring-up failed: disable voltage by SDO, one try each.
+      // must not stay so because this bring-up failed: disable voltage by SDO, one try each, to
+      // the drives that are the ones configured (a different drive gets nothing).
       for (const Node& node : nodes_) {
+        if (wrong_drive && !identified[static_cast<std::size_t>(node.joint)]) {
+          continue;
+        }
         Frame f;
         if (canopen::encode_sdo_request(canopen::sdo_write(node.id, cia402::kObjControlword, 0, 2,
                                                            cia402::cw::kDisableVoltage),
@@ -286,6 +435,10 @@ void CanHardware::setup_cycle(hal::Duration now, bool /*enabling*/) {
     std::uint16_t controlword = cia402::cw::kDisableVoltage;
     if (node.have_status) {
       controlword = node.machine.update(node.stats.statusword, now).controlword;
+    }
+    if (node.joint == homing_joint_ && homing_start_ &&
+        controlword == cia402::cw::kEnableOperation) {
+      controlword |= kCwHomingStart;
     }
     send_rpdos(node, controlword, node.stats.position_counts, 0);
   }
@@ -317,15 +470,117 @@ bool CanHardware::run_setup_cycles(Done&& done, std::chrono::nanoseconds timeout
   }
 }
 
-hal::Status CanHardware::activate() {
+std::string CanHardware::drive_all_to(cia402::Target target) {
+  std::array<bool, hal::kNumJoints> reset_tried{};
+  std::string failure;
+  const auto reached_state = target == cia402::Target::enabled ? cia402::State::operation_enabled
+                                                               : cia402::State::switched_on;
+  for (Node& node : nodes_) {
+    node.machine.request(target, hal::Duration{0});
+  }
+  const auto first_tpdo = std::chrono::duration_cast<hal::Duration>(options_.first_tpdo_timeout);
+  const auto limit = first_tpdo + 4 * std::chrono::milliseconds(config_.transition_timeout_ms) +
+                     std::chrono::seconds(1);
+  const bool ok = run_setup_cycles(
+      [&](hal::Duration now) {
+        if (fault_ == CanFault::bus_off || fault_ == CanFault::send_failed ||
+            fault_ == CanFault::receive_failed) {
+          failure = std::string("can: ") + error_message();
+          return true;
+        }
+        int reached = 0;
+        for (Node& node : nodes_) {
+          const auto j = static_cast<std::size_t>(node.joint);
+          if (!node.have_status || !node.have_position) {
+            if (now > first_tpdo) {
+              failure =
+                  "can: " + node_name(node) + " sent no TPDO within " +
+                  std::to_string(options_.first_tpdo_timeout.count()) + " ms after NMT start (" +
+                  (node.stats.nmt_seen ? std::string("NMT state ") + nmt_text(node.stats.nmt)
+                                       : std::string("no heartbeat seen")) +
+                  "): check its PDO mapping and transmission type";
+              return true;
+            }
+            continue;
+          }
+          const cia402::State state = node.machine.state();
+          const bool faulted =
+              state == cia402::State::fault || state == cia402::State::fault_reaction_active;
+          if (node.machine.target() == cia402::Target::fault_reset && !faulted &&
+              state == cia402::State::switch_on_disabled) {
+            node.machine.request(target, now);
+            continue;
+          }
+          if (faulted && node.machine.target() == target) {
+            if (!config_.fault_reset_at_startup) {
+              failure = "can: " + node_name(node) + " is in fault at start-up (statusword " +
+                        hex(node.stats.statusword, 4) + ", ";
+              read_error_code_into(node, failure);
+              failure +=
+                  "); not resetting it: fault_reset_at_startup is false in the bus "
+                  "configuration. Clear the cause, then reset the drive (kr210ctl drives "
+                  "reset-fault) or allow the reset";
+              return true;
+            }
+            if (reset_tried[j]) {
+              failure = "can: " + node_name(node) +
+                        " is in fault and stays there after a fault "
+                        "reset (statusword " +
+                        hex(node.stats.statusword, 4) + ", last EMCY " +
+                        hex(node.stats.last_emcy_code, 4) + ")";
+              return true;
+            }
+            reset_tried[j] = true;
+            std::string note = node_name(node) + " was in fault at start-up (";
+            read_error_code_into(node, note);
+            start_up_notes_ += (start_up_notes_.empty() ? "" : "; ") + note +
+                               "): fault reset (fault_reset_at_startup: true)";
+            node.machine.request(cia402::Target::fault_reset, now);
+            continue;
+          }
+          if (node.machine.stuck_state() != cia402::State::unknown ||
+              (node.machine.target() == target && state != reached_state &&
+               now > limit - std::chrono::seconds(1))) {
+            const cia402::State stuck = node.machine.stuck_state() != cia402::State::unknown
+                                            ? node.machine.stuck_state()
+                                            : state;
+            failure = "can: " + node_name(node) +
+                      (target == cia402::Target::enabled ? " refuses to enable"
+                                                         : " refuses to switch on") +
+                      ": CiA 402 transition timed out in state '" + cia402::to_string(stuck) +
+                      "' (statusword " + hex(node.stats.statusword, 4) + ", controlword sent " +
+                      hex(node.machine.last_controlword(), 4) + ", timeout " +
+                      std::to_string(config_.transition_timeout_ms) + " ms)";
+            if (stuck == cia402::State::switched_on && target == cia402::Target::enabled) {
+              failure +=
+                  ": a drive that switches on but does not enable often has Safe Torque Off "
+                  "active (STO may be active; set sto_input_mask to see it in 0x60FD)";
+            }
+            return true;
+          }
+          if (state == reached_state && node.machine.target() == target) {
+            ++reached;
+          }
+        }
+        return reached == hal::kNumJoints;
+      },
+      limit);
+  if (!ok && failure.empty()) {
+    failure = std::string("can: the drives did not all reach ") +
+              cia402::to_string(reached_state) + " in time";
+  }
+  return failure;
+}
+
+hal::Status CanHardware::switch_on() {
   if (!configured_ || !bus_) {
-    return hal::Status::failure("can: activate before a successful configure");
+    return hal::Status::failure("can: switch on before a successful configure");
   }
   clear_error();
   fault_ = CanFault::none;
   fault_joint_ = -1;
   monitoring_ = false;
-  std::array<bool, hal::kNumJoints> reset_tried{};
+  switched_on_ = false;
   start_up_notes_.clear();
   next_master_heartbeat_ = Clock::now();
   std::string failure;
@@ -334,109 +589,117 @@ hal::Status CanHardware::activate() {
       node.have_status = false;
       node.have_position = false;
       node.stats.state = cia402::State::unknown;
+      node.stats.sto_active = false;
       for (Pdo& p : node.tpdo) {
         p.fresh = false;
         p.missed = 0;
       }
-      node.machine.request(cia402::Target::enabled, hal::Duration{0});
       send_nmt(NmtCommand::start, node.id);
     }
-    const auto first_tpdo = std::chrono::duration_cast<hal::Duration>(options_.first_tpdo_timeout);
-    const auto limit = first_tpdo + 4 * std::chrono::milliseconds(config_.transition_timeout_ms) +
-                       std::chrono::seconds(1);
-    const bool ok = run_setup_cycles(
-        [&](hal::Duration now) {
-          if (fault_ == CanFault::bus_off || fault_ == CanFault::send_failed ||
-              fault_ == CanFault::receive_failed) {
-            failure = std::string("can: ") + error_message();
-            return true;
-          }
-          int reached = 0;
-          for (Node& node : nodes_) {
-            const auto j = static_cast<std::size_t>(node.joint);
-            if (!node.have_status || !node.have_position) {
-              if (now > first_tpdo) {
-                failure =
-                    "can: " + node_name(node) + " sent no TPDO within " +
-                    std::to_string(options_.first_tpdo_timeout.count()) + " ms after NMT start (" +
-                    (node.stats.nmt_seen ? std::string("NMT state ") + nmt_text(node.stats.nmt)
-                                         : std::string("no heartbeat seen")) +
-                    "): check its PDO mapping and transmission type";
-                return true;
-              }
-              continue;
-            }
-            const cia402::State state = node.machine.state();
-            const bool faulted =
-                state == cia402::State::fault || state == cia402::State::fault_reaction_active;
-            if (node.machine.target() == cia402::Target::fault_reset && !faulted &&
-                state == cia402::State::switch_on_disabled) {
-              node.machine.request(cia402::Target::enabled, now);
-              continue;
-            }
-            if (faulted && node.machine.target() == cia402::Target::enabled) {
-              if (!config_.fault_reset_at_startup) {
-                failure = "can: " + node_name(node) + " is in fault at start-up (statusword " +
-                          hex(node.stats.statusword, 4) + ", ";
-                read_error_code_into(node, failure);
-                failure +=
-                    "); not resetting it: fault_reset_at_startup is false in the bus "
-                    "configuration. Clear the cause, then reset the drive or allow the reset";
-                return true;
-              }
-              if (reset_tried[j]) {
-                failure = "can: " + node_name(node) +
-                          " is in fault and stays there after a fault "
-                          "reset (statusword " +
-                          hex(node.stats.statusword, 4) + ", last EMCY " +
-                          hex(node.stats.last_emcy_code, 4) + ")";
-                return true;
-              }
-              reset_tried[j] = true;
-              std::string note = node_name(node) + " was in fault at start-up (";
-              read_error_code_into(node, note);
-              start_up_notes_ += (start_up_notes_.empty() ? "" : "; ") + note +
-                                 "): fault reset (fault_reset_at_startup: true)";
-              node.machine.request(cia402::Target::fault_reset, now);
-              continue;
-            }
-            if (node.machine.stuck_state() != cia402::State::unknown ||
-                (node.machine.target() == cia402::Target::enabled &&
-                 state != cia402::State::operation_enabled &&
-                 now > limit - std::chrono::seconds(1))) {
-              const cia402::State stuck = node.machine.stuck_state() != cia402::State::unknown
-                                              ? node.machine.stuck_state()
-                                              : state;
-              failure = "can: " + node_name(node) +
-                        " refuses to enable: CiA 402 transition timed "
-                        "out in state '" +
-                        cia402::to_string(stuck) + "' (statusword " +
-                        hex(node.stats.statusword, 4) + ", controlword sent " +
-                        hex(node.machine.last_controlword(), 4) + ", timeout " +
-                        std::to_string(config_.transition_timeout_ms) + " ms)";
-              return true;
-            }
-            if (state == cia402::State::operation_enabled &&
-                node.machine.target() == cia402::Target::enabled) {
-              ++reached;
-            }
-          }
-          return reached == hal::kNumJoints;
-        },
-        limit);
-    if (!ok && failure.empty()) {
-      failure = "can: the drives did not all reach Operation enabled in time";
+    failure = drive_all_to(cia402::Target::switched_on);
+    if (failure.empty() && config_.sto_input_mask != 0) {
+      for (Node& node : nodes_) {
+        node.stats.digital_inputs = sdo_read(node, kObjDigitalInputs, 0);
+        node.stats.sto_active = (node.stats.digital_inputs & config_.sto_input_mask) != 0;
+      }
+    }
+    // Absolute-encoder joints (homing: none): the position must make sense with the configured
+    // zero before anything moves; a lost position or a wrong zero_offset_counts shows here.
+    for (const Node& node : nodes_) {
+      const auto j = static_cast<std::size_t>(node.joint);
+      if (!failure.empty() || !options_.have_joint_limits ||
+          config_.nodes[j].homing.kind != config::CanHomingKind::none) {
+        continue;
+      }
+      const double q = counts_to_position(node.scale, node.stats.position_counts);
+      const double m = config_.software_limit_margin_rad;
+      if (q < options_.joint_lower_rad[j] - m || q > options_.joint_upper_rad[j] + m) {
+        char buf[400];
+        std::snprintf(buf, sizeof(buf),
+                      "can: %s reports %.4f rad (position actual %d counts, zero_offset_counts "
+                      "%d), outside the joint limits [%.4f, %.4f] rad: with homing: none the "
+                      "absolute position must fit the configured zero. Check zero_offset_counts "
+                      "and direction, or configure homing for this joint",
+                      node_name(node).c_str(), q, node.stats.position_counts,
+                      node.scale.zero_offset_counts, options_.joint_lower_rad[j],
+                      options_.joint_upper_rad[j]);
+        failure = buf;
+      }
     }
   } catch (const std::exception& e) {
     failure = e.what();
   }
   if (!failure.empty()) {
+    disable_all_best_effort(kDisableCycles);
+    return hal::Status::failure(failure);
+  }
+  for (const Node& node : nodes_) {
+    if (node.stats.sto_active) {
+      std::fprintf(stderr, "can: STO active on node %d (joint A%d; 0x60FD = 0x%08X)\n",
+                   static_cast<int>(node.id), node.joint + 1, node.stats.digital_inputs);
+    }
+  }
+  switched_on_ = true;
+  return hal::Status::success();
+}
+
+hal::Status CanHardware::enable_operation() {
+  if (!switched_on_ || !bus_) {
+    return hal::Status::failure("can: enable before a successful switch on");
+  }
+  std::string failure;
+  for (const Node& node : nodes_) {
+    if (node.stats.sto_active) {
+      failure += (failure.empty() ? "can: " : "; ") + std::string("STO active on node ") +
+                 std::to_string(node.id) + " (joint A" + std::to_string(node.joint + 1) +
+                 ", 0x60FD = " + hex(node.stats.digital_inputs, 8) + ")";
+    }
+  }
+  if (!failure.empty()) {
+    failure +=
+        ": Safe Torque Off removes motor torque, so the drives cannot be enabled; every drive "
+        "is configured and was switched on, and is now disabled. Release STO (the safety "
+        "circuit), then enable";
+  } else {
+    try {
+      failure = drive_all_to(cia402::Target::enabled);
+    } catch (const std::exception& e) {
+      failure = e.what();
+    }
+  }
+  if (!failure.empty()) {
+    switched_on_ = false;
     // Leave the drives powerless rather than half enabled: disable voltage to every drive (the
     // ones that did enable follow it at the next SYNC), then NMT pre-operational.
     disable_all_best_effort(kDisableCycles);
     return hal::Status::failure(failure);
   }
+  finish_activation();
+  return hal::Status::success();
+}
 
+hal::Status CanHardware::activate() {
+  if (!configured_ || !bus_) {
+    return hal::Status::failure("can: activate before a successful configure");
+  }
+  if (hal::Status s = switch_on(); !s.ok) {
+    return s;
+  }
+  if (hal::Status s = enable_operation(); !s.ok) {
+    return s;
+  }
+  for (const Node& node : nodes_) {
+    const config::CanHoming& h = config_.nodes[static_cast<std::size_t>(node.joint)].homing;
+    if (h.kind == config::CanHomingKind::cia402 && h.on_start_up) {
+      if (hal::Status s = home(node.joint, h); !s.ok) {
+        return s;
+      }
+    }
+  }
+  return hal::Status::success();
+}
+
+void CanHardware::finish_activation() {
   // Nothing jumps: the measured position is the first command.
   for (const Node& node : nodes_) {
     const auto j = node.joint;
@@ -469,6 +732,86 @@ hal::Status CanHardware::activate() {
   active_since_ = Clock::now();
   active_ = true;
   start_heartbeat_bridge();
+}
+
+hal::Status CanHardware::home(int joint, const config::CanHoming& homing) {
+  if (!active_ || !bus_ || joint < 0 || joint >= hal::kNumJoints) {
+    return hal::Status::failure("can: home needs the drives enabled (after enable_operation)");
+  }
+  // The set-up cycles below send the master's heartbeat themselves.
+  stop_heartbeat_bridge();
+  monitoring_ = false;
+  Node& node = nodes_[static_cast<std::size_t>(joint)];
+  std::string failure;
+  char what[200];
+  std::snprintf(what, sizeof(what), "homing of %s with method %d", node_name(node).c_str(),
+                homing.method);
+  try {
+    sdo_write(node, kObjHomingMethod, 0, 1,
+              static_cast<std::uint32_t>(static_cast<std::uint8_t>(homing.method)));
+    sdo_write(node, kObjHomeOffset, 0, 4, static_cast<std::uint32_t>(homing.offset_counts));
+    if (homing.method != 35 && homing.method != 37) {
+      sdo_write(node, kObjHomingSpeeds, 1, 4, homing.speed_switch);
+      sdo_write(node, kObjHomingSpeeds, 2, 4, homing.speed_zero);
+      sdo_write(node, kObjHomingAcceleration, 0, 4, homing.acceleration);
+    }
+    sdo_write(node, cia402::kObjModesOfOperation, 0, 1,
+              static_cast<std::uint32_t>(static_cast<std::uint8_t>(kModeHoming)));
+    homing_joint_ = joint;
+    homing_start_ = false;
+    int cycles = 0;
+    std::uint16_t sw = 0;
+    const bool done = run_setup_cycles(
+        [&](hal::Duration) {
+          // Bit 4 goes high one cycle after the mode change was seen with it low: the start is
+          // its 0 -> 1 edge.
+          homing_start_ = ++cycles > 2;
+          sw = node.stats.statusword;
+          if (node.machine.state() != cia402::State::operation_enabled) {
+            failure = std::string("can: ") + what + " failed: the drive left Operation enabled "
+                      "(state '" + cia402::to_string(node.machine.state()) + "', statusword " +
+                      hex(sw, 4) + ")";
+            return true;
+          }
+          if (!homing_start_ || cycles < 5) {
+            return false;
+          }
+          if ((sw & kSwHomingError) != 0) {
+            failure = std::string("can: ") + what + " failed: the drive reports a homing error "
+                      "(statusword " + hex(sw, 4) + ", bit 13)";
+            return true;
+          }
+          return (sw & kSwHomingAttained) != 0 && (sw & cia402::sw::kTargetReached) != 0;
+        },
+        std::chrono::milliseconds(homing.timeout_ms));
+    homing_start_ = false;
+    if (!done && failure.empty()) {
+      failure = std::string("can: ") + what + " timed out after " +
+                std::to_string(homing.timeout_ms) + " ms (statusword " + hex(sw, 4) +
+                ": homing attained (bit 12) " + ((sw & kSwHomingAttained) != 0 ? "set" : "not set") +
+                ", target reached (bit 10) " +
+                ((sw & cia402::sw::kTargetReached) != 0 ? "set" : "not set") + ")";
+    }
+    // Bit 4 low again for a few cycles, then CSP.
+    (void)run_setup_cycles([&, n = 0](hal::Duration) mutable { return ++n >= 3; },
+                           std::chrono::milliseconds(500));
+    homing_joint_ = -1;
+    if (failure.empty()) {
+      sdo_write(node, cia402::kObjModesOfOperation, 0, 1, kModeCsp);
+    }
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  homing_joint_ = -1;
+  homing_start_ = false;
+  if (!failure.empty()) {
+    active_ = false;
+    switched_on_ = false;
+    disable_all_best_effort(kDisableCycles);
+    return hal::Status::failure(failure);
+  }
+  // The position counter was re-zeroed: the command starts at the new measured position.
+  finish_activation();
   return hal::Status::success();
 }
 
@@ -508,6 +851,7 @@ hal::Status CanHardware::deactivate() {
   stop_heartbeat_bridge();
   monitoring_ = false;
   active_ = false;
+  switched_on_ = false;
   if (!bus_) {
     return hal::Status::success();
   }
@@ -595,9 +939,31 @@ void CanHardware::read_error_code_into(Node& node, std::string& text) {
   }
 }
 
+void CanHardware::open() {
+  if (!bus_) {
+    open_socket();
+  }
+}
+
+std::uint32_t CanHardware::read_object(int joint, std::uint16_t index, std::uint8_t sub) {
+  open();
+  return sdo_read(nodes_.at(static_cast<std::size_t>(joint)), index, sub);
+}
+
+void CanHardware::write_object(int joint, std::uint16_t index, std::uint8_t sub,
+                               std::uint8_t size, std::uint32_t value, bool check_readback) {
+  open();
+  sdo_write(nodes_.at(static_cast<std::size_t>(joint)), index, sub, size, value, check_readback);
+}
+
+void CanHardware::nmt(NmtCommand command, canopen::NodeId node) {
+  open();
+  send_nmt(command, node);
+}
+
 hal::Status CanHardware::shutdown() {
   hal::Status status = hal::Status::success();
-  if (active_) {
+  if (active_ || switched_on_) {
     status = deactivate();
   }
   bus_.reset();

@@ -255,7 +255,7 @@ CanHardware::CanHardware(config::CanConfig config, CanHardwareOptions options)
 }
 
 CanHardware::~CanHardware() {
-  if (active_) {
+  if (active_ || switched_on_) {
     (void)deactivate();
   }
   stop_heartbeat_bridge();

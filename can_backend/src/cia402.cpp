@@ -37,6 +37,8 @@ const char* to_string(Target t) noexcept {
       return "quick stop";
     case Target::fault_reset:
       return "fault reset";
+    case Target::switched_on:
+      return "switched on";
   }
   return "?";
 }
@@ -230,6 +232,24 @@ DriveStateMachine::Step DriveStateMachine::update(std::uint16_t statusword, Dura
           // T16 depends on the drive's quick stop option code; going through switch on disabled
           // (T12) works on every drive.
           step.controlword = cw::kDisableVoltage;
+          break;
+        default:
+          step.controlword = cw::kDisableVoltage;
+          break;
+      }
+      break;
+    case Target::switched_on:
+      switch (state) {
+        case State::switch_on_disabled:
+          step.controlword = cw::kShutdown;
+          break;
+        case State::ready_to_switch_on:
+        case State::operation_enabled:  // T5: disable operation
+          step.controlword = cw::kSwitchOn;
+          break;
+        case State::switched_on:
+          step.controlword = cw::kSwitchOn;
+          step.progress = Progress::reached;
           break;
         default:
           step.controlword = cw::kDisableVoltage;

@@ -39,6 +39,14 @@ const BackendRegistrar backend_can_registrar("can", [](const BackendContext& con
     options.control_period = std::chrono::duration_cast<std::chrono::nanoseconds>(
         std::chrono::duration<double>(context.period_s));
   }
+  if (context.robot != nullptr) {
+    // The drive-side software limits (0x607D) and the start-up check of absolute encoders.
+    options.have_joint_limits = true;
+    for (int j = 0; j < hal::kNumJoints; ++j) {
+      options.joint_lower_rad[static_cast<std::size_t>(j)] = context.robot->model.limits.lower_rad[j];
+      options.joint_upper_rad[static_cast<std::size_t>(j)] = context.robot->model.limits.upper_rad[j];
+    }
+  }
   if (const auto it = context.options.find("can_gripper"); it != context.options.end()) {
     if (it->second == "ideal") {
       options.gripper = can_backend::CanGripper::ideal;

@@ -110,6 +110,14 @@ struct CanNodeStats {
   std::int32_t position_counts = 0;
   std::int32_t velocity_counts_s = 0;
   std::int32_t target_counts = 0;  ///< last target sent
+  /// 0x1018 as read at configure (only when can.yaml gives an expected identity).
+  bool identity_read = false;
+  std::uint32_t vendor_id = 0;
+  std::uint32_t product_code = 0;
+  std::uint32_t revision = 0;
+  /// 0x60FD digital inputs read after reaching Switched on (sto_input_mask != 0).
+  std::uint32_t digital_inputs = 0;
+  bool sto_active = false;  ///< 0x60FD & sto_input_mask != 0 at the last switch_on()
 };
 
 struct CanBusStats {
@@ -143,6 +151,12 @@ struct CanHardwareOptions {
   std::chrono::milliseconds first_tpdo_timeout{2000};
   /// Socket receive buffer [byte] (0 = kernel default).
   int receive_buffer_bytes = 1 << 20;
+  /// The robot's joint limits [rad] (kr210.yaml), for the drive-side software position limits
+  /// (0x607D) and the start-up check of absolute-encoder joints (homing: none). Without them
+  /// neither is done.
+  bool have_joint_limits = false;
+  std::array<double, hal::kNumJoints> joint_lower_rad{};
+  std::array<double, hal::kNumJoints> joint_upper_rad{};
 };
 
 class CanHardware final : public hal::HardwareInterface {
@@ -155,7 +169,37 @@ class CanHardware final : public hal::HardwareInterface {
   [[nodiscard]] const char* name() const noexcept override { return "can"; }
 
   [[nodiscard]] hal::Status configure() override;
+  /// switch_on(), enable_operation(), then homing of the joints with homing.on_start_up.
   [[nodiscard]] hal::Status activate() override;
+  /// Set-up thread, after configure(): NMT start and every drive to Switched on, powered but not
+  /// enabled (a drive in fault is handled as activate() describes). Then, with sto_input_mask,
+  /// 0x60FD of each drive is read: node_stats(j).sto_active; and each joint with homing: none has
+  /// its position checked against the joint limits (a wrong zero_offset_counts or a lost
+  /// absolute position fails here, naming the joint). On failure every drive is disabled.
+  [[nodiscard]] hal::Status switch_on();
+  /// After switch_on(): every drive to Operation enabled. A drive with STO active is refused
+  /// before anything is commanded ("STO active on node N"); a drive that stays in Switched on
+  /// without showing STO is named with "Safe Torque Off may be active". On failure every drive
+  /// is disabled. On success the cycle may start (read/write), as after activate().
+  [[nodiscard]] hal::Status enable_operation();
+  /// After enable_operation(), before the cycle starts: homes one joint (0-based) in CiA 402
+  /// homing mode (0x6060 = 6; 0x6098 method, 0x6099 speeds, 0x609A acceleration, 0x607C offset,
+  /// each read back), starts it with controlword bit 4 and waits for statusword bit 12 (homing
+  /// attained) with bit 10 and without bit 13 (homing error), up to homing.timeout_ms; then mode
+  /// 8 (CSP) again. The other drives hold their position. On failure every drive is disabled and
+  /// the message names the joint, the method and what the statusword said.
+  [[nodiscard]] hal::Status home(int joint, const config::CanHoming& homing);
+
+  /// Commissioning access without a bring-up (kr210ctl drives disable / reset-fault): opens the
+  /// socket if needed. Set-up thread; throws std::runtime_error with the message.
+  void open();
+  /// One SDO read / write (retried per sdo_attempts, the write read back) of joint 0..5's drive.
+  /// Set-up thread, never while the cycle runs; throws std::runtime_error naming the node.
+  [[nodiscard]] std::uint32_t read_object(int joint, std::uint16_t index, std::uint8_t sub);
+  void write_object(int joint, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
+                    std::uint32_t value, bool check_readback = true);
+  /// NMT command to every node (0) or one, on the open socket. Throws on a send failure.
+  void nmt(canopen::NmtCommand command, canopen::NodeId node);
   [[nodiscard]] hal::Status deactivate() override;
   [[nodiscard]] hal::Status shutdown() override;
 
@@ -227,6 +271,17 @@ class CanHardware final : public hal::HardwareInterface {
   // Set-up helpers (throw std::runtime_error with the message for Status).
   void open_socket();
   void configure_node(Node& node);
+  void check_identity(Node& node);
+  void check_modes(Node& node);
+  void write_safety_layer(Node& node);
+  void write_setup_list(const Node& node, const std::vector<config::CanSdoWrite>& list);
+  /// Runs every drive's state machine towards `target` (set-up cycles); returns the failure
+  /// text, empty when every drive reached it.
+  std::string drive_all_to(cia402::Target target);
+  void finish_activation();
+  bool switched_on_ = false;
+  int homing_joint_ = -1;        // joint whose controlword carries bit 4 (homing operation start)
+  bool homing_start_ = false;
   void sdo_write(const Node& node, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
                  std::uint32_t value, bool check_readback = true);
   std::uint32_t sdo_read(const Node& node, std::uint16_t index, std::uint8_t sub);

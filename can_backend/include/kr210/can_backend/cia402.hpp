@@ -95,6 +95,7 @@ enum class Target : std::uint8_t {
   enabled,      ///< operation enabled (shutdown, switch on, enable operation)
   quick_stop,   ///< quick stop: reached in quick stop active or switch on disabled
   fault_reset,  ///< clear a fault with a 0 -> 1 edge of bit 7; reached in switch on disabled
+  switched_on,  ///< shutdown, switch on (or disable operation): powered, not enabled
 };
 
 [[nodiscard]] const char* to_string(Target t) noexcept;
