@@ -1,61 +1,21 @@
-// One emulated CiA 402 drive: NMT slave, heartbeat, SDO server, SYNC-driven PDOs, axis model and
-// fault injection. Sans-I/O: frames in, frames out, time passed in.
-#include "kr210/can_backend/drive_emulator.hpp"
+// One emulated CiA 402 drive: set-up, NMT slave, heartbeat, SYNC-driven PDOs, the master's
+// watchdog, fault injection, frames in and out. Sans-I/O: frames in, frames out, time passed in.
+// The CiA 402 state machine and axis are in emulator_cia402.cpp, the SDO server in
+// emulator_sdo.cpp.
+#include "emulator_internal.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <string>
 
 namespace kr210::can_backend {
 namespace {
-
 using canopen::NmtState;
 using canopen::SdoAbort;
 using cia402::State;
-
-constexpr std::uint32_t kCobInvalid = 0x80000000u;
-constexpr std::uint16_t kEmcyRpdoLength = 0x8210;  // PDO not processed due to length error
-constexpr std::uint16_t kEmcyErrorReset = 0x0000;
-constexpr std::uint8_t kErrRegGeneric = 0x01;
-constexpr std::uint8_t kErrRegCommunication = 0x10;
-
-[[nodiscard]] bool is_pdo_object(std::uint16_t index) noexcept {
-  return (index >= 0x1400 && index <= 0x1403) || (index >= 0x1600 && index <= 0x1603) ||
-         (index >= 0x1800 && index <= 0x1803) || (index >= 0x1A00 && index <= 0x1A03);
-}
-
-[[nodiscard]] bool is_mapping_object(std::uint16_t index) noexcept {
-  return (index >= 0x1600 && index <= 0x1603) || (index >= 0x1A00 && index <= 0x1A03);
-}
-
-// Error register bit of an error code's class (CiA 301: current, voltage, temperature).
-[[nodiscard]] std::uint8_t error_register_for(std::uint16_t code) noexcept {
-  switch (code >> 12) {
-    case 0x2:
-      return kErrRegGeneric | 0x02;
-    case 0x3:
-      return kErrRegGeneric | 0x04;
-    case 0x4:
-      return kErrRegGeneric | 0x08;
-    case 0x8:
-      return kErrRegGeneric | kErrRegCommunication;
-    default:
-      return kErrRegGeneric;
-  }
-}
-
-[[nodiscard]] std::int32_t saturate_i32(double v) noexcept {
-  if (!(v > static_cast<double>(std::numeric_limits<std::int32_t>::min()))) {
-    return std::numeric_limits<std::int32_t>::min();
-  }
-  if (v >= static_cast<double>(std::numeric_limits<std::int32_t>::max())) {
-    return std::numeric_limits<std::int32_t>::max();
-  }
-  return static_cast<std::int32_t>(std::lround(v));
-}
-
+using namespace emulator_detail;  // NOLINT: the emulator's shared helpers
 }  // namespace
 
 // ---- Outbox ------------------------------------------------------------------------------------
@@ -182,100 +142,6 @@ void DriveEmulator::configure_pdos_from(const DriveEmulatorConfig& config) {
   for (std::uint8_t i = 0; i < config.tpdo_count; ++i) {
     apply(config.tpdo[i], true);
   }
-}
-
-// ---- State -------------------------------------------------------------------------------------
-
-std::uint16_t DriveEmulator::statusword() const noexcept {
-  std::uint16_t sw = cia402::encode_state(state_);
-  sw |= cia402::sw::kRemote;
-  if (state_ == State::operation_enabled) {
-    sw |= cia402::sw::kModeSpecific12;  // CSP: the drive follows the target
-    if (std::abs(target_ - position_) <= config_.axis.target_window_counts) {
-      sw |= cia402::sw::kTargetReached;
-    }
-  }
-  return sw;
-}
-
-std::int32_t DriveEmulator::position_counts() const noexcept {
-  return saturate_i32(position_);
-}
-
-std::int32_t DriveEmulator::target_counts() const noexcept {
-  return saturate_i32(target_);
-}
-
-void DriveEmulator::update_objects() noexcept {
-  (void)od_.set(cia402::kObjStatusword, 0, statusword());
-  (void)od_.set(cia402::kObjPositionActual, 0, static_cast<std::uint32_t>(position_counts()));
-  (void)od_.set(cia402::kObjVelocityActual, 0, static_cast<std::uint32_t>(saturate_i32(velocity_)));
-  (void)od_.set(cia402::kObjModesDisplay, 0, od_.get(cia402::kObjModesOfOperation, 0));
-}
-
-void DriveEmulator::enter_state(State s) noexcept {
-  if (s == State::operation_enabled && state_ != State::operation_enabled) {
-    target_ = position_;  // hold where we are: no jump on enable
-  }
-  if (s != State::operation_enabled) {
-    velocity_ = 0.0;
-  }
-  if (s == State::operation_enabled && !enabled_at_) {
-    enabled_at_ = now_;
-  }
-  state_ = s;
-  update_objects();
-}
-
-void DriveEmulator::apply_controlword(std::uint16_t controlword) noexcept {
-  State next = cia402::drive_transition(state_, controlword, last_controlword_);
-  if (config_.faults.refuse_enable && state_ == State::switch_on_disabled &&
-      next == State::ready_to_switch_on) {
-    next = State::switch_on_disabled;
-  }
-  last_controlword_ = controlword;
-  (void)od_.set(cia402::kObjControlword, 0, controlword);
-  if (state_ == State::fault && next == State::switch_on_disabled) {
-    (void)od_.set(cia402::kObjErrorCode, 0, 0);
-    (void)od_.set(0x1001, 0, 0);
-    send_emcy(kEmcyErrorReset, 0);
-  }
-  if (next != state_) {
-    enter_state(next);
-  }
-}
-
-void DriveEmulator::inject_fault(Duration /*now*/) noexcept {
-  fault_fired_ = true;
-  if (state_ == State::fault || state_ == State::fault_reaction_active) {
-    return;
-  }
-  const std::uint16_t code = config_.faults.fault_error_code;
-  const std::uint8_t reg = error_register_for(code);
-  (void)od_.set(cia402::kObjErrorCode, 0, code);
-  (void)od_.set(0x1001, 0, reg);
-  enter_state(State::fault_reaction_active);
-  send_emcy(code, reg);
-}
-
-void DriveEmulator::step_axis(double dt_s) noexcept {
-  if (state_ != State::operation_enabled || dt_s <= 0.0) {
-    velocity_ = 0.0;
-    if (state_ != State::operation_enabled) {
-      target_ = position_;
-    }
-    return;
-  }
-  const double error = target_ - position_;
-  const double tau = config_.axis.time_constant_s;
-  double v = tau > 0.0 ? error / tau : error / dt_s;
-  const double vmax = config_.axis.max_velocity_counts_s;
-  v = std::clamp(v, -vmax, vmax);
-  if (std::abs(v * dt_s) > std::abs(error)) {
-    v = error / dt_s;  // never overshoot within one step
-  }
-  position_ += v * dt_s;
-  velocity_ = v;
 }
 
 // ---- NMT, boot, heartbeat ----------------------------------------------------------------------
@@ -444,124 +310,6 @@ void DriveEmulator::handle_rpdo(const Frame& frame, int pdo) noexcept {
   if (st == canopen::Status::ok) {
     rpdo_pending_[n] = values;
     rpdo_has_pending_[n] = true;
-  }
-}
-
-// ---- SDO server --------------------------------------------------------------------------------
-
-SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
-  if (is_pdo_object(m.index)) {
-    if (nmt_ == NmtState::operational) {
-      return SdoAbort::device_state;  // reconfigure PDOs in pre-operational
-    }
-    if (is_mapping_object(m.index)) {
-      if (m.sub >= 1 && m.sub <= 8 && od_.get(m.index, 0) != 0) {
-        return SdoAbort::unsupported_access;  // disable the mapping (sub 0 = 0) first
-      }
-      if (m.sub == 0) {
-        if (m.size != 1) {
-          return SdoAbort::length_mismatch;
-        }
-        if (m.value > 8) {
-          return SdoAbort::value_range;
-        }
-        const bool transmit = m.index >= 0x1A00;
-        const std::size_t max_bits = config_.fd ? 8 * kFdMaxLen : 8 * kClassicMaxLen;
-        const SdoAbort check =
-            od::check_mapping(od_, m.index, static_cast<std::uint8_t>(m.value), transmit, max_bits);
-        if (check != SdoAbort::none) {
-          return check;
-        }
-      }
-    } else if (m.sub == 2 && m.size == 1 && (m.value < 1 || m.value > 240)) {
-      return SdoAbort::value_range;  // only synchronous transmission is emulated
-    }
-    const SdoAbort a = od_.sdo_write(m.index, m.sub, m.value, m.size);
-    if (a == SdoAbort::none) {
-      reload_pdos();
-    }
-    return a;
-  }
-  if (m.index == cia402::kObjModesOfOperation && m.sub == 0 && m.size == 1) {
-    const auto mode = static_cast<std::int8_t>(m.value);
-    const std::uint32_t supported = od_.get(cia402::kObjSupportedModes, 0);
-    if (mode < 1 || mode > 32 || (supported & (1u << (mode - 1))) == 0) {
-      return SdoAbort::value_range;
-    }
-  }
-  const SdoAbort a = od_.sdo_write(m.index, m.sub, m.value, m.size);
-  if (a != SdoAbort::none) {
-    return a;
-  }
-  if (m.index == 0x1016) {
-    watchdog_armed_ = false;  // a new consumer entry waits for the first heartbeat again
-    watchdog_tripped_ = false;
-  }
-  if (m.index == cia402::kObjControlword && m.sub == 0) {
-    apply_controlword(static_cast<std::uint16_t>(m.value));
-  } else if (m.index == cia402::kObjTargetPosition && m.sub == 0 &&
-             state_ == State::operation_enabled) {
-    target_ = static_cast<double>(static_cast<std::int32_t>(m.value));
-  }
-  update_objects();
-  return SdoAbort::none;
-}
-
-void DriveEmulator::handle_sdo(const Frame& frame, Duration now) noexcept {
-  if (nmt_ != NmtState::pre_operational && nmt_ != NmtState::operational) {
-    return;
-  }
-  canopen::SdoMessage req;
-  const canopen::Status st = canopen::decode_sdo_request(frame, req);
-  canopen::SdoMessage resp;
-  resp.node = config_.node;
-  if (st == canopen::Status::unsupported || st == canopen::Status::bad_command) {
-    // The multiplexer is still readable: the frame is 8 bytes here.
-    resp = canopen::sdo_abort(config_.node, load_le<std::uint16_t>(frame.data.data() + 1),
-                              frame.data[3], SdoAbort::bad_command);
-  } else if (st != canopen::Status::ok) {
-    return;  // not an SDO frame we can answer
-  } else {
-    ++counters_.sdo_requests;
-    resp.index = req.index;
-    resp.sub = req.sub;
-    switch (req.kind) {
-      case canopen::SdoKind::upload_request: {
-        std::uint32_t value = 0;
-        std::uint8_t size = 0;
-        const SdoAbort a = od_.sdo_read(req.index, req.sub, value, size);
-        resp = a == SdoAbort::none ? canopen::SdoMessage{canopen::SdoKind::upload_response,
-                                                         config_.node,
-                                                         req.index,
-                                                         req.sub,
-                                                         size,
-                                                         value}
-                                   : canopen::sdo_abort(config_.node, req.index, req.sub, a);
-        break;
-      }
-      case canopen::SdoKind::download_request: {
-        const SdoAbort a = sdo_download(req);
-        resp = a == SdoAbort::none ? canopen::SdoMessage{canopen::SdoKind::download_response,
-                                                         config_.node,
-                                                         req.index,
-                                                         req.sub,
-                                                         0,
-                                                         0}
-                                   : canopen::sdo_abort(config_.node, req.index, req.sub, a);
-        break;
-      }
-      case canopen::SdoKind::abort:
-      case canopen::SdoKind::upload_response:
-      case canopen::SdoKind::download_response:
-        return;  // the client gave up: nothing to answer
-    }
-  }
-  if (resp.kind == canopen::SdoKind::abort) {
-    ++counters_.sdo_aborts;
-  }
-  Frame f;
-  if (canopen::encode_sdo_response(resp, f) == canopen::Status::ok) {
-    send_sdo_response(f, now);
   }
 }
 

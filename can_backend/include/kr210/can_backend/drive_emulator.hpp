@@ -21,6 +21,10 @@
 /// 2 disable voltage, 3 quick stop: Quick stop active, then per 0x605A Switch on disabled or stay).
 /// A new heartbeat re-arms it.
 ///
+/// Sources: drive_emulator.cpp (set-up, NMT, PDOs, watchdog, frames in and out),
+/// emulator_cia402.cpp (state machine, faults, axis), emulator_sdo.cpp (SDO server);
+/// emulator_internal.hpp shares helpers.
+///
 /// Construction is set-up code (throws std::invalid_argument); on_frame and poll are noexcept and
 /// allocation free. One thread uses an emulator at a time.
 
