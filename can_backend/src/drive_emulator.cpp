@@ -96,6 +96,7 @@ DriveEmulator::DriveEmulator(const DriveEmulatorConfig& config)
   objects.node = config.node;
   objects.heartbeat_ms = config.heartbeat_ms;
   od_ = od::make_drive_dictionary(objects);
+  add_commissioning_objects();
   configure_pdos_from(config);
   initial_od_ = od_;
   position_ = config.axis.initial_position_counts;

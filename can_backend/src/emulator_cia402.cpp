@@ -27,7 +27,7 @@ std::uint16_t DriveEmulator::statusword() const noexcept {
       sw |= cia402::sw::kTargetReached;
     }
   }
-  return sw;
+  return commissioning_statusword(sw);
 }
 
 std::int32_t DriveEmulator::position_counts() const noexcept {
@@ -65,6 +65,10 @@ void DriveEmulator::apply_controlword(std::uint16_t controlword) noexcept {
       next == State::ready_to_switch_on) {
     next = State::switch_on_disabled;
   }
+  if (sto_blocks(state_, next)) {
+    next = state_;  // no torque with STO active: Switched on is as far as it goes
+  }
+  const std::uint16_t previous = last_controlword_;
   last_controlword_ = controlword;
   (void)od_.set(cia402::kObjControlword, 0, controlword);
   if (state_ == State::fault && next == State::switch_on_disabled) {
@@ -75,6 +79,7 @@ void DriveEmulator::apply_controlword(std::uint16_t controlword) noexcept {
   if (next != state_) {
     enter_state(next);
   }
+  on_commissioning_controlword(controlword, previous);
 }
 
 void DriveEmulator::inject_fault(Duration /*now*/) noexcept {
@@ -91,6 +96,9 @@ void DriveEmulator::inject_fault(Duration /*now*/) noexcept {
 }
 
 void DriveEmulator::step_axis(double dt_s) noexcept {
+  if (step_commissioning(dt_s)) {
+    return;
+  }
   if (state_ != State::operation_enabled || dt_s <= 0.0) {
     velocity_ = 0.0;
     if (state_ != State::operation_enabled) {

@@ -50,6 +50,9 @@ SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
     }
     return a;
   }
+  if (const SdoAbort c = commissioning_sdo_check(m); c != SdoAbort::none) {
+    return c;
+  }
   if (m.index == cia402::kObjModesOfOperation && m.sub == 0 && m.size == 1) {
     const auto mode = static_cast<std::int8_t>(m.value);
     const std::uint32_t supported = od_.get(cia402::kObjSupportedModes, 0);

@@ -96,6 +96,29 @@ std::set<int> parse_nodes(const std::string& text) {
   return nodes;
 }
 
+// "NODE=VALUE" with VALUE decimal or 0x hex (may be negative).
+std::pair<int, long long> parse_node_value(const std::string& text, const char* option) {
+  const auto eq = text.find('=');
+  try {
+    if (eq == std::string::npos) {
+      throw std::invalid_argument(text);
+    }
+    std::size_t used = 0;
+    const int node = std::stoi(text.substr(0, eq), &used);
+    if (used != eq) {
+      throw std::invalid_argument(text);
+    }
+    const std::string v = text.substr(eq + 1);
+    const long long value = std::stoll(v, &used, 0);
+    if (used != v.size()) {
+      throw std::invalid_argument(text);
+    }
+    return {node, value};
+  } catch (const std::logic_error&) {
+    throw CLI::ValidationError(option, "'" + text + "' is not NODE=VALUE (e.g. 3=0x1234)");
+  }
+}
+
 // candump -L: "(1700000000.123456) vcan0 123#DEADBEEF"; FD "123##1DEADBEEF"; RTR "123#R".
 void log_frame(std::FILE* log, std::chrono::nanoseconds wall, const std::string& iface,
                const cb::Frame& f) {
@@ -142,6 +165,10 @@ struct Options {
   std::vector<std::string> silences;
   std::vector<int> refuse_enable;
   std::vector<std::string> faults_after_enable;
+  std::vector<int> sto;                      // --sto NODE
+  std::vector<std::string> product_codes;    // --product-code NODE=CODE
+  std::vector<std::string> modes;            // --modes NODE=MASK (0x6502)
+  std::vector<std::string> positions;        // --position NODE=COUNTS (at power-on)
   std::string log;
   double duration_s = 0.0;
   std::uint64_t seed = 1;
@@ -200,6 +227,24 @@ int run(const Options& opt) {
     for (int n : opt.refuse_enable) {
       dc.faults.refuse_enable = dc.faults.refuse_enable || n == id;
     }
+    for (int n : opt.sto) {
+      dc.commissioning.sto = dc.commissioning.sto || n == id;
+    }
+    for (const auto& s : opt.product_codes) {
+      if (const auto [node, value] = parse_node_value(s, "--product-code"); node == id) {
+        dc.commissioning.product_code = static_cast<std::uint32_t>(value);
+      }
+    }
+    for (const auto& s : opt.modes) {
+      if (const auto [node, value] = parse_node_value(s, "--modes"); node == id) {
+        dc.commissioning.supported_modes = static_cast<std::uint32_t>(value);
+      }
+    }
+    for (const auto& s : opt.positions) {
+      if (const auto [node, value] = parse_node_value(s, "--position"); node == id) {
+        dc.axis.initial_position_counts = static_cast<std::int32_t>(value);
+      }
+    }
     drives.push_back(std::make_unique<cb::DriveEmulator>(dc));
   }
   for (int n : wanted) {
@@ -221,6 +266,13 @@ int run(const Options& opt) {
     check_node(f.node, "--fault-after-enable");
   for (int n : opt.refuse_enable)
     check_node(n, "--refuse-enable");
+  for (int n : opt.sto)
+    check_node(n, "--sto");
+  for (const auto* list : {&opt.product_codes, &opt.modes, &opt.positions}) {
+    for (const auto& s : *list) {
+      check_node(parse_node_value(s, "--product-code/--modes/--position").first, "--product-code");
+    }
+  }
 
   cb::SocketCanOptions so;
   so.interface = iface;
@@ -347,6 +399,13 @@ int main(int argc, char** argv) {
                  "NODE: stays in switch on disabled whatever it is told");
   app.add_option("--fault-after-enable", opt.faults_after_enable,
                  "NODE@T: node enters fault T seconds after it first reached Operation enabled");
+  app.add_option("--sto", opt.sto,
+                 "NODE: Safe Torque Off input active (switches on, never enables; 0x60FD bit 3)");
+  app.add_option("--product-code", opt.product_codes,
+                 "NODE=CODE: 0x1018 sub 2 of that node (a different drive at the address)");
+  app.add_option("--modes", opt.modes, "NODE=MASK: 0x6502 supported drive modes of that node");
+  app.add_option("--position", opt.positions,
+                 "NODE=COUNTS: position actual at power-on (an absolute encoder's reading)");
   app.add_option("--log", opt.log, "candump -L log of every frame received and sent");
   app.add_option("--duration", opt.duration_s, "stop after S seconds (default: until a signal)")
       ->check(CLI::NonNegativeNumber);

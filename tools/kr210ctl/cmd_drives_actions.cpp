@@ -178,7 +178,7 @@ int run_drives_disable(const DrivesOptions& options) {
     }
   }
   try {
-    hw->nmt(canopen::NmtCommand::enter_pre_operational, 0);
+    hw->nmt(cb::canopen::NmtCommand::enter_pre_operational, 0);
   } catch (const std::exception& e) {
     error += (error.empty() ? "" : "; ") + std::string(e.what());
   }

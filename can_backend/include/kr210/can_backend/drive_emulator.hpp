@@ -72,6 +72,21 @@ struct AxisModel {
   std::int32_t target_window_counts = 100;  ///< statusword bit 10 within this distance
 };
 
+/// What the drive is and its commissioning inputs (kr210-drives --product-code, --modes, --sto).
+struct CommissioningModel {
+  std::optional<std::uint32_t> vendor_id;        ///< 0x1018 sub 1 (default kr210-drives' own)
+  std::optional<std::uint32_t> product_code;     ///< 0x1018 sub 2
+  std::optional<std::uint32_t> revision;         ///< 0x1018 sub 3
+  std::optional<std::uint32_t> supported_modes;  ///< 0x6502 (default: csp and homing)
+  /// Safe Torque Off input active: the drive configures and switches on but does not enable;
+  /// 0x60FD bit 3 (kStoInputBit) reads 1.
+  bool sto = false;
+  /// Homing methods 17 / 18 find their limit switch this far from where the search started.
+  double home_switch_distance = 200000.0;
+};
+/// The 0x60FD bit the emulated drive shows its STO input in (can.yaml sto_input_mask).
+inline constexpr std::uint32_t kStoInputBit = 1u << 3;
+
 struct DriveEmulatorConfig {
   canopen::NodeId node = 1;
   std::uint16_t heartbeat_ms = 100;  ///< 0x1017 at boot (0 = no heartbeat)
@@ -82,6 +97,7 @@ struct DriveEmulatorConfig {
   bool fd = false;  ///< send TPDOs as CAN FD frames
   AxisModel axis;
   FaultPlan faults;
+  CommissioningModel commissioning;
 };
 
 /// The emulator configuration of joint 1..6 of a can.yaml (mappings, heartbeat, node id).
@@ -171,6 +187,25 @@ class DriveEmulator {
   void send_sdo_response(const Frame& f, Duration now) noexcept;
   void check_watchdog(Duration now) noexcept;
   void send_emcy(std::uint16_t code, std::uint8_t error_register) noexcept;
+  // Commissioning (emulator_commissioning.cpp).
+  void add_commissioning_objects();
+  [[nodiscard]] bool sto_blocks(cia402::State from, cia402::State next) const noexcept;
+  [[nodiscard]] canopen::SdoAbort commissioning_sdo_check(
+      const canopen::SdoMessage& m) const noexcept;
+  void on_commissioning_controlword(std::uint16_t controlword, std::uint16_t previous) noexcept;
+  [[nodiscard]] std::uint16_t commissioning_statusword(std::uint16_t sw) const noexcept;
+  /// One axis step of homing (mode 6) or of the CSP limits; true when it moved the axis itself.
+  bool step_commissioning(double dt_s) noexcept;
+  struct HomingRun {
+    bool active = false;
+    bool attained = false;
+    bool error = false;
+    std::int8_t method = 0;
+    double start_counts = 0.0;
+  };
+  HomingRun homing_;
+  bool limit_active_ = false;
+  std::optional<Duration> following_error_since_;
 
   DriveEmulatorConfig config_;
   od::ObjectDictionary od_;
