@@ -3,6 +3,7 @@
 #include "can_internal.hpp"
 
 #include "kr210/can_backend/busload.hpp"
+#include "kr210/can_backend/error_names.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -59,106 +60,6 @@ void CanHardware::send_nmt(NmtCommand command, canopen::NodeId node) {
     throw std::logic_error("can: NMT encode failed");
   }
   send_or_throw(f, "an NMT command");
-}
-
-SdoMessage CanHardware::sdo_transfer(const Node& node, const SdoMessage& request) {
-  Frame req;
-  if (canopen::encode_sdo_request(request, req) != canopen::Status::ok) {
-    throw std::logic_error("can: SDO encode failed for " + object_name(request.index, request.sub));
-  }
-  const bool upload = request.kind == SdoKind::upload_request;
-  const auto timeout = std::chrono::milliseconds(config_.sdo_timeout_ms);
-  const auto t0 = Clock::now();
-  for (int attempt = 0; attempt < sdo_attempts(); ++attempt) {
-    send_or_throw(req, "an SDO request");
-    const auto deadline = Clock::now() + timeout;
-    for (auto now = Clock::now(); now < deadline; now = Clock::now()) {
-      if (!bus_->wait_readable(deadline - now)) {
-        continue;
-      }
-      Frame f;
-      std::chrono::nanoseconds stamp{};
-      for (RxResult r = bus_->receive(f, stamp); r != RxResult::none; r = bus_->receive(f, stamp)) {
-        if (r == RxResult::failed) {
-          throw std::runtime_error("can: receiving on " + config_.interface + " failed (errno " +
-                                   std::to_string(bus_->last_errno()) + ")");
-        }
-        const auto elapsed = std::chrono::duration_cast<hal::Duration>(Clock::now() - t0);
-        if (r == RxResult::frame && !is_extended(f) && f.id == canopen::cob_sdo_tx(node.id)) {
-          SdoMessage m;
-          if (canopen::decode_sdo_response(f, m) != canopen::Status::ok) {
-            ++stats_.malformed;
-            continue;
-          }
-          const bool matches =
-              m.index == request.index && m.sub == request.sub &&
-              (m.kind == SdoKind::abort ||
-               m.kind == (upload ? SdoKind::upload_response : SdoKind::download_response));
-          if (matches) {
-            return m;
-          }
-          continue;  // a late answer to an earlier attempt
-        }
-        handle_frame(f, elapsed);
-        if (fault_ == CanFault::bus_off) {
-          throw std::runtime_error(std::string("can: ") + error_message());
-        }
-      }
-    }
-  }
-  throw std::runtime_error(
-      "can: " + node_name(node) + " does not answer: no SDO response to " +
-      (upload ? "the read of " : "the write of ") + object_name(request.index, request.sub) +
-      " within " + std::to_string(config_.sdo_timeout_ms) + " ms (" +
-      std::to_string(sdo_attempts()) +
-      " attempts). Check the node id, the bit rate, the wiring and that the drive is powered.");
-}
-
-std::uint32_t CanHardware::sdo_read(const Node& node, std::uint16_t index, std::uint8_t sub) {
-  // An abort is tried again too: on a bus that corrupts frames, a flipped command byte reads as
-  // one, and a real refusal costs only the retries.
-  SdoMessage m;
-  for (int attempt = 0; attempt < sdo_attempts(); ++attempt) {
-    m = sdo_transfer(node, canopen::sdo_read(node.id, index, sub));
-    if (m.kind != SdoKind::abort) {
-      return m.value;
-    }
-  }
-  throw std::runtime_error("can: " + node_name(node) + ": SDO read of " + object_name(index, sub) +
-                           " aborted with " + hex(m.value, 8) + " (" + abort_text(m.value) + ", " +
-                           std::to_string(sdo_attempts()) + " attempts)");
-}
-
-void CanHardware::sdo_write(const Node& node, std::uint16_t index, std::uint8_t sub,
-                            std::uint8_t size, std::uint32_t value, bool check_readback) {
-  std::string failure;
-  for (int attempt = 0; attempt < sdo_attempts(); ++attempt) {
-    const SdoMessage m = sdo_transfer(node, canopen::sdo_write(node.id, index, sub, size, value));
-    if (m.kind == SdoKind::abort) {
-      failure = "can: " + node_name(node) + ": SDO write of " + object_name(index, sub) + " = " +
-                hex(value, 2 * size) + " aborted with " + hex(m.value, 8) + " (" +
-                abort_text(m.value) + ", " + std::to_string(sdo_attempts()) + " attempts)";
-      continue;
-    }
-    if (!check_readback) {
-      return;
-    }
-    const SdoMessage r = sdo_transfer(node, canopen::sdo_read(node.id, index, sub));
-    if (r.kind == SdoKind::abort) {
-      failure = "can: " + node_name(node) + ": SDO read-back of " + object_name(index, sub) +
-                " aborted with " + hex(r.value, 8) + " (" + abort_text(r.value) + ", " +
-                std::to_string(sdo_attempts()) + " attempts)";
-      continue;
-    }
-    const std::uint32_t back = r.value & size_mask(size);
-    if (back == (value & size_mask(size))) {
-      return;
-    }
-    failure = "can: " + node_name(node) + ": " + object_name(index, sub) + " reads back " +
-              hex(back, 2 * size) + " after writing " + hex(value, 2 * size) + " (" +
-              std::to_string(sdo_attempts()) + " attempts)";
-  }
-  throw std::runtime_error(failure);
 }
 
 void CanHardware::configure_node(Node& node) {
@@ -389,7 +290,7 @@ hal::Status CanHardware::activate() {
                           " is in fault and stays there after a fault "
                           "reset (statusword " +
                           hex(node.stats.statusword, 4) + ", last EMCY " +
-                          hex(node.stats.last_emcy_code, 4) + ")";
+                          names::describe_emcy(node.stats.last_emcy_code) + ")";
                 return true;
               }
               reset_tried[j] = true;
@@ -583,13 +484,14 @@ void CanHardware::disable_all_best_effort(int cycles) noexcept {
 
 void CanHardware::read_error_code_into(Node& node, std::string& text) {
   if (node.stats.last_emcy_code != 0) {
-    text += "EMCY " + hex(node.stats.last_emcy_code, 4);
+    text += "EMCY " + names::describe_emcy(node.stats.last_emcy_code);
     return;
   }
   try {
     const std::uint32_t code = sdo_read(node, cia402::kObjErrorCode, 0) & 0xFFFFu;
     node.stats.last_emcy_code = static_cast<std::uint16_t>(code);
-    text += "no EMCY seen, error code 0x603F = " + hex(code, 4);
+    text += "no EMCY seen, error code 0x603F = " +
+            names::describe_emcy(static_cast<std::uint16_t>(code));
   } catch (const std::exception& e) {
     text += std::string("no EMCY seen, error code unreadable: ") + e.what();
   }

@@ -1,6 +1,7 @@
 // CanHardware cyclic exchange (control thread; noexcept, allocation free): TPDOs, heartbeats and
 // EMCYs in, the checks of read(), RPDOs and SYNC out.
 #include "can_internal.hpp"
+#include "kr210/can_backend/error_names.hpp"
 
 namespace kr210::can_backend {
 
@@ -109,8 +110,9 @@ void CanHardware::handle_frame(const Frame& frame, hal::Duration now) noexcept {
       node.stats.last_emcy_code = emcy.error_code;
       if (monitoring_ && emcy.error_code != 0) {
         latch(CanFault::emcy, joint,
-              "node %d (joint A%d): EMCY error code 0x%04X, error register 0x%02X", int{node.id},
-              joint + 1, unsigned{emcy.error_code}, unsigned{emcy.error_register});
+              "node %d (joint A%d): EMCY error code 0x%04X (%s), error register 0x%02X",
+              int{node.id}, joint + 1, unsigned{emcy.error_code}, names::emcy_name(emcy.error_code),
+              unsigned{emcy.error_register});
       }
       break;
     }
@@ -248,9 +250,10 @@ hal::ReturnType CanHardware::read(hal::Duration time, hal::Duration /*period*/) 
       const std::uint16_t sw = node.stats.statusword;
       if ((sw & cia402::sw::kFault) != 0) {
         latch(CanFault::drive_fault, j,
-              "node %d (joint A%d): drive fault (statusword 0x%04X, state %s, last EMCY 0x%04X)",
+              "node %d (joint A%d): drive fault (statusword 0x%04X, state %s, last EMCY 0x%04X "
+              "(%s))",
               int{node.id}, j + 1, unsigned{sw}, cia402::to_string(node.stats.state),
-              unsigned{node.stats.last_emcy_code});
+              unsigned{node.stats.last_emcy_code}, names::emcy_name(node.stats.last_emcy_code));
       } else if (node.stats.state != cia402::State::operation_enabled) {
         latch(CanFault::drive_disabled, j,
               "node %d (joint A%d): left Operation enabled, now %s (statusword 0x%04X)",

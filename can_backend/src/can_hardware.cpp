@@ -2,6 +2,7 @@
 // parts share. Bring-up is in can_bringup.cpp, the cycle in can_cyclic.cpp, the fault reactions in
 // can_faults.cpp.
 #include "can_internal.hpp"
+#include "kr210/can_backend/error_names.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -27,55 +28,7 @@ std::string object_name(std::uint16_t index, std::uint8_t sub) {
 }
 
 const char* abort_text(std::uint32_t code) {
-  switch (static_cast<canopen::SdoAbort>(code)) {
-    case canopen::SdoAbort::toggle_bit:
-      return "toggle bit not alternated";
-    case canopen::SdoAbort::timeout:
-      return "SDO protocol timed out";
-    case canopen::SdoAbort::bad_command:
-      return "command specifier not valid";
-    case canopen::SdoAbort::out_of_memory:
-      return "out of memory";
-    case canopen::SdoAbort::unsupported_access:
-      return "unsupported access to an object";
-    case canopen::SdoAbort::write_only:
-      return "object is write only";
-    case canopen::SdoAbort::read_only:
-      return "object is read only";
-    case canopen::SdoAbort::no_object:
-      return "object does not exist";
-    case canopen::SdoAbort::cannot_map:
-      return "object cannot be mapped to the PDO";
-    case canopen::SdoAbort::pdo_too_long:
-      return "mapped objects exceed the PDO length";
-    case canopen::SdoAbort::incompatible:
-      return "general parameter incompatibility";
-    case canopen::SdoAbort::hardware:
-      return "hardware error";
-    case canopen::SdoAbort::length_mismatch:
-      return "data type length does not match";
-    case canopen::SdoAbort::length_too_high:
-      return "data type length too high";
-    case canopen::SdoAbort::length_too_low:
-      return "data type length too low";
-    case canopen::SdoAbort::no_subindex:
-      return "sub-index does not exist";
-    case canopen::SdoAbort::value_range:
-      return "value out of range";
-    case canopen::SdoAbort::value_too_high:
-      return "value too high";
-    case canopen::SdoAbort::value_too_low:
-      return "value too low";
-    case canopen::SdoAbort::general:
-      return "general error";
-    case canopen::SdoAbort::cannot_store:
-      return "data cannot be stored";
-    case canopen::SdoAbort::device_state:
-      return "not possible in the present device state";
-    case canopen::SdoAbort::none:
-      break;
-  }
-  return "unknown abort code";
+  return names::sdo_abort_name(code);  // the one table (error_names.hpp)
 }
 
 const char* nmt_text(NmtState s) noexcept {

@@ -95,6 +95,15 @@ DriveEmulator::DriveEmulator(const DriveEmulatorConfig& config)
   od::DriveObjects objects;
   objects.node = config.node;
   objects.heartbeat_ms = config.heartbeat_ms;
+  const DriveIdentity& id = config.identity;
+  objects.vendor_id = id.vendor_id;
+  objects.product_code = id.product_code;
+  objects.revision = id.revision;
+  objects.serial = id.serial != 0 ? id.serial : 0x20260000u + config.node;
+  objects.device_name = id.device_name;
+  objects.hardware_version = id.hardware_version;
+  objects.software_version = id.software_version;
+  objects.supported_modes = id.supported_modes;
   od_ = od::make_drive_dictionary(objects);
   configure_pdos_from(config);
   initial_od_ = od_;
@@ -375,7 +384,20 @@ void DriveEmulator::check_watchdog(Duration now) noexcept {
   }
 }
 
+void DriveEmulator::record_error(std::uint16_t code) noexcept {
+  // 0x1003: the newest at sub 1, the others move down, the oldest falls off.
+  for (std::uint8_t sub = od::kErrorHistory; sub > 1; --sub) {
+    (void)od_.set(0x1003, sub, od_.get(0x1003, static_cast<std::uint8_t>(sub - 1)));
+  }
+  (void)od_.set(0x1003, 1, code);
+  const std::uint32_t count = od_.get(0x1003, 0);
+  (void)od_.set(0x1003, 0, count < od::kErrorHistory ? count + 1 : count);
+}
+
 void DriveEmulator::send_emcy(std::uint16_t code, std::uint8_t error_register) noexcept {
+  if (code != kEmcyErrorReset) {
+    record_error(code);
+  }
   canopen::Emcy e;
   e.node = config_.node;
   e.error_code = code;

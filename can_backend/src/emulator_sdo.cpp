@@ -1,5 +1,6 @@
 // The drive emulator's SDO server over its object dictionary.
 #include "emulator_internal.hpp"
+#include "kr210/can_backend/sdo.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -57,6 +58,14 @@ SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
       return SdoAbort::value_range;
     }
   }
+  if (m.index == 0x1003 && m.sub == 0 && m.size == 1) {
+    if (m.value != 0) {
+      return SdoAbort::value_range;  // CiA 301: only 0 (clear the history) may be written
+    }
+    for (std::uint8_t sub = 1; sub <= od::kErrorHistory; ++sub) {
+      (void)od_.set(0x1003, sub, 0);
+    }
+  }
   const SdoAbort a = od_.sdo_write(m.index, m.sub, m.value, m.size);
   if (a != SdoAbort::none) {
     return a;
@@ -75,61 +84,206 @@ SdoAbort DriveEmulator::sdo_download(const canopen::SdoMessage& m) noexcept {
   return SdoAbort::none;
 }
 
+void DriveEmulator::send_sdo(const sdo::SdoFrame& response, Duration now) noexcept {
+  if (response.command == sdo::Command::abort) {
+    ++counters_.sdo_aborts;
+  }
+  Frame f;
+  if (sdo::encode_response(response, f) == canopen::Status::ok) {
+    send_sdo_response(f, now);
+  }
+}
+
+void DriveEmulator::sdo_abort_reply(std::uint16_t index, std::uint8_t sub, SdoAbort code,
+                                    Duration now) noexcept {
+  sdo_server_.active = false;
+  sdo::SdoFrame a;
+  a.command = sdo::Command::abort;
+  a.node = config_.node;
+  a.index = index;
+  a.sub = sub;
+  a.abort_code = static_cast<std::uint32_t>(code);
+  send_sdo(a, now);
+}
+
+SdoAbort DriveEmulator::sdo_download_bytes(std::uint16_t index, std::uint8_t sub,
+                                           std::span<const std::uint8_t> data) noexcept {
+  if (od_.find_string(index, sub) != nullptr || data.empty() || data.size() > 4) {
+    return od_.sdo_write_bytes(index, sub, data);
+  }
+  // A numeric object (also when a client sent it segmented): the checks of an expedited write.
+  canopen::SdoMessage m;
+  m.kind = canopen::SdoKind::download_request;
+  m.node = config_.node;
+  m.index = index;
+  m.sub = sub;
+  m.size = static_cast<std::uint8_t>(data.size());
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    m.value |= static_cast<std::uint32_t>(data[i]) << (8 * i);
+  }
+  return sdo_download(m);
+}
+
 void DriveEmulator::handle_sdo(const Frame& frame, Duration now) noexcept {
   if (nmt_ != NmtState::pre_operational && nmt_ != NmtState::operational) {
     return;
   }
-  canopen::SdoMessage req;
-  const canopen::Status st = canopen::decode_sdo_request(frame, req);
-  canopen::SdoMessage resp;
-  resp.node = config_.node;
+  sdo::SdoFrame req;
+  const canopen::Status st = sdo::decode_request(frame, req);
   if (st == canopen::Status::unsupported || st == canopen::Status::bad_command) {
-    // The multiplexer is still readable: the frame is 8 bytes here.
-    resp = canopen::sdo_abort(config_.node, load_le<std::uint16_t>(frame.data.data() + 1),
-                              frame.data[3], SdoAbort::bad_command);
-  } else if (st != canopen::Status::ok) {
-    return;  // not an SDO frame we can answer
-  } else {
+    // Block transfer or an unknown command: the multiplexer is still readable (8 bytes here).
     ++counters_.sdo_requests;
-    resp.index = req.index;
-    resp.sub = req.sub;
-    switch (req.kind) {
-      case canopen::SdoKind::upload_request: {
-        std::uint32_t value = 0;
-        std::uint8_t size = 0;
-        const SdoAbort a = od_.sdo_read(req.index, req.sub, value, size);
-        resp = a == SdoAbort::none ? canopen::SdoMessage{canopen::SdoKind::upload_response,
-                                                         config_.node,
-                                                         req.index,
-                                                         req.sub,
-                                                         size,
-                                                         value}
-                                   : canopen::sdo_abort(config_.node, req.index, req.sub, a);
-        break;
+    sdo_abort_reply(load_le<std::uint16_t>(frame.data.data() + 1), frame.data[3],
+                    SdoAbort::bad_command, now);
+    return;
+  }
+  if (st != canopen::Status::ok) {
+    return;  // not an SDO frame we can answer
+  }
+  SdoServerTransfer& t = sdo_server_;
+  sdo::SdoFrame resp;
+  resp.node = config_.node;
+  switch (req.command) {
+    case sdo::Command::initiate_upload: {
+      ++counters_.sdo_requests;
+      t.active = false;  // a new initiate ends any transfer in progress (CiA 301)
+      std::size_t length = 0;
+      const SdoAbort a = od_.sdo_read_bytes(req.index, req.sub, t.data, length);
+      if (a != SdoAbort::none) {
+        sdo_abort_reply(req.index, req.sub, a, now);
+        return;
       }
-      case canopen::SdoKind::download_request: {
-        const SdoAbort a = sdo_download(req);
-        resp = a == SdoAbort::none ? canopen::SdoMessage{canopen::SdoKind::download_response,
-                                                         config_.node,
-                                                         req.index,
-                                                         req.sub,
-                                                         0,
-                                                         0}
-                                   : canopen::sdo_abort(config_.node, req.index, req.sub, a);
-        break;
+      resp.command = sdo::Command::initiate_upload_response;
+      resp.index = req.index;
+      resp.sub = req.sub;
+      resp.size_indicated = true;
+      resp.size = static_cast<std::uint32_t>(length);
+      if (length >= 1 && length <= sdo::kExpeditedBytes) {
+        resp.expedited = true;
+        resp.length = static_cast<std::uint8_t>(length);
+        std::copy_n(t.data.begin(), length, resp.data.begin());
+      } else {
+        // Segmented: the value is taken now, so the segments are consistent.
+        t.active = true;
+        t.upload = true;
+        t.index = req.index;
+        t.sub = req.sub;
+        t.toggle = false;
+        t.size = length;
+        t.offset = 0;
       }
-      case canopen::SdoKind::abort:
-      case canopen::SdoKind::upload_response:
-      case canopen::SdoKind::download_response:
-        return;  // the client gave up: nothing to answer
+      send_sdo(resp, now);
+      return;
     }
-  }
-  if (resp.kind == canopen::SdoKind::abort) {
-    ++counters_.sdo_aborts;
-  }
-  Frame f;
-  if (canopen::encode_sdo_response(resp, f) == canopen::Status::ok) {
-    send_sdo_response(f, now);
+    case sdo::Command::initiate_download: {
+      ++counters_.sdo_requests;
+      t.active = false;
+      if (req.expedited) {
+        const SdoAbort a = sdo_download_bytes(
+            req.index, req.sub, std::span<const std::uint8_t>(req.data.data(), req.length));
+        if (a != SdoAbort::none) {
+          sdo_abort_reply(req.index, req.sub, a, now);
+          return;
+        }
+      } else {
+        // Refuse what cannot fit before any segment comes; the object's own checks come at the
+        // end, on the whole value.
+        const od::StringEntry* str = od_.find_string(req.index, req.sub);
+        const od::Entry* num = od_.find(req.index, req.sub);
+        SdoAbort a = SdoAbort::none;
+        if (str == nullptr && num == nullptr) {
+          a = od_.has_index(req.index) ? SdoAbort::no_subindex : SdoAbort::no_object;
+        } else if ((str != nullptr &&
+                    (str->access == od::Access::ro || str->access == od::Access::const_)) ||
+                   (num != nullptr &&
+                    (num->access == od::Access::ro || num->access == od::Access::const_))) {
+          a = SdoAbort::read_only;
+        } else if (req.size_indicated && req.size > od::kMaxStringBytes) {
+          a = SdoAbort::length_too_high;
+        }
+        if (a != SdoAbort::none) {
+          sdo_abort_reply(req.index, req.sub, a, now);
+          return;
+        }
+        t = SdoServerTransfer{};
+        t.active = true;
+        t.upload = false;
+        t.index = req.index;
+        t.sub = req.sub;
+        t.size = req.size_indicated ? req.size : 0;
+        t.size_indicated = req.size_indicated;
+      }
+      resp.command = sdo::Command::initiate_download_response;
+      resp.index = req.index;
+      resp.sub = req.sub;
+      send_sdo(resp, now);
+      return;
+    }
+    case sdo::Command::upload_segment_request: {
+      ++counters_.sdo_requests;
+      if (!t.active || !t.upload) {
+        sdo_abort_reply(t.index, t.sub, SdoAbort::bad_command, now);
+        return;
+      }
+      if (req.toggle != t.toggle) {
+        sdo_abort_reply(t.index, t.sub, SdoAbort::toggle_bit, now);
+        return;
+      }
+      resp.command = sdo::Command::upload_segment;
+      resp.toggle = t.toggle;
+      const std::size_t n = std::min(sdo::kSegmentBytes, t.size - t.offset);
+      resp.length = static_cast<std::uint8_t>(n);
+      std::copy_n(t.data.begin() + static_cast<std::ptrdiff_t>(t.offset), n, resp.data.begin());
+      t.offset += n;
+      resp.last = t.offset >= t.size;
+      t.toggle = !t.toggle;
+      if (resp.last) {
+        t.active = false;
+      }
+      send_sdo(resp, now);
+      return;
+    }
+    case sdo::Command::download_segment: {
+      ++counters_.sdo_requests;
+      if (!t.active || t.upload) {
+        sdo_abort_reply(t.index, t.sub, SdoAbort::bad_command, now);
+        return;
+      }
+      if (req.toggle != t.toggle) {
+        sdo_abort_reply(t.index, t.sub, SdoAbort::toggle_bit, now);
+        return;
+      }
+      if (t.offset + req.length > t.data.size()) {
+        sdo_abort_reply(t.index, t.sub, SdoAbort::length_too_high, now);
+        return;
+      }
+      std::copy_n(req.data.begin(), req.length,
+                  t.data.begin() + static_cast<std::ptrdiff_t>(t.offset));
+      t.offset += req.length;
+      if (req.last) {
+        if (t.size_indicated && t.offset != t.size) {
+          sdo_abort_reply(t.index, t.sub, SdoAbort::length_mismatch, now);
+          return;
+        }
+        const SdoAbort a = sdo_download_bytes(
+            t.index, t.sub, std::span<const std::uint8_t>(t.data.data(), t.offset));
+        if (a != SdoAbort::none) {
+          sdo_abort_reply(t.index, t.sub, a, now);
+          return;
+        }
+        t.active = false;
+      }
+      resp.command = sdo::Command::download_segment_response;
+      resp.toggle = t.toggle;
+      t.toggle = !t.toggle;
+      send_sdo(resp, now);
+      return;
+    }
+    case sdo::Command::abort:
+      t.active = false;  // the client gave up: nothing to answer
+      return;
+    default:
+      return;  // a server command on the request COB-ID: not ours to answer
   }
 }
 

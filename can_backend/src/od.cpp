@@ -81,7 +81,119 @@ bool ObjectDictionary::has_index(std::uint16_t index) const noexcept {
   const auto* end = begin + count_;
   const auto* pos =
       std::lower_bound(begin, end, 0, [index](const Entry& e, int) { return e.index < index; });
-  return pos != end && pos->index == index;
+  if (pos != end && pos->index == index) {
+    return true;
+  }
+  for (std::size_t i = 0; i < string_count_; ++i) {
+    if (strings_[i].index == index) {
+      return true;
+    }
+  }
+  return false;
+}
+
+void ObjectDictionary::add_string(std::uint16_t index, std::uint8_t sub, Access access,
+                                  std::string_view text) {
+  if (text.size() > kMaxStringBytes) {
+    throw std::invalid_argument("object " + hex(index, sub) + ": the text has " +
+                                std::to_string(text.size()) + " bytes, at most " +
+                                std::to_string(kMaxStringBytes) + " fit");
+  }
+  if (find(index, sub) != nullptr || find_string(index, sub) != nullptr) {
+    throw std::invalid_argument("object " + hex(index, sub) + " added twice");
+  }
+  if (string_count_ >= kStringCapacity) {
+    throw std::invalid_argument("object dictionary: no room for string " + hex(index, sub));
+  }
+  StringEntry& e = strings_[string_count_++];
+  e.index = index;
+  e.sub = sub;
+  e.access = access;
+  e.length = text.size();
+  std::copy(text.begin(), text.end(), e.data.begin());
+}
+
+const StringEntry* ObjectDictionary::find_string(std::uint16_t index,
+                                                 std::uint8_t sub) const noexcept {
+  for (std::size_t i = 0; i < string_count_; ++i) {
+    if (strings_[i].index == index && strings_[i].sub == sub) {
+      return &strings_[i];
+    }
+  }
+  return nullptr;
+}
+
+StringEntry* ObjectDictionary::find_string_mut(std::uint16_t index, std::uint8_t sub) noexcept {
+  return const_cast<StringEntry*>(
+      static_cast<const ObjectDictionary*>(this)->find_string(index, sub));
+}
+
+SdoAbort ObjectDictionary::sdo_read_bytes(std::uint16_t index, std::uint8_t sub,
+                                          std::span<std::uint8_t> out,
+                                          std::size_t& length) const noexcept {
+  if (const StringEntry* s = find_string(index, sub)) {
+    if (s->access == Access::wo) {
+      return SdoAbort::write_only;
+    }
+    if (out.size() < s->length) {
+      return SdoAbort::out_of_memory;
+    }
+    std::copy_n(s->data.begin(), s->length, out.begin());
+    length = s->length;
+    return SdoAbort::none;
+  }
+  std::uint32_t value = 0;
+  std::uint8_t size = 0;
+  const SdoAbort a = sdo_read(index, sub, value, size);
+  if (a != SdoAbort::none) {
+    return a;
+  }
+  if (out.size() < size) {
+    return SdoAbort::out_of_memory;
+  }
+  for (std::uint8_t i = 0; i < size; ++i) {
+    out[i] = static_cast<std::uint8_t>(value >> (8 * i));
+  }
+  length = size;
+  return SdoAbort::none;
+}
+
+SdoAbort ObjectDictionary::sdo_write_bytes(std::uint16_t index, std::uint8_t sub,
+                                           std::span<const std::uint8_t> data) noexcept {
+  if (StringEntry* s = find_string_mut(index, sub)) {
+    if (s->access == Access::ro || s->access == Access::const_) {
+      return SdoAbort::read_only;
+    }
+    if (data.size() > kMaxStringBytes) {
+      return SdoAbort::length_too_high;
+    }
+    std::copy(data.begin(), data.end(), s->data.begin());
+    s->length = data.size();
+    return SdoAbort::none;
+  }
+  const Entry* e = find(index, sub);
+  if (e != nullptr && data.size() != e->size) {
+    if (e->access == Access::ro || e->access == Access::const_) {
+      return SdoAbort::read_only;
+    }
+    return data.size() > e->size ? SdoAbort::length_too_high : SdoAbort::length_too_low;
+  }
+  std::uint32_t value = 0;
+  for (std::size_t i = 0; i < data.size() && i < 4; ++i) {
+    value |= static_cast<std::uint32_t>(data[i]) << (8 * i);
+  }
+  return sdo_write(index, sub, value, static_cast<std::uint8_t>(data.size() > 4 ? 0 : data.size()));
+}
+
+bool ObjectDictionary::set_string(std::uint16_t index, std::uint8_t sub,
+                                  std::string_view text) noexcept {
+  StringEntry* s = find_string_mut(index, sub);
+  if (s == nullptr || text.size() > kMaxStringBytes) {
+    return false;
+  }
+  std::copy(text.begin(), text.end(), s->data.begin());
+  s->length = text.size();
+  return true;
 }
 
 SdoAbort ObjectDictionary::sdo_read(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
@@ -156,6 +268,30 @@ ObjectDictionary make_drive_dictionary(const DriveObjects& o) {
   };
   u(0x1000, 0, 4, Access::const_, kU32, o.device_type);
   u(0x1001, 0, 1, Access::ro, kU8, 0, true);
+  // Pre-defined error field: sub 0 the number of entries (write 0 to clear), 1 newest.
+  u(0x1003, 0, 1, Access::rw, kErrorHistory, 0);
+  for (std::uint8_t sub = 1; sub <= kErrorHistory; ++sub) {
+    u(0x1003, sub, 4, Access::ro, kU32, 0);
+  }
+  if (!o.device_name.empty()) {
+    od.add_string(0x1008, 0, Access::const_, o.device_name);
+  }
+  if (!o.hardware_version.empty()) {
+    od.add_string(0x1009, 0, Access::const_, o.hardware_version);
+  }
+  if (!o.software_version.empty()) {
+    od.add_string(0x100A, 0, Access::const_, o.software_version);
+  }
+  u(0x1018, 0, 1, Access::const_, kU8, 4);
+  u(0x1018, 1, 4, Access::const_, kU32, o.vendor_id);
+  u(0x1018, 2, 4, Access::const_, kU32, o.product_code);
+  u(0x1018, 3, 4, Access::const_, kU32, o.revision);
+  u(0x1018, 4, 4, Access::const_, kU32, o.serial);
+  u(kVendorCurrentLimit, 0, 4, Access::rw, 50000, 10000);
+  u(kVendorDcLink, 0, 2, Access::ro, kU16, 5600, true);
+  u(kVendorCommand, 0, 4, Access::wo, kU32, 0);
+  u(kVendorFirmwareBuild, 0, 4, Access::const_, kU32, 0x20261217);
+  od.add_string(kVendorUserTag, 0, Access::rw, "");
   u(0x1017, 0, 2, Access::rw, kU16, o.heartbeat_ms);
   // Heartbeat consumer: one entry, (node id << 16) | time in ms; 0 = off (the master sets it).
   u(0x1016, 0, 1, Access::const_, kU8, 1);

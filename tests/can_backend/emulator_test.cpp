@@ -220,7 +220,7 @@ TEST(DriveEmulator, SdoAbortsOverTheBus) {
     return r->value;
   };
   EXPECT_EQ(abort_code(co::sdo_write(1, 0x6041, 0, 2, 0x0F)), 0x06010002u);
-  EXPECT_EQ(abort_code(co::sdo_read(1, 0x2000, 0)), 0x06020000u);
+  EXPECT_EQ(abort_code(co::sdo_read(1, 0x2FFF, 0)), 0x06020000u);  // 0x2000.. are vendor objects
   EXPECT_EQ(abort_code(co::sdo_read(1, 0x6041, 7)), 0x06090011u);
   EXPECT_EQ(abort_code(co::sdo_write(1, 0x6040, 0, 4, 0x06)), 0x06070010u);
   EXPECT_EQ(abort_code(co::sdo_write(1, 0x6060, 0, 1, 1)), 0x06090030u);  // PP not supported
@@ -231,11 +231,12 @@ TEST(DriveEmulator, SdoAbortsOverTheBus) {
   EXPECT_EQ(abort_code(co::sdo_write(1, 0x1A00, 0, 1, 1)), 0x06040041u);
   h.nmt(co::NmtCommand::start);
   EXPECT_EQ(abort_code(co::sdo_write(1, 0x1A00, 0, 1, 0)), 0x08000022u);
-  // A segmented download initiate is answered with "command specifier not valid".
+  // A block download initiate (ccs 6) is answered with "command specifier not valid" (segmented
+  // transfers are served since issue 18: sdo_test.cpp).
   Frame seg;
   seg.id = 0x601;
   seg.len = 8;
-  seg.data = {0x21, 0x00, 0x20, 0x00, 10, 0, 0, 0};
+  seg.data = {0xC2, 0x00, 0x20, 0x00, 10, 0, 0, 0};
   h.send(seg);
   const auto frames = h.collect();
   ASSERT_EQ(frames.size(), 1u);

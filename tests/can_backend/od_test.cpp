@@ -46,7 +46,7 @@ TEST(ObjectDictionary, AbortCodes) {
   od::ObjectDictionary d = drive();
   std::uint32_t v = 0;
   std::uint8_t size = 0;
-  EXPECT_EQ(d.sdo_read(0x2000, 0, v, size), SdoAbort::no_object);
+  EXPECT_EQ(d.sdo_read(0x2FFF, 0, v, size), SdoAbort::no_object);  // 0x2000.. are vendor objects
   EXPECT_EQ(static_cast<std::uint32_t>(SdoAbort::no_object), 0x06020000u);
   EXPECT_EQ(d.sdo_read(0x6041, 1, v, size), SdoAbort::no_subindex);
   EXPECT_EQ(d.sdo_write(0x6041, 0, 0x0F, 2), SdoAbort::read_only);

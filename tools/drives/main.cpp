@@ -3,7 +3,16 @@
 //   kr210-drives --interface vcan0 [--nodes 1-6] [--config config/can.yaml] [--drop P]
 //                [--delay-cycles N] [--fault NODE@T] [--silence NODE@T] [--corrupt P]
 //                [--refuse-enable NODE] [--fault-after-enable NODE@T] [--log FILE]
-//                [--duration S] [--seed N] [--fifo PRIO]
+//                [--duration S] [--seed N] [--fifo PRIO] [--fault-code CODE]
+//                [--device-name [NODE=]TEXT] [--vendor-id [NODE=]N] [--product-code [NODE=]N]
+//                [--revision [NODE=]N] [--supported-modes [NODE=]MASK]
+//
+// Identity: every node answers 0x1018 (vendor id, product code, revision, serial 0x20260000 +
+// node), 0x1008 device name (up to 128 bytes: segmented SDO), 0x1009 / 0x100A versions
+// (--hardware-version / --software-version; empty: the object is absent, reads abort 0x06020000)
+// and 0x6502 supported modes; the options set them for one node (NODE=) or for all. Numbers may be
+// hex (0x...). --fault-code sets the EMCY / 0x603F code of --fault and --fault-after-enable
+// (default 0x2310 continuous over-current).
 //
 // Every frame on the bus goes to every emulated node; what the nodes send goes out on the same
 // socket. T is seconds since start. --log writes every frame received and sent in candump -L
@@ -131,8 +140,47 @@ std::chrono::nanoseconds wall_now() {
       std::chrono::system_clock::now().time_since_epoch());
 }
 
+// "[NODE=]VALUE": the node (0 = every node) and the value text.
+std::pair<int, std::string> split_node_value(const std::string& text, const char* option) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos) {
+    return {0, text};
+  }
+  try {
+    std::size_t used = 0;
+    const int node = std::stoi(text.substr(0, eq), &used);
+    if (used != eq || node < 1 || node > 127) {
+      throw std::invalid_argument("node");
+    }
+    return {node, text.substr(eq + 1)};
+  } catch (const std::exception&) {
+    throw CLI::ValidationError(option, "'" + text + "' is not [NODE=]VALUE with NODE 1..127");
+  }
+}
+
+std::uint32_t parse_u32(const std::string& text, const char* option) {
+  try {
+    std::size_t used = 0;
+    const unsigned long long v = std::stoull(text, &used, 0);
+    if (used != text.size() || v > 0xFFFFFFFFull) {
+      throw std::invalid_argument("range");
+    }
+    return static_cast<std::uint32_t>(v);
+  } catch (const std::exception&) {
+    throw CLI::ValidationError(option, "'" + text + "' is not a number 0..0xFFFFFFFF");
+  }
+}
+
 struct Options {
   std::string interface;
+  std::vector<std::string> device_names;
+  std::vector<std::string> hardware_versions;
+  std::vector<std::string> software_versions;
+  std::vector<std::string> vendor_ids;
+  std::vector<std::string> product_codes;
+  std::vector<std::string> revisions;
+  std::vector<std::string> supported_modes;
+  std::string fault_code;
   std::string nodes = "1-6";
   std::string config = kr210::config::default_can_config_path();
   double drop = 0.0;
@@ -200,6 +248,56 @@ int run(const Options& opt) {
     for (int n : opt.refuse_enable) {
       dc.faults.refuse_enable = dc.faults.refuse_enable || n == id;
     }
+    if (!opt.fault_code.empty()) {
+      const std::uint32_t code = parse_u32(opt.fault_code, "--fault-code");
+      if (code > 0xFFFF || code == 0) {
+        throw CLI::ValidationError("--fault-code",
+                                   "'" + opt.fault_code + "' is not 0x0001..0xFFFF");
+      }
+      dc.faults.fault_error_code = static_cast<std::uint16_t>(code);
+    }
+    // Later options win, so "--device-name X --device-name 3=Y" names node 3 Y and the rest X.
+    for (const auto& text : opt.device_names) {
+      const auto [node, value] = split_node_value(text, "--device-name");
+      if (node == 0 || node == id) {
+        if (value.size() > cb::od::kMaxStringBytes) {
+          throw CLI::ValidationError("--device-name", "a device name has at most " +
+                                                          std::to_string(cb::od::kMaxStringBytes) +
+                                                          " bytes, '" + value + "' has " +
+                                                          std::to_string(value.size()));
+        }
+        dc.identity.device_name = value;
+      }
+    }
+    auto strings = [id](const std::vector<std::string>& list, const char* option,
+                        std::string& field) {
+      for (const auto& text : list) {
+        const auto [node, value] = split_node_value(text, option);
+        if (value.size() > cb::od::kMaxStringBytes) {
+          throw CLI::ValidationError(option, "at most " + std::to_string(cb::od::kMaxStringBytes) +
+                                                 " bytes, '" + value + "' has " +
+                                                 std::to_string(value.size()));
+        }
+        if (node == 0 || node == id) {
+          field = value;
+        }
+      }
+    };
+    strings(opt.hardware_versions, "--hardware-version", dc.identity.hardware_version);
+    strings(opt.software_versions, "--software-version", dc.identity.software_version);
+    auto numbers = [id](const std::vector<std::string>& list, const char* option,
+                        std::uint32_t& field) {
+      for (const auto& text : list) {
+        const auto [node, value] = split_node_value(text, option);
+        if (node == 0 || node == id) {
+          field = parse_u32(value, option);
+        }
+      }
+    };
+    numbers(opt.vendor_ids, "--vendor-id", dc.identity.vendor_id);
+    numbers(opt.product_codes, "--product-code", dc.identity.product_code);
+    numbers(opt.revisions, "--revision", dc.identity.revision);
+    numbers(opt.supported_modes, "--supported-modes", dc.identity.supported_modes);
     drives.push_back(std::make_unique<cb::DriveEmulator>(dc));
   }
   for (int n : wanted) {
@@ -355,6 +453,19 @@ int main(int argc, char** argv) {
   app.add_option("--fifo", opt.fifo_priority,
                  "run SCHED_FIFO at this priority (1..99; 0 = SCHED_OTHER)")
       ->check(CLI::Range(0, 99));
+  app.add_option("--fault-code", opt.fault_code,
+                 "EMCY / 0x603F code of --fault and --fault-after-enable (default 0x2310)");
+  app.add_option("--device-name", opt.device_names,
+                 "[NODE=]TEXT: 0x1008 device name (up to 128 bytes)");
+  app.add_option("--hardware-version", opt.hardware_versions,
+                 "[NODE=]TEXT: 0x1009 (empty: the object does not exist)");
+  app.add_option("--software-version", opt.software_versions,
+                 "[NODE=]TEXT: 0x100A (empty: the object does not exist)");
+  app.add_option("--vendor-id", opt.vendor_ids, "[NODE=]N: 0x1018 sub 1");
+  app.add_option("--product-code", opt.product_codes, "[NODE=]N: 0x1018 sub 2");
+  app.add_option("--revision", opt.revisions, "[NODE=]N: 0x1018 sub 3");
+  app.add_option("--supported-modes", opt.supported_modes,
+                 "[NODE=]MASK: 0x6502 (bit 7 CSP, 5 homing, 0 pp, ...)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -11,7 +11,8 @@
 ///         return [opt] { return run_enable(*opt); };
 ///       }};
 ///
-/// Every subcommand gets the shared options (--can-config, --interface, --json, --timeout-ms)
+/// Every subcommand gets the shared options (--can-config, --interface, --json, --timeout-ms,
+/// --listen-ms)
 /// filled into its own DrivesOptions; add_drives_options() is called for it before its setup.
 /// Exit statuses as every command: 0 ok, 1 the command ran and failed (no answer, a drive in
 /// fault, ...), 2 bad input or configuration. With --json only JSON goes to stdout.
@@ -36,6 +37,9 @@ struct DrivesOptions {
   std::string interface;   ///< --interface (empty: the one in the bus file)
   bool json = false;       ///< --json
   int timeout_ms = 0;      ///< --timeout-ms: per SDO request (0: the bus file's sdo_timeout_ms)
+  /// --listen-ms: how long to take in heartbeats, boot-ups and EMCYs before asking (0: twice the
+  /// bus file's heartbeat period + 50 ms, at least 200 ms).
+  int listen_ms = 0;
 };
 
 using DrivesSetup =

@@ -55,6 +55,7 @@
 
 #include "kr210/can_backend/canopen.hpp"
 #include "kr210/can_backend/cia402.hpp"
+#include "kr210/can_backend/sdo_client.hpp"
 #include "kr210/can_backend/socketcan.hpp"
 #include "kr210/can_backend/units.hpp"
 #include "kr210/config/can.hpp"
@@ -65,8 +66,10 @@
 #include <chrono>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace kr210::can_backend {
 
@@ -233,7 +236,19 @@ class CanHardware final : public hal::HardwareInterface {
   [[nodiscard]] int sdo_attempts() const noexcept {
     return options_.sdo_attempts > 0 ? options_.sdo_attempts : config_.sdo_attempts;
   }
+  /// One expedited request as a message: the answer, or an abort message after every attempt;
+  /// throws when the node does not answer (can_sdo.cpp).
   canopen::SdoMessage sdo_transfer(const Node& node, const canopen::SdoMessage& request);
+  /// Any object as bytes (segmented when longer than 4), with the retries of sdo_read; throws
+  /// naming the node, the object and the abort code with its name.
+  std::vector<std::uint8_t> sdo_read_bytes(const Node& node, std::uint16_t index, std::uint8_t sub);
+  void sdo_write_bytes(const Node& node, std::uint16_t index, std::uint8_t sub,
+                       std::span<const std::uint8_t> data);
+  class HardwareSdoLink;  // the SdoLink over bus_ (can_sdo.cpp)
+  [[nodiscard]] SdoResult sdo_try(const Node& node, std::uint16_t index, std::uint8_t sub,
+                                  bool upload, std::span<const std::uint8_t> data);
+  [[nodiscard]] std::string sdo_failure(const Node& node, const char* what, std::uint16_t index,
+                                        std::uint8_t sub, const SdoResult& result) const;
   void send_or_throw(const Frame& frame, const char* what);
   void send_nmt(canopen::NmtCommand command, canopen::NodeId node);
   /// Runs set-up cycles (RPDOs from the state machines + SYNC) until `done` or `timeout`.

@@ -9,6 +9,11 @@
 /// drive side of the CiA 402 power state machine, and an axis model in cyclic synchronous position
 /// mode: the position follows the target with a first-order lag under a velocity limit.
 ///
+/// Identity (DriveIdentity): 0x1018, device name and versions (segmented SDO when longer than 4
+/// bytes), supported modes 0x6502, the error history 0x1003 (every EMCY with a code), the vendor
+/// objects of od.hpp with their access rights. The SDO server does expedited and segmented
+/// transfers (one at a time; block transfer is answered with abort 0x05040001).
+///
 /// Fault injection (all seeded, deterministic): drop a fraction of the frames it sends, corrupt a
 /// fraction (one payload bit flipped, or the length cut by one byte), release TPDOs N SYNC cycles
 /// late and SDO responses N interpolation periods (0x60C2) late (there are no SYNCs during an SDO
@@ -32,6 +37,7 @@
 #include "kr210/can_backend/cia402.hpp"
 #include "kr210/can_backend/frame.hpp"
 #include "kr210/can_backend/od.hpp"
+#include "kr210/can_backend/sdo.hpp"
 #include "kr210/config/can.hpp"
 
 #include <array>
@@ -40,6 +46,7 @@
 #include <optional>
 #include <random>
 #include <span>
+#include <string>
 
 namespace kr210::can_backend {
 
@@ -72,8 +79,22 @@ struct AxisModel {
   std::int32_t target_window_counts = 100;  ///< statusword bit 10 within this distance
 };
 
+/// What the drive says about itself: 0x1018 identity, 0x1008/0x1009/0x100A strings (each up to
+/// od::kMaxStringBytes; longer than 4 bytes they are read by segmented SDO), 0x6502.
+struct DriveIdentity {
+  std::uint32_t vendor_id = 0x00000A1B;     ///< no registered CiA vendor: an emulator's own
+  std::uint32_t product_code = 0x00402210;  ///< "402" servo, KR210 axis drive
+  std::uint32_t revision = 0x00010002;      ///< major 1, minor 2
+  std::uint32_t serial = 0;                 ///< 0: 0x20260000 + node id
+  std::string device_name = "kr210-drives CiA 402 servo (emulated)";
+  std::string hardware_version = "emulated rev B";
+  std::string software_version = "kr210-drives 1.2";
+  std::uint32_t supported_modes = 1u << 7;  ///< 0x6502: bit 7 CSP (5 homing, 0 pp, ...)
+};
+
 struct DriveEmulatorConfig {
   canopen::NodeId node = 1;
+  DriveIdentity identity;
   std::uint16_t heartbeat_ms = 100;  ///< 0x1017 at boot (0 = no heartbeat)
   std::array<EmulatedPdo, 4> rpdo{};
   std::uint8_t rpdo_count = 0;
@@ -162,6 +183,12 @@ class DriveEmulator {
   void handle_rpdo(const Frame& frame, int pdo) noexcept;
   void handle_sdo(const Frame& frame, Duration now) noexcept;
   [[nodiscard]] canopen::SdoAbort sdo_download(const canopen::SdoMessage& m) noexcept;
+  [[nodiscard]] canopen::SdoAbort sdo_download_bytes(std::uint16_t index, std::uint8_t sub,
+                                                     std::span<const std::uint8_t> data) noexcept;
+  void send_sdo(const sdo::SdoFrame& response, Duration now) noexcept;
+  void sdo_abort_reply(std::uint16_t index, std::uint8_t sub, canopen::SdoAbort code,
+                       Duration now) noexcept;
+  void record_error(std::uint16_t code) noexcept;
   void apply_controlword(std::uint16_t controlword) noexcept;
   void enter_state(cia402::State s) noexcept;
   void step_axis(double dt_s) noexcept;
@@ -203,6 +230,19 @@ class DriveEmulator {
   std::array<ActivePdo, 4> tpdos_{};
   std::array<canopen::PdoValues, 4> rpdo_pending_{};
   std::array<bool, 4> rpdo_has_pending_{};
+  // The segmented SDO transfer in progress (one at a time, as CiA 301 has one per server).
+  struct SdoServerTransfer {
+    bool active = false;
+    bool upload = true;
+    std::uint16_t index = 0;
+    std::uint8_t sub = 0;
+    bool toggle = false;
+    std::size_t size = 0;  // bytes of the object (download: as announced)
+    std::size_t offset = 0;
+    std::array<std::uint8_t, od::kMaxStringBytes> data{};
+    bool size_indicated = false;
+  };
+  SdoServerTransfer sdo_server_;
   Outbox now_box_;
   Outbox delayed_box_;
   EmulatorCounters counters_;

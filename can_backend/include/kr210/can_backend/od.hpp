@@ -13,6 +13,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
+#include <string_view>
 
 namespace kr210::can_backend::od {
 
@@ -43,9 +45,24 @@ struct Entry {
   return static_cast<std::uint32_t>(index) << 16 | static_cast<std::uint32_t>(sub) << 8 | bits;
 }
 
+/// A VISIBLE_STRING or DOMAIN object (0x1008 device name, vendor strings): up to
+/// kMaxStringBytes bytes, moved by segmented SDO when longer than 4.
+inline constexpr std::size_t kMaxStringBytes = 128;
+struct StringEntry {
+  std::uint16_t index = 0;
+  std::uint8_t sub = 0;
+  Access access = Access::const_;
+  std::size_t length = 0;
+  std::array<std::uint8_t, kMaxStringBytes> data{};
+  [[nodiscard]] std::string_view view() const noexcept {
+    return {reinterpret_cast<const char*>(data.data()), length};
+  }
+};
+
 class ObjectDictionary {
  public:
-  static constexpr std::size_t kCapacity = 160;
+  static constexpr std::size_t kCapacity = 192;
+  static constexpr std::size_t kStringCapacity = 8;
 
   ObjectDictionary() = default;
   ObjectDictionary(const ObjectDictionary&) = default;
@@ -68,14 +85,36 @@ class ObjectDictionary {
   [[nodiscard]] std::uint32_t get(std::uint16_t index, std::uint8_t sub,
                                   std::uint32_t fallback = 0) const noexcept;
 
+  /// Set-up: adds a string object. Throws std::invalid_argument on a duplicate (also of a
+  /// numeric entry), a text longer than kMaxStringBytes, or when full.
+  void add_string(std::uint16_t index, std::uint8_t sub, Access access, std::string_view text);
+
+  /// SDO upload of any object as bytes (numeric ones little-endian, 1..4 bytes) into `out`
+  /// (at least kMaxStringBytes long); `length` is set on SdoAbort::none.
+  [[nodiscard]] SdoAbort sdo_read_bytes(std::uint16_t index, std::uint8_t sub,
+                                        std::span<std::uint8_t> out,
+                                        std::size_t& length) const noexcept;
+  /// SDO download of bytes: a numeric entry needs exactly its size (then as sdo_write), a string
+  /// takes 0..kMaxStringBytes (more: 0x06070012 length too high).
+  [[nodiscard]] SdoAbort sdo_write_bytes(std::uint16_t index, std::uint8_t sub,
+                                         std::span<const std::uint8_t> data) noexcept;
+  /// The device's own access to a string (no access check); false when absent or too long.
+  [[nodiscard]] bool set_string(std::uint16_t index, std::uint8_t sub,
+                                std::string_view text) noexcept;
+
+  [[nodiscard]] const StringEntry* find_string(std::uint16_t index,
+                                               std::uint8_t sub) const noexcept;
   [[nodiscard]] const Entry* find(std::uint16_t index, std::uint8_t sub) const noexcept;
   [[nodiscard]] bool has_index(std::uint16_t index) const noexcept;
   [[nodiscard]] std::size_t size() const noexcept { return count_; }
 
  private:
   [[nodiscard]] Entry* find_mut(std::uint16_t index, std::uint8_t sub) noexcept;
+  [[nodiscard]] StringEntry* find_string_mut(std::uint16_t index, std::uint8_t sub) noexcept;
   std::array<Entry, kCapacity> entries_{};
   std::size_t count_ = 0;
+  std::array<StringEntry, kStringCapacity> strings_{};
+  std::size_t string_count_ = 0;
 };
 
 /// Objects a CiA 402 drive offers, with their defaults.
@@ -86,11 +125,34 @@ struct DriveObjects {
   std::uint32_t supported_modes = 1u << 7;  ///< 0x6502: bit 7 = cyclic synchronous position
   std::int8_t mode = 8;                     ///< 0x6060 at boot (8 = CSP)
   std::uint8_t interpolation_period_ms = 4;
+  /// 0x1018 identity: vendor id, product code, revision number, serial number.
+  std::uint32_t vendor_id = 0;
+  std::uint32_t product_code = 0;
+  std::uint32_t revision = 0;
+  std::uint32_t serial = 0;
+  std::string_view device_name;       ///< 0x1008 (empty: not present)
+  std::string_view hardware_version;  ///< 0x1009 (empty: not present)
+  std::string_view software_version;  ///< 0x100A (empty: not present)
 };
 
-/// Builds the dictionary of one drive: 0x1000, 0x1001, 0x1017, RPDO 1..4 (0x1400.., 0x1600..),
-/// TPDO 1..4 (0x1800.., 0x1A00..; COB-IDs per the predefined connection set, bit 31 set = not
-/// valid, mappings empty), 0x603F, 0x6040, 0x6041, 0x6060, 0x6061, 0x6064, 0x606C, 0x607A,
+/// Entries of the pre-defined error field 0x1003 (sub 1 newest .. sub kErrorHistory oldest).
+inline constexpr std::uint8_t kErrorHistory = 8;
+
+/// The vendor objects every emulated drive has (manufacturer area 0x2000..), one per access right:
+/// 0x2000:00 rw UNSIGNED32 "current limit [mA]" 0..50000 (default 10000), 0x2001:00 ro UNSIGNED16
+/// "DC link voltage [0.1 V]" (5600), 0x2002:00 wo UNSIGNED32 "command" (reads abort 0x06010001),
+/// 0x2003:00 const UNSIGNED32 "firmware build" (0x20261217), 0x2004:00 rw VISIBLE_STRING
+/// "user tag" (empty, up to 128 bytes).
+inline constexpr std::uint16_t kVendorCurrentLimit = 0x2000;
+inline constexpr std::uint16_t kVendorDcLink = 0x2001;
+inline constexpr std::uint16_t kVendorCommand = 0x2002;
+inline constexpr std::uint16_t kVendorFirmwareBuild = 0x2003;
+inline constexpr std::uint16_t kVendorUserTag = 0x2004;
+
+/// Builds the dictionary of one drive: 0x1000, 0x1001, 0x1003 (error history), 0x1008/0x1009/
+/// 0x100A (when given), 0x1018 (identity), the vendor objects above, 0x1017, RPDO 1..4 (0x1400..,
+/// 0x1600..), TPDO 1..4 (0x1800.., 0x1A00..; COB-IDs per the predefined connection set, bit 31 set
+/// = not valid, mappings empty), 0x603F, 0x6040, 0x6041, 0x6060, 0x6061, 0x6064, 0x606C, 0x607A,
 /// 0x60C2, 0x6502. Set-up code.
 [[nodiscard]] ObjectDictionary make_drive_dictionary(const DriveObjects& objects);
 
