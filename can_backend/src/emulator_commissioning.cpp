@@ -35,6 +35,7 @@ constexpr std::uint16_t kSwHomingError = 1u << 13;
 
 void DriveEmulator::add_commissioning_objects() {
   const CommissioningModel& c = config_.commissioning;
+  // The identity and the supported modes are the DriveIdentity's (drive_emulator.cpp).
   auto add = [this](std::uint16_t index, std::uint8_t sub, std::uint8_t size, Access access,
                     bool is_signed, std::int64_t min, std::int64_t max, std::uint32_t value,
                     bool mappable = false) {
@@ -47,27 +48,6 @@ void DriveEmulator::add_commissioning_objects() {
   constexpr std::int64_t kU32 = 0xFFFFFFFFLL;
   constexpr std::int64_t kI32Min = -2147483648LL;
   constexpr std::int64_t kI32Max = 2147483647LL;
-  // Identity (as configured, else kr210-drives' own) and the supported modes.
-  if (od_.find(kObjIdentity, 0) == nullptr) {
-    add(kObjIdentity, 0, 1, Access::const_, false, 0, 0xFF, 4);
-  }
-  const auto keep = [this](std::uint16_t index, std::uint8_t sub, std::uint32_t fallback) {
-    return od_.find(index, sub) != nullptr ? od_.get(index, sub) : fallback;
-  };
-  add(kObjIdentity, 1, 4, Access::const_, false, 0, kU32,
-      c.vendor_id.value_or(keep(kObjIdentity, 1, 0x4B523231u)));
-  add(kObjIdentity, 2, 4, Access::const_, false, 0, kU32,
-      c.product_code.value_or(keep(kObjIdentity, 2, 0x00000210u)));
-  add(kObjIdentity, 3, 4, Access::const_, false, 0, kU32,
-      c.revision.value_or(keep(kObjIdentity, 3, 0x00010000u)));
-  add(kObjIdentity, 4, 4, Access::const_, false, 0, kU32, keep(kObjIdentity, 4, config_.node));
-  if (c.supported_modes) {
-    (void)od_.set(cia402::kObjSupportedModes, 0, *c.supported_modes);
-  } else if ((od_.get(cia402::kObjSupportedModes, 0) & (1u << 5)) == 0) {
-    // Homing (bit 5) is emulated, so the drive says so.
-    (void)od_.set(cia402::kObjSupportedModes, 0,
-                  od_.get(cia402::kObjSupportedModes, 0) | (1u << 5));
-  }
   // The drive-side safety layer: 0 / 0 limits and an all-ones window mean "off" until written.
   add(kObjSoftwareLimit, 0, 1, Access::const_, false, 0, 0xFF, 2);
   add(kObjSoftwareLimit, 1, 4, Access::rw, true, kI32Min, kI32Max, 0);

@@ -257,15 +257,16 @@ class CommissioningVcan : public ::testing::Test {
 };
 
 TEST_F(CommissioningVcan, WrongProductCodeIsRefusedBeforeAnyWrite) {
+  // kr210-drives' own vendor id (0x00000A1B) and the product code of a KR210 axis drive.
   const std::string config =
-      bus_file({node_keys(3, "identity: {vendor_id: 0x4B523231, product_code: 0x210}")});
+      bus_file({node_keys(3, "identity: {vendor_id: 0x00000A1B, product_code: 0x00402210}")});
   start_drives(config, {"--product-code", "3=0x999"});
   EXPECT_EQ(ctl(config, {"enable"}), 1) << ctl_->err();
   const nlohmann::json out = ctl_json();
   const std::string error = out.value("error", "");
   EXPECT_NE(error.find("node 3"), std::string::npos) << error;
   EXPECT_NE(error.find("product code 0x00000999"), std::string::npos) << error;  // found
-  EXPECT_NE(error.find("product code 0x00000210"), std::string::npos) << error;  // expected
+  EXPECT_NE(error.find("product code 0x00402210"), std::string::npos) << error;  // expected
   expect_every_drive_disabled(stop_drives());
   int reads_of_node3 = 0;
   for (const LoggedFrame& f : log_) {
@@ -278,7 +279,7 @@ TEST_F(CommissioningVcan, WrongProductCodeIsRefusedBeforeAnyWrite) {
 
 TEST_F(CommissioningVcan, DriveWithoutCspIsRefusedNamingItsModes) {
   const std::string config = bus_file({});
-  start_drives(config, {"--modes", "5=0x25"});  // pp, pv, homing
+  start_drives(config, {"--supported-modes", "5=0x25"});  // pp, pv, homing
   EXPECT_EQ(ctl(config, {"enable"}), 1) << ctl_->err();
   const std::string error = ctl_json().value("error", "");
   EXPECT_NE(error.find("node 5"), std::string::npos) << error;
@@ -391,7 +392,7 @@ TEST_F(CommissioningVcan, VendorObjectWriteIsVerifiedAndARefusalNamed) {
   const std::string error = ctl_json().value("error", "");
   EXPECT_NE(error.find("node 4"), std::string::npos) << error;
   EXPECT_NE(error.find("0x2101"), std::string::npos) << error;
-  EXPECT_NE(error.find("read only"), std::string::npos) << error;
+  EXPECT_NE(error.find("read-only"), std::string::npos) << error;
   EXPECT_NE(error.find("line"), std::string::npos) << error;
   expect_every_drive_disabled(stop_drives());
 }
