@@ -26,7 +26,7 @@ following_error_timeout_ms: 100         # 0x6066 [ms]
 software_position_limits: true          # 0x607D from the joint limits of kr210.yaml ...
 software_limit_margin_rad: 0.02         # ... widened by this, so the controller's own check comes first
 sto_input_mask: 0x00000008   # 0x60FD bits that read 1 while Safe Torque Off is active (vendor specific; 0: not shown)
-hold_with_brake: false       # true: brakes on and drives off after standing still hold_after_s
+hold_with_brake: false       # true (not implemented yet, refused): brakes on, drives off after hold_after_s still
 hold_after_s: 2.0
 # sdo: set-up writes for every drive after the PDO mapping, each read back (vendor objects):
 #   - {index: 0x2000, sub: 0, type: u16, value: 500}     # types u8 u16 u32 i8 i16 i32
@@ -36,8 +36,9 @@ hold_after_s: 2.0
 #   homing: none (default: absolute encoder, position checked against the joint limits at start-up)
 #   homing: {method: 37, offset_counts: 0, timeout_ms: 30000, on_start_up: false}
 #           (methods that move also need speed_switch, speed_zero [counts/s], acceleration)
-#   brake: {mode: drive|master|none, release_ms: 100, engage_ms: 100}
-#          (master: 0x60FE sub 1 bit 0 mapped in an RPDO)
+#   brake: {mode: drive|none, release_ms: 100, engage_ms: 100}
+#          (drive: the master waits release_ms after enabling before any setpoint moves;
+#           master-managed brakes, 0x60FE, are not implemented yet and refused)
 #   sdo: [...] as above, after the common list
 
 pdo:                         # the same mapping on every drive; transmission type 1 = every SYNC

@@ -446,9 +446,9 @@ std::string CanHardware::drive_all_to(cia402::Target target) {
                                             ? node.machine.stuck_state()
                                             : state;
             failure = "can: " + node_name(node) +
-                      (target == cia402::Target::enabled ? " refuses to enable"
-                                                         : " refuses to switch on") +
-                      ": CiA 402 transition timed out in state '" + cia402::to_string(stuck) +
+                      // "refuses to enable" also while switching on (the wording logs and
+                      // tests look for), the state says how far it got.
+                      " refuses to enable: CiA 402 transition timed out in state '" + cia402::to_string(stuck) +
                       "' (statusword " + hex(node.stats.statusword, 4) + ", controlword sent " +
                       hex(node.machine.last_controlword(), 4) + ", timeout " +
                       std::to_string(config_.transition_timeout_ms) + " ms)";
@@ -564,6 +564,22 @@ hal::Status CanHardware::enable_operation() {
   } else {
     try {
       failure = drive_all_to(cia402::Target::enabled);
+      // Drive-managed brakes open release_ms after the enable; a setpoint before that would be
+      // ignored or become a following error, so the first command waits (holding position).
+      int release_ms = 0;
+      for (const config::CanNodeConfig& n : config_.nodes) {
+        if (n.brake.mode == config::CanBrakeMode::drive) {
+          release_ms = std::max(release_ms, n.brake.release_ms);
+        }
+      }
+      if (failure.empty() && release_ms > 0) {
+        const auto t0 = Clock::now();
+        (void)run_setup_cycles(
+            [&](hal::Duration) {
+              return Clock::now() - t0 >= std::chrono::milliseconds(release_ms);
+            },
+            std::chrono::milliseconds(release_ms + 1000));
+      }
     } catch (const std::exception& e) {
       failure = e.what();
     }

@@ -77,6 +77,8 @@ DriveEmulatorConfig emulator_config(const config::CanConfig& config, int joint) 
       pdos[count++] = e;
     }
   };
+  out.commissioning.drive_brake = node.brake.mode == config::CanBrakeMode::drive;
+  out.commissioning.brake_release_ms = node.brake.release_ms;
   convert(config.rpdo, out.rpdo, out.rpdo_count);
   convert(config.tpdo, out.tpdo, out.tpdo_count);
   return out;

@@ -131,7 +131,21 @@ bool DriveEmulator::step_commissioning(double dt_s) noexcept {
   if (state_ != State::operation_enabled) {
     homing_.active = false;
     following_error_since_.reset();
+    brake_open_ = false;  // a drive-managed brake closes on leaving Operation enabled
+    brake_opens_at_.reset();
     return false;
+  }
+  const CommissioningModel& c = config_.commissioning;
+  if (c.drive_brake && !brake_open_) {
+    if (!brake_opens_at_) {
+      brake_opens_at_ = now_ + std::chrono::milliseconds(c.brake_release_ms);
+    }
+    if (now_ < *brake_opens_at_) {
+      velocity_ = 0.0;
+      target_ = position_;  // the brake still holds: the setpoint is ignored
+      return true;
+    }
+    brake_open_ = true;
   }
   if (homing_mode) {
     velocity_ = 0.0;

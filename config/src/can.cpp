@@ -478,11 +478,20 @@ CanConfig read_can(const YamlNode& root) {
   for (std::size_t i = 0; i < items.size(); ++i) {
     const CanNodeConfig& n = c.nodes[static_cast<std::size_t>(
         items[i]["joint"].as_int(1, kCanJoints) - 1)];
+    if (n.brake.mode == CanBrakeMode::master) {
+      // Refused rather than accepted and ignored: the master does not drive 0x60FE yet.
+      items[i]["brake"]["mode"].fail(
+          "master", "none or drive (master-managed brakes are not implemented yet)");
+    }
     if (n.brake.mode == CanBrakeMode::master && !brake_output_mapped) {
       items[i]["brake"]["mode"].fail(
           "master", "drive or none, or map 0x60FE sub 1 (32 bits, physical outputs) in an RPDO: "
                     "the master sets the brake output from the cycle");
     }
+  }
+  if (c.hold_with_brake) {
+    // Refused rather than accepted and ignored: holding with the brake is not implemented yet.
+    root["hold_with_brake"].fail("true", "false (hold_with_brake is not implemented yet)");
   }
   if (c.hold_with_brake) {
     bool any_brake = false;

@@ -597,3 +597,139 @@ TEST(DriveEmulator, FaultAfterEnableFiresDuringMotion) {
   EXPECT_EQ(h.drive.state(), cia402::State::fault);
   EXPECT_EQ(emcy_count(h.all, 2, 0x2310), 1);
 }
+
+// ---- Commissioning (emulator_commissioning.cpp) ---------------------------------------------
+
+namespace {
+Harness& operational(Harness& h) {
+  (void)h.advance(0ms);
+  h.nmt(co::NmtCommand::start);
+  return h;
+}
+}  // namespace
+
+TEST(DriveEmulator, StoInputSwitchesOnButNeverEnables) {
+  DriveEmulatorConfig cfg = shipped(4);
+  cfg.commissioning.sto = true;
+  Harness h(cfg);
+  operational(h);
+  EXPECT_EQ(h.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::timed_out);
+  EXPECT_EQ(h.stuck, cia402::State::switched_on);
+  EXPECT_EQ(h.drive.state(), cia402::State::switched_on);
+  const auto r = h.sdo(co::sdo_read(4, 0x60FD, 0));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->value & kStoInputBit, kStoInputBit);
+  // Without STO the same script enables, and 0x60FD shows nothing.
+  Harness free(shipped(4));
+  operational(free);
+  EXPECT_EQ(free.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
+  EXPECT_EQ(free.sdo(co::sdo_read(4, 0x60FD, 0))->value & kStoInputBit, 0u);
+}
+
+TEST(DriveEmulator, HomingOnTheCurrentPositionSetsTheHomeOffset) {
+  DriveEmulatorConfig cfg = shipped(2);
+  cfg.axis.initial_position_counts = 500000;
+  Harness h(cfg);
+  operational(h);
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 200, 500000), cia402::Progress::reached);
+  // An unknown method is refused; 37 with offset 1000 is taken.
+  EXPECT_EQ(h.sdo(co::sdo_write(2, 0x6098, 0, 1, 36))->kind, co::SdoKind::abort);
+  EXPECT_EQ(h.sdo(co::sdo_write(2, 0x6098, 0, 1, 37))->kind, co::SdoKind::download_response);
+  EXPECT_EQ(h.sdo(co::sdo_write(2, 0x607C, 0, 4, 1000))->kind, co::SdoKind::download_response);
+  EXPECT_EQ(h.sdo(co::sdo_write(2, 0x6060, 0, 1, 6))->kind, co::SdoKind::download_response);
+  std::optional<Feedback> fb;
+  for (int i = 0; i < 3; ++i) {
+    fb = h.cycle(cia402::cw::kEnableOperation, 0);
+  }
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->statusword & (1u << 12), 0u);  // not attained before the start
+  for (int i = 0; i < 5; ++i) {
+    fb = h.cycle(cia402::cw::kEnableOperation | 0x10, 0);  // bit 4: homing operation start
+  }
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->statusword & 0x3400u, 0x1400u);  // bits 10 and 12, not 13
+  EXPECT_EQ(fb->position, 1000);
+}
+
+TEST(DriveEmulator, HomingOnALimitSwitchMovesAtTheSearchSpeed) {
+  Harness h(shipped(1));
+  operational(h);
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
+  ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6098, 0, 1, 17))->kind, co::SdoKind::download_response);
+  ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6099, 1, 4, 1'000'000))->kind,
+            co::SdoKind::download_response);
+  ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6060, 0, 1, 6))->kind, co::SdoKind::download_response);
+  std::optional<Feedback> fb;
+  int cycles = 0;
+  bool moved_negative = false;
+  for (; cycles < 200; ++cycles) {
+    fb = h.cycle(cia402::cw::kEnableOperation | 0x10, 0);
+    moved_negative = moved_negative || (fb && fb->position < -1000);
+    if (fb && (fb->statusword & (1u << 12)) != 0) {
+      break;
+    }
+  }
+  EXPECT_TRUE(moved_negative);
+  // 200000 counts at 1e6 counts/s is 0.2 s = 50 cycles of 4 ms (give or take the SYNC phase).
+  EXPECT_GE(cycles, 45);
+  EXPECT_LE(cycles, 60);
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->position, 0);  // home offset 0
+  // Search speed 0: a homing error (bit 13), never attained.
+  Harness stuck(shipped(1));
+  operational(stuck);
+  ASSERT_EQ(stuck.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
+  (void)stuck.sdo(co::sdo_write(1, 0x6098, 0, 1, 18));
+  (void)stuck.sdo(co::sdo_write(1, 0x6060, 0, 1, 6));
+  for (int i = 0; i < 10; ++i) {
+    fb = stuck.cycle(cia402::cw::kEnableOperation | 0x10, 0);
+  }
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->statusword & 0x3000u, 0x2000u);
+}
+
+TEST(DriveEmulator, SoftwareLimitsBoundTheTargetAndFollowingErrorFaults) {
+  DriveEmulatorConfig cfg = shipped(3);
+  cfg.axis.max_velocity_counts_s = 1.0e5;  // slow: the target runs away from the position
+  Harness h(cfg);
+  operational(h);
+  ASSERT_EQ(h.sdo(co::sdo_write(3, 0x607D, 1, 4, static_cast<std::uint32_t>(-20000)))->kind,
+            co::SdoKind::download_response);
+  ASSERT_EQ(h.sdo(co::sdo_write(3, 0x607D, 2, 4, 20000))->kind, co::SdoKind::download_response);
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
+  std::optional<Feedback> fb;
+  for (int i = 0; i < 200; ++i) {
+    fb = h.cycle(cia402::cw::kEnableOperation, 1'000'000);
+  }
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->position, 20000);                  // stopped at the limit
+  EXPECT_NE(fb->statusword & (1u << 11), 0u);      // internal limit active
+  // A window of 1000 counts for 20 ms: a target 50000 counts away at 1e5 counts/s is a fault.
+  ASSERT_EQ(h.sdo(co::sdo_write(3, 0x6065, 0, 4, 1000))->kind, co::SdoKind::download_response);
+  ASSERT_EQ(h.sdo(co::sdo_write(3, 0x6066, 0, 2, 20))->kind, co::SdoKind::download_response);
+  for (int i = 0; i < 30 && h.drive.state() == cia402::State::operation_enabled; ++i) {
+    (void)h.cycle(cia402::cw::kEnableOperation, -30000);
+  }
+  (void)h.advance(1ms);
+  EXPECT_EQ(h.drive.state(), cia402::State::fault);
+  EXPECT_EQ(emcy_count(h.all, 3, 0x8611), 1);
+}
+
+TEST(DriveEmulator, DriveManagedBrakeIgnoresSetpointsUntilItHasOpened) {
+  DriveEmulatorConfig cfg = shipped(5);
+  cfg.commissioning.drive_brake = true;
+  cfg.commissioning.brake_release_ms = 100;
+  Harness h(cfg);
+  operational(h);
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
+  std::optional<Feedback> fb;
+  for (int i = 0; i < 15; ++i) {  // 60 ms: the brake is still closed
+    fb = h.cycle(cia402::cw::kEnableOperation, 50000);
+  }
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->position, 0);
+  for (int i = 0; i < 100; ++i) {  // open after 100 ms: the axis follows
+    fb = h.cycle(cia402::cw::kEnableOperation, 50000);
+  }
+  EXPECT_EQ(fb->position, 50000);
+}

@@ -207,11 +207,13 @@ TEST(CanConfig, RefusesBadCommissioningValues) {
             std::string::npos);
   EXPECT_EQ(error_of(node2_with("homing: {method: 17}")).key_path(), "nodes[1].homing.speed_switch");
   (void)error_of(node2_with("homing: absolute"));
-  // A master-managed brake needs its output in an RPDO; hold_with_brake needs a brake.
-  EXPECT_NE(error_of(node2_with("brake: {mode: master}")).expected().find("0x60FE"),
+  // Master-managed brakes and hold_with_brake are refused (not implemented), not ignored.
+  EXPECT_NE(error_of(node2_with("brake: {mode: master}")).expected().find("not implemented"),
             std::string::npos);
   EXPECT_EQ(error_of(node2_with("brake: {mode: on}")).key_path(), "nodes[1].brake.mode");
-  EXPECT_NE(error_of(with("hold_with_brake: false", "hold_with_brake: true")).expected().find("brake"),
+  EXPECT_NE(error_of(with("hold_with_brake: false", "hold_with_brake: true"))
+                .expected()
+                .find("not implemented"),
             std::string::npos);
   const ConfigError e = error_of(with("sto_input_mask: 0x00000008", "sto_input_mask: -1"));
   EXPECT_GT(e.line(), 20);

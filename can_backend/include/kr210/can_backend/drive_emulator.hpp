@@ -86,6 +86,11 @@ struct CommissioningModel {
   bool sto = false;
   /// Homing methods 17 / 18 find their limit switch this far from where the search started.
   double home_switch_distance = 200000.0;
+  /// A drive-managed holding brake (can.yaml brake: {mode: drive}): it opens release_ms after
+  /// Operation enabled is reached; setpoints before that are ignored (the axis holds), as on a
+  /// real drive. It closes on leaving Operation enabled.
+  bool drive_brake = false;
+  int brake_release_ms = 0;
 };
 /// The 0x60FD bit the emulated drive shows its STO input in (can.yaml sto_input_mask).
 inline constexpr std::uint32_t kStoInputBit = 1u << 3;
@@ -228,6 +233,8 @@ class DriveEmulator {
     double start_counts = 0.0;
   };
   HomingRun homing_;
+  bool brake_open_ = false;
+  std::optional<Duration> brake_opens_at_;
   bool limit_active_ = false;
   std::optional<Duration> following_error_since_;
 
