@@ -220,7 +220,7 @@ TEST_F(DrivesCommandsVcan, ScanOfAPartialBusNamesTheMissingNodeAndExits1) {
 }
 
 TEST_F(DrivesCommandsVcan, AFortyByteDeviceNameReadsThroughSegmentedSdo) {
-  const std::string name = "KR210 A2 servo, 40 byte name, segmented";
+  const std::string name = "KR210 A2 servo, 40-byte name, segmented!";
   ASSERT_EQ(name.size(), 40u);
   start_drives({"--nodes", "1-6", "--device-name", "2=" + name});
   const Json j = ctl_json(with({"drives", "scan"}, common()), 0);
