@@ -6,8 +6,10 @@
 // messages that encode again must encode to the same frame.
 #include "kr210/can_backend/canopen.hpp"
 #include "kr210/can_backend/cia402.hpp"
+#include "kr210/can_backend/sdo.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -71,6 +73,37 @@ void fuzz_frame(const Frame& f, const Frame& g, std::uint16_t map_seed) {
     Frame again;
     check(co::encode_sdo_response(s1, again) == co::Status::ok);
     check(again.id == f.id);
+  }
+  // Segmented SDO: what decodes re-encodes to a frame that decodes the same, both ways; a client
+  // transfer fed the frame never writes past its buffer.
+  namespace sdo = kr210::can_backend::sdo;
+  for (const bool request : {true, false}) {
+    sdo::SdoFrame a;
+    if ((request ? sdo::decode_request(f, a) : sdo::decode_response(f, a)) != co::Status::ok) {
+      continue;
+    }
+    check(a.length <= sdo::kSegmentBytes);
+    Frame again;
+    check((request ? sdo::encode_request(a, again) : sdo::encode_response(a, again)) ==
+          co::Status::ok);
+    sdo::SdoFrame b;
+    check((request ? sdo::decode_request(again, b) : sdo::decode_response(again, b)) ==
+          co::Status::ok);
+    check(b.command == a.command && b.toggle == a.toggle && b.length == a.length &&
+          std::memcmp(a.data.data(), b.data.data(), a.length) == 0);
+  }
+  {
+    std::array<std::uint8_t, 16> buffer{};
+    const auto node = static_cast<co::NodeId>(f.id >= 0x581 && f.id <= 0x5FF ? f.id - 0x580 : 1);
+    auto up = sdo::ClientTransfer::upload(node, 0x1008, 0, buffer);
+    Frame next;
+    for (int i = 0; i < 3; ++i) {
+      (void)up.on_response(i == 1 ? g : f, next);
+      check(up.transferred() <= buffer.size());
+    }
+    auto down = sdo::ClientTransfer::download(node, 0x1008, 0, buffer);
+    (void)down.on_response(f, next);
+    check(down.transferred() <= buffer.size());
   }
   // PDO decoding with a mapping derived from the frame itself (odd bit widths included).
   co::PdoMapping map;
