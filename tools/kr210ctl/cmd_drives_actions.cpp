@@ -85,6 +85,7 @@ int finish_drives_action(const DrivesOptions& options, json out, const std::stri
   out["ok"] = error.empty();
   if (!error.empty()) {
     out["error"] = error;
+    out["exit_status"] = kExitFailure;  // as main's error JSON
     std::fprintf(stderr, "kr210ctl: error: %s\n", error.c_str());
   }
   if (options.json) {
