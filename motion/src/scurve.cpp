@@ -295,8 +295,14 @@ bool inside(const Candidate& c, double cruise_s, const AxisState& start, double 
 /// vp, longer the lower vp, while moving at vp's sign): that interval can hold several roots, so
 /// it is sampled and every sign change (and every dip that crosses zero between samples) is
 /// refined; the fastest root wins, not the first.
-double fastest_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-                    double& cruise, bool& found, const AxisRange* range = nullptr) noexcept {
+///
+/// Cost: a root is only refined where it could beat the best profile found so far. Between two
+/// samples both the up-change time (monotone on either side of v_stop) and the down-change time
+/// (monotone in |vp|) are monotone, so the smaller end values of each bound every no-cruise
+/// profile there from below; brackets are refined in the order of that bound and skipped once it
+/// reaches the best time.
+double search_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
+                   double& cruise, bool& found, const AxisRange* range) noexcept {
   const double vmax = limits.velocity;
   double best_t = std::numeric_limits<double>::infinity();
   double best_vp = 0.0;
@@ -311,11 +317,11 @@ double fastest_peak(const AxisLimits& limits, const AxisState& start, double dis
     }
   };
   // Cruise at a limit: the residual must have the sign of the velocity.
-  Candidate at_max = candidate(limits, start, distance, vmax);
+  const Candidate at_max = candidate(limits, start, distance, vmax);
   if (at_max.residual >= 0.0) {
     consider(vmax, at_max, at_max.residual / vmax);
   }
-  Candidate at_min = candidate(limits, start, distance, -vmax);
+  const Candidate at_min = candidate(limits, start, distance, -vmax);
   if (at_min.residual <= 0.0) {
     consider(-vmax, at_min, at_min.residual / -vmax);
   }
@@ -324,31 +330,37 @@ double fastest_peak(const AxisLimits& limits, const AxisState& start, double dis
   constexpr int kMax = kInner + 4;
   double xs[kMax];
   double gs[kMax];
+  double tu[kMax];  // up-change time at the sample
+  double td[kMax];  // down-change time at the sample
   int n = 0;
   const double v_stop =
       std::clamp(start.v + start.a * std::fabs(start.a) / (2.0 * limits.jerk), -vmax, vmax);
   const double lo_mixed = std::min(0.0, v_stop);
   const double hi_mixed = std::max(0.0, v_stop);
-  auto push = [&](double x, double g) {
+  auto push = [&](double x, const Candidate& cc) {
     xs[n] = x;
-    gs[n] = g;
+    gs[n] = -cc.residual;
+    tu[n] = cc.up.duration_s;
+    td[n] = cc.down.duration_s;
     ++n;
   };
   auto g_of = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
-  push(-vmax, -at_min.residual);
+  push(-vmax, at_min);
   if (lo_mixed > -vmax) {
-    push(lo_mixed, g_of(lo_mixed));
+    push(lo_mixed, candidate(limits, start, distance, lo_mixed));
   }
   if (hi_mixed > lo_mixed) {
     for (int k = 1; k <= kInner; ++k) {
       const double x = lo_mixed + (hi_mixed - lo_mixed) * k / (kInner + 1.0);
-      push(x, g_of(x));
+      push(x, candidate(limits, start, distance, x));
     }
     if (hi_mixed < vmax) {
-      push(hi_mixed, g_of(hi_mixed));
+      push(hi_mixed, candidate(limits, start, distance, hi_mixed));
     }
   }
-  push(vmax, -at_max.residual);
+  push(vmax, at_max);
+  // Lower bound of the no-cruise time over [xs[i], xs[i+1]].
+  auto bound = [&](int i) { return std::min(tu[i], tu[i + 1]) + std::min(td[i], td[i + 1]); };
 
   auto take_root = [&](double neg, double f_neg, double pos, double f_pos) {
     if (f_neg != 0.0 && f_pos != 0.0) {
@@ -363,30 +375,50 @@ double fastest_peak(const AxisLimits& limits, const AxisState& start, double dis
     const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, cc.residual / x) : 0.0;
     consider(x, cc, cruise_s);
   };
-  for (int i = 0; i + 1 < n; ++i) {
-    const double a = gs[i];
-    const double b = gs[i + 1];
-    if (a == 0.0) {
+  // Work items: a sign change in [i, i+1] (kind 0) or a dip around sample i (kind 1), each with
+  // its lower bound; refined cheapest bound first.
+  struct Item {
+    double lb;
+    int i;
+    int kind;
+  };
+  Item items[2 * kMax];
+  int m = 0;
+  for (int i = 0; i < n; ++i) {
+    if (gs[i] == 0.0) {
+      // An exact root at a sample: a profile of its own (cheap).
       take_root(xs[i], 0.0, xs[i], 0.0);
-    } else if ((a < 0.0) != (b < 0.0) && b != 0.0) {
-      if (a < 0.0) {
-        take_root(xs[i], a, xs[i + 1], b);
-      } else {
-        take_root(xs[i + 1], b, xs[i], a);
+      continue;
+    }
+    if (i + 1 < n && gs[i + 1] != 0.0 && (gs[i] < 0.0) != (gs[i + 1] < 0.0)) {
+      items[m++] = {bound(i), i, 0};
+    }
+    // A dip towards zero between samples (same sign on both sides) may hide two roots.
+    if (i > 0 && i + 1 < n) {
+      const double s = gs[i] > 0.0 ? 1.0 : -1.0;
+      if (s * gs[i - 1] > 0.0 && s * gs[i + 1] > 0.0 && s * gs[i] < s * gs[i - 1] &&
+          s * gs[i] <= s * gs[i + 1]) {
+        items[m++] = {std::min(bound(i - 1), bound(i)), i, 1};
       }
     }
   }
-  if (gs[n - 1] == 0.0) {
-    take_root(xs[n - 1], 0.0, xs[n - 1], 0.0);
-  }
-  // A dip towards zero between samples (same sign on both sides) may hide two roots: minimise
-  // |g| there by golden section and refine both sides if it crosses.
-  for (int i = 1; i + 1 < n; ++i) {
-    const double s = gs[i] > 0.0 ? 1.0 : -1.0;
-    if (gs[i] == 0.0 || s * gs[i - 1] <= 0.0 || s * gs[i + 1] <= 0.0 ||
-        !(s * gs[i] < s * gs[i - 1] && s * gs[i] <= s * gs[i + 1])) {
+  std::sort(items, items + m, [](const Item& a, const Item& b) { return a.lb < b.lb; });
+  for (int k = 0; k < m; ++k) {
+    const Item& it = items[k];
+    if (!(it.lb < best_t)) {
+      break;  // sorted: no later item can beat the best either
+    }
+    const int i = it.i;
+    if (it.kind == 0) {
+      if (gs[i] < 0.0) {
+        take_root(xs[i], gs[i], xs[i + 1], gs[i + 1]);
+      } else {
+        take_root(xs[i + 1], gs[i + 1], xs[i], gs[i]);
+      }
       continue;
     }
+    // Dip: minimise |g| by golden section; refine both sides if it crosses.
+    const double s = gs[i] > 0.0 ? 1.0 : -1.0;
     constexpr double kGolden = 0.6180339887498949;
     double a = xs[i - 1];
     double b = xs[i + 1];
@@ -394,7 +426,7 @@ double fastest_peak(const AxisLimits& limits, const AxisState& start, double dis
     double x2 = a + kGolden * (b - a);
     double f1 = s * g_of(x1);
     double f2 = s * g_of(x2);
-    for (int it = 0; it < 60 && f1 > 0.0 && f2 > 0.0; ++it) {
+    for (int iter = 0; iter < 60 && f1 > 0.0 && f2 > 0.0; ++iter) {
       if (f1 < f2) {
         b = x2;
         x2 = x1;
@@ -440,6 +472,18 @@ double fastest_peak(const AxisLimits& limits, const AxisState& start, double dis
   return best_vp;
 }
 
+/// The fastest profile of the family, within `range` if given: the unconstrained fastest is
+/// searched first and, when it stays inside (the common case), is also the fastest inside; only
+/// otherwise is every candidate checked against the range.
+double fastest_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
+                    double& cruise, bool& found, const AxisRange* range = nullptr) noexcept {
+  const double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
+  if (range == nullptr || (found && inside(c, cruise, start, distance, *range))) {
+    return vp;
+  }
+  return search_peak(limits, start, distance, c, cruise, found, range);
+}
+
 }  // namespace
 
 namespace {
@@ -466,47 +510,6 @@ double rest_fastest_peak(double d, const AxisLimits& l) noexcept {
 }
 
 }  // namespace
-
-ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
-                               AxisProfile& out) noexcept {
-  return plan_axis_fastest(limits, start, target, AxisRange{}, out);
-}
-
-ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
-                               const AxisRange& range, AxisProfile& out) noexcept {
-  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target) ||
-      std::isnan(range.lower) || std::isnan(range.upper)) {
-    return ScurveStatus::invalid_input;
-  }
-  const bool bounded = std::isfinite(range.lower) || std::isfinite(range.upper);
-  const double distance = target - start.p;
-  if (start.v == 0.0 && start.a == 0.0) {
-    // From rest the move is monotone: inside the range exactly when both ends are.
-    if (bounded && (std::min(start.p, target) < range.lower - kRangeTolerance ||
-                    std::max(start.p, target) > range.upper + kRangeTolerance)) {
-      return ScurveStatus::out_of_range;
-    }
-    if (distance == 0.0) {
-      out.set_rest(target);
-      return ScurveStatus::ok;
-    }
-    // The peak velocity has a closed form; no search needed.
-    const double vp = std::copysign(rest_fastest_peak(std::fabs(distance), limits), distance);
-    const Candidate c = candidate(limits, start, distance, vp);
-    build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
-    return ScurveStatus::ok;
-  }
-  Candidate c;
-  double cruise = 0.0;
-  bool found = false;
-  const double vp =
-      fastest_peak(limits, start, distance, c, cruise, found, bounded ? &range : nullptr);
-  if (!found) {
-    return bounded ? ScurveStatus::out_of_range : ScurveStatus::infeasible;
-  }
-  build(start, target, c, cruise, vp, out);
-  return ScurveStatus::ok;
-}
 
 namespace {
 
@@ -564,67 +567,32 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   return true;
 }
 
-}  // namespace
 
-ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, double target,
-                             double duration_s, AxisProfile& out) noexcept {
-  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target) ||
-      !std::isfinite(duration_s)) {
-    return ScurveStatus::invalid_input;
-  }
-  const double distance = target - start.p;
-  if (start.v == 0.0 && start.a == 0.0 && distance == 0.0) {
-    out.set_rest(target);
-    return ScurveStatus::ok;
-  }
-  // Lower the peak velocity from that of the fastest move towards zero: the time grows without
-  // bound unless the axis brakes exactly onto the target (then no slower move of this family
-  // exists, infeasible).
-  if (start.v == 0.0 && start.a == 0.0) {
-    // From rest: time(w) = d / w + ramp(w), decreasing in w; search on that closed form.
-    const double d = std::fabs(distance);
-    const double w_fast = rest_fastest_peak(d, limits);
-    double pos = w_fast;
-    double f_pos = duration_s - (d / w_fast + rest_ramp_time(w_fast, limits));
-    if (f_pos < -1e-12 * duration_s) {
-      return ScurveStatus::infeasible;
-    }
-    if (f_pos > 0.0) {
-      double neg = d / duration_s;
-      double f_neg = -rest_ramp_time(neg, limits);
-      auto h = [&](double w) { return duration_s - (d / w + rest_ramp_time(w, limits)); };
-      narrow(h, neg, f_neg, pos, f_pos);
-    }
-    const double vp = std::copysign(pos, distance);
-    const Candidate c = candidate(limits, start, distance, vp);
-    build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
-    return ScurveStatus::ok;
-  }
-  Candidate c;
-  double cruise = 0.0;
-  bool found = false;
-  const double vp = fastest_peak(limits, start, distance, c, cruise, found);
-  if (found && vp != 0.0 && timed_on_branch(limits, start, target, duration_s, vp, out)) {
-    return ScurveStatus::ok;
-  }
-  // The fastest peak may lie on the side of zero where the no-cruise excess cannot be covered by
-  // a slow cruise. On the other side (the sign of what remains after braking to v = 0) the time
-  // grows without bound as vp -> 0, up to the first no-cruise root: search there.
-  const double rest = candidate(limits, start, distance, 0.0).residual;
-  if (rest == 0.0) {
-    return ScurveStatus::infeasible;
-  }
-  const double side = rest > 0.0 ? 1.0 : -1.0;
-  constexpr int kSteps = 16;
-  double edge = side * limits.velocity;
-  double prev = side * limits.velocity * 1e-9;
+/// The first no-cruise root on the side `side` of zero, scanning outward from zero (between 0
+/// and that root the cruise covers what remains at the sign of vp); +-vmax when none is found.
+double first_root(const AxisLimits& limits, const AxisState& start, double distance,
+                  double side) noexcept {
+  // Samples outward from zero: finely up to v_stop where it lies on this side (the excess there
+  // is a hump that can cross zero twice within a small interval), then on to vmax.
+  const double vmax = limits.velocity;
+  const double v_stop =
+      std::clamp(start.v + start.a * std::fabs(start.a) / (2.0 * limits.jerk), -vmax, vmax);
+  const double inner = side * v_stop > 0.0 ? std::fabs(v_stop) : 0.0;
+  constexpr int kInner = 24;
+  constexpr int kOuter = 16;
+  double edge = side * vmax;
+  double prev = side * vmax * 1e-9;
   double r_prev = candidate(limits, start, distance, prev).residual;
-  for (int k = 1; k <= kSteps; ++k) {
-    const double x = side * limits.velocity * k / kSteps;
+  for (int k = 1; k <= kInner + kOuter; ++k) {
+    const double m = k <= kInner ? inner * k / kInner
+                                 : inner + (vmax - inner) * (k - kInner) / double(kOuter);
+    if (!(m > std::fabs(prev))) {
+      continue;
+    }
+    const double x = side * m;
     const double r = candidate(limits, start, distance, x).residual;
     if (side * r < 0.0 && side * r_prev >= 0.0) {
       // The first root: residual changes from the sign of `side` to the other.
-      // f = -residual: negative where the residual has the sign of side > 0.
       double neg = side > 0.0 ? prev : x;
       double f_neg = -(side > 0.0 ? r_prev : r);
       double pos = side > 0.0 ? x : prev;
@@ -640,27 +608,349 @@ ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, d
     prev = x;
     r_prev = r;
   }
-  if (timed_on_branch(limits, start, target, duration_s, edge, out)) {
+  return edge;
+}
+
+/// The first no-cruise root on the side of zero that has the sign of what remains after braking
+/// to v = 0 (there the time grows without bound as vp -> 0); 0 when nothing remains.
+double other_branch_edge(const AxisLimits& limits, const AxisState& start,
+                         double distance) noexcept {
+  const double rest = candidate(limits, start, distance, 0.0).residual;
+  if (rest == 0.0) {
+    return 0.0;
+  }
+  return first_root(limits, start, distance, rest > 0.0 ? 1.0 : -1.0);
+}
+
+/// Family profile from a moving start (or rest) stretched to T, given the fastest peak velocity
+/// vp_fast of the same move: lower the peak from vp_fast towards zero; where that side cannot
+/// reach T, the other side of zero (the sign of what remains after braking to v = 0), whose time
+/// grows without bound as vp -> 0, from its first no-cruise root on.
+bool timed_family(const AxisLimits& limits, const AxisState& start, double target, double T,
+                  double vp_fast, AxisProfile& out) noexcept {
+  const double distance = target - start.p;
+  if (start.v == 0.0 && start.a == 0.0) {
+    if (distance == 0.0) {
+      out.set_rest(target);
+      return true;
+    }
+    // From rest: time(w) = d / w + ramp(w), decreasing in w; search on that closed form.
+    const double d = std::fabs(distance);
+    const double w_fast = rest_fastest_peak(d, limits);
+    double pos = w_fast;
+    double f_pos = T - (d / w_fast + rest_ramp_time(w_fast, limits));
+    if (f_pos < -1e-12 * T) {
+      return false;
+    }
+    if (f_pos > 0.0) {
+      double neg = d / T;
+      double f_neg = -rest_ramp_time(neg, limits);
+      auto h = [&](double w) { return T - (d / w + rest_ramp_time(w, limits)); };
+      narrow(h, neg, f_neg, pos, f_pos);
+    }
+    const double vp = std::copysign(pos, distance);
+    const Candidate c = candidate(limits, start, distance, vp);
+    build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
+    return true;
+  }
+  if (vp_fast != 0.0 && timed_on_branch(limits, start, target, T, vp_fast, out)) {
+    return true;
+  }
+  // Between 0 and vp_fast the no-cruise excess can dip below zero (a start that brakes towards
+  // vp: a hump of infeasible peaks); long durations are then reached only below its first root.
+  const double edge = other_branch_edge(limits, start, distance);
+  if (edge != 0.0 && timed_on_branch(limits, start, target, T, edge, out)) {
+    return true;
+  }
+  if (vp_fast == 0.0) {
+    return false;
+  }
+  const double near = first_root(limits, start, distance, vp_fast > 0.0 ? 1.0 : -1.0);
+  return near != vp_fast && near != edge && timed_on_branch(limits, start, target, T, near, out);
+}
+
+/// Hardest brake of a moving axis to v = 0 (jerk against the motion to the acceleration limit,
+/// then hold it): the least room any trajectory needs. Pieces into `out` (after out.reset), the
+/// state where v = 0 into `resume`, the duration returned.
+double hardest_brake(const AxisLimits& l, const AxisState& s, AxisProfile& out,
+                     AxisState& resume) noexcept {
+  const double dir = s.v != 0.0 ? (s.v > 0.0 ? 1.0 : -1.0) : (s.a > 0.0 ? 1.0 : -1.0);
+  const double v = dir * s.v;  // >= 0
+  const double a = dir * s.a;
+  const double t1 = std::max(0.0, (a + l.acceleration) / l.jerk);
+  const double t_zero = (a + std::sqrt(std::max(0.0, a * a + 2.0 * l.jerk * v))) / l.jerk;
+  out.reset(s);
+  if (t_zero <= t1) {
+    out.push(t_zero, -dir * l.jerk);
+  } else {
+    out.push(t1, -dir * l.jerk);
+    const double v1 = v + a * t1 - 0.5 * l.jerk * t1 * t1;
+    out.push(std::max(0.0, v1) / l.acceleration, 0.0);
+  }
+  resume = out.end();
+  resume.v = 0.0;  // exactly, by construction
+  return out.duration_s();
+}
+
+/// Appends the family profile through peak vp (cruise cruise_s) from the end of `out` to target.
+void append_family(const Candidate& c, double cruise_s, double target, AxisProfile& out) noexcept {
+  for (const Piece& piece : c.up.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  out.push(cruise_s, 0.0);
+  for (const Piece& piece : c.down.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  out.finish({target, 0.0, 0.0});
+}
+
+bool within(const AxisProfile& p, const AxisRange& range) noexcept {
+  double lo = 0.0;
+  double hi = 0.0;
+  p.position_range(lo, hi);
+  return lo >= range.lower - kRangeTolerance && hi <= range.upper + kRangeTolerance;
+}
+
+bool bounded(const AxisRange& range) noexcept {
+  return std::isfinite(range.lower) || std::isfinite(range.upper);
+}
+
+}  // namespace
+
+ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, double target,
+                            const AxisRange& range, AxisMove& out) noexcept {
+  if (!valid_limits(limits) || !finite_state(start) || !std::isfinite(target) ||
+      std::isnan(range.lower) || std::isnan(range.upper)) {
+    return ScurveStatus::invalid_input;
+  }
+  out.limits = limits;
+  out.start = start;
+  out.target = target;
+  out.range = range;
+  out.brake_s = 0.0;
+  out.resume = start;
+  out.peak_velocity = 0.0;
+  const bool is_bounded = bounded(range);
+  const double distance = target - start.p;
+  if (start.v == 0.0 && start.a == 0.0) {
+    // From rest the move is monotone: inside the range exactly when both ends are.
+    if (is_bounded && (std::min(start.p, target) < range.lower - kRangeTolerance ||
+                       std::max(start.p, target) > range.upper + kRangeTolerance)) {
+      return ScurveStatus::out_of_range;
+    }
+    if (distance == 0.0) {
+      out.fastest.set_rest(target);
+      return ScurveStatus::ok;
+    }
+    // The peak velocity has a closed form; no search needed.
+    const double vp = std::copysign(rest_fastest_peak(std::fabs(distance), limits), distance);
+    const Candidate c = candidate(limits, start, distance, vp);
+    build(start, target, c, std::max(0.0, c.residual / vp), vp, out.fastest);
+    out.peak_velocity = vp;
+    return ScurveStatus::ok;
+  }
+  Candidate c;
+  double cruise = 0.0;
+  bool found = false;
+  const double vp =
+      fastest_peak(limits, start, distance, c, cruise, found, is_bounded ? &range : nullptr);
+  if (found) {
+    build(start, target, c, cruise, vp, out.fastest);
+    out.peak_velocity = vp;
+    return ScurveStatus::ok;
+  }
+  if (!is_bounded) {
+    return ScurveStatus::infeasible;
+  }
+  // No profile of the family stays inside: brake as hard as the limits allow first (the least
+  // room any trajectory needs; beyond the range nothing reaches the target inside it), then the
+  // fastest family profile from where the axis stands still.
+  AxisState resume;
+  const double brake_s = hardest_brake(limits, start, out.fastest, resume);
+  if (resume.p < range.lower - kRangeTolerance || resume.p > range.upper + kRangeTolerance) {
+    return ScurveStatus::out_of_range;
+  }
+  const double rest_distance = target - resume.p;
+  const double vp2 = fastest_peak(limits, resume, rest_distance, c, cruise, found, &range);
+  if (!found) {
+    return ScurveStatus::out_of_range;
+  }
+  append_family(c, cruise, target, out.fastest);
+  if (!within(out.fastest, range)) {
+    return ScurveStatus::out_of_range;
+  }
+  out.brake_s = brake_s;
+  out.resume = resume;
+  out.peak_velocity = vp2;
+  return ScurveStatus::ok;
+}
+
+ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
+                               AxisProfile& out) noexcept {
+  return plan_axis_fastest(limits, start, target, AxisRange{}, out);
+}
+
+ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start, double target,
+                               const AxisRange& range, AxisProfile& out) noexcept {
+  AxisMove move;
+  const ScurveStatus status = plan_axis_move(limits, start, target, range, move);
+  if (status == ScurveStatus::ok) {
+    out = move.fastest;
+  }
+  return status;
+}
+
+namespace {
+
+/// Peak velocity of the fastest family profile from where the hardest brake of `move` ends.
+double brake_first_peak(const AxisMove& move, const AxisState& resume) noexcept {
+  if (move.brake_s > 0.0) {
+    return move.peak_velocity;
+  }
+  Candidate c;
+  double cruise = 0.0;
+  bool found = false;
+  const double vp = fastest_peak(move.limits, resume, move.target - resume.p, c, cruise, found);
+  return found ? vp : 0.0;
+}
+
+/// `move` stretched to T as its hardest brake followed by a stretched family profile.
+bool timed_brake_first(const AxisMove& move, double T, AxisProfile& out) noexcept {
+  AxisState resume;
+  const double brake_s = hardest_brake(move.limits, move.start, out, resume);
+  if (!(T > brake_s)) {
+    return false;
+  }
+  AxisProfile rest;
+  if (!timed_family(move.limits, resume, move.target, T - brake_s,
+                    brake_first_peak(move, resume), rest)) {
+    return false;
+  }
+  for (int i = 0; i < rest.segment_count(); ++i) {
+    out.push(rest.segment(i).duration_s, rest.segment(i).jerk);
+  }
+  out.finish({move.target, 0.0, 0.0});
+  return true;
+}
+
+}  // namespace
+
+ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s,
+                             AxisProfile& out) noexcept {
+  if (!std::isfinite(duration_s)) {
+    return ScurveStatus::invalid_input;
+  }
+  const double t_fast = move.fastest.duration_s();
+  if (duration_s < t_fast * (1.0 - 1e-12) - 1e-15) {
+    return ScurveStatus::infeasible;
+  }
+  if (duration_s <= t_fast * (1.0 + 1e-12)) {
+    out = move.fastest;
+    return ScurveStatus::ok;
+  }
+  const bool is_bounded = bounded(move.range);
+  AxisProfile p;
+  // The family stretched from the start; where that leaves the range (a lower peak brakes less
+  // hard on the way to it), the hardest brake first and the family stretched from there.
+  if (move.brake_s == 0.0 &&
+      timed_family(move.limits, move.start, move.target, duration_s, move.peak_velocity, p) &&
+      (!is_bounded || within(p, move.range))) {
+    out = p;
+    return ScurveStatus::ok;
+  }
+  const bool moving = move.start.v != 0.0 || move.start.a != 0.0;
+  if (moving && (move.brake_s > 0.0 || is_bounded) && timed_brake_first(move, duration_s, p) &&
+      (!is_bounded || within(p, move.range))) {
+    out = p;
     return ScurveStatus::ok;
   }
   return ScurveStatus::infeasible;
 }
 
-double axis_next_feasible_duration(const AxisLimits& limits, const AxisState& start, double target,
-                                   double at_least_s) noexcept {
+ScurveStatus plan_axis_timed(const AxisLimits& limits, const AxisState& start, double target,
+                             double duration_s, AxisProfile& out) noexcept {
+  if (!std::isfinite(duration_s)) {
+    return ScurveStatus::invalid_input;
+  }
+  AxisMove move;
+  const ScurveStatus status = plan_axis_move(limits, start, target, AxisRange{}, move);
+  if (status != ScurveStatus::ok) {
+    return status;
+  }
+  return plan_axis_timed(move, duration_s, out);
+}
+
+double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noexcept {
   AxisProfile p;
-  if (plan_axis_timed(limits, start, target, at_least_s, p) == ScurveStatus::ok) {
+  if (plan_axis_timed(move, at_least_s, p) == ScurveStatus::ok) {
     return at_least_s;
   }
-  // Coarse scan upward; the gaps of this family only appear in degenerate cases.
+  // The gap of a move that must brake exactly onto its target (or, after a brake, from where it
+  // stands) ends where the other side of zero has its fastest profile: try there first.
+  const AxisState& s = move.brake_s > 0.0 ? move.resume : move.start;
+  double best_edge = -1.0;
+  for (const double side : {1.0, -1.0}) {
+    const double edge = first_root(move.limits, s, move.target - s.p, side);
+    Candidate c;
+    const double t_edge = candidate_time(move.limits, s, move.target - s.p, edge, c);
+    const double t = (t_edge + move.brake_s) * (1.0 + 1e-12);
+    if (t_edge > 0.0 && t > at_least_s && (best_edge < 0.0 || t < best_edge) &&
+        plan_axis_timed(move, t, p) == ScurveStatus::ok) {
+      best_edge = t;
+    }
+  }
+  if (best_edge > 0.0) {
+    return best_edge;
+  }
+  // Where the family from the start leaves the range: the brake-first variant, from its fastest
+  // duration or the end of its own gap.
+  if ((move.start.v != 0.0 || move.start.a != 0.0) && bounded(move.range)) {
+    AxisState resume;
+    const double brake_s = hardest_brake(move.limits, move.start, p, resume);
+    const double d = move.target - resume.p;
+    Candidate c;
+    double cruise = 0.0;
+    bool found = false;
+    const double vp = fastest_peak(move.limits, resume, d, c, cruise, found);
+    const double times[2] = {
+        found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0,
+        [&] {
+          const double e = other_branch_edge(move.limits, resume, d);
+          Candidate ce;
+          const double te = e != 0.0 ? candidate_time(move.limits, resume, d, e, ce) : -1.0;
+          return te > 0.0 ? brake_s + te : -1.0;
+        }()};
+    (void)vp;
+    double best = -1.0;
+    for (const double t0 : times) {
+      const double t = t0 * (1.0 + 1e-12);
+      if (t0 > 0.0 && t > at_least_s && (best < 0.0 || t < best) &&
+          plan_axis_timed(move, t, p) == ScurveStatus::ok) {
+        best = t;
+      }
+    }
+    if (best > 0.0) {
+      return best;
+    }
+  }
+  // Coarse scan upward (a stretched profile that leaves the range, degenerate gaps).
   double t = at_least_s;
   for (int i = 0; i < 60; ++i) {
     t = t * 1.05 + 1e-6;
-    if (plan_axis_timed(limits, start, target, t, p) == ScurveStatus::ok) {
+    if (plan_axis_timed(move, t, p) == ScurveStatus::ok) {
       return t;
     }
   }
   return -1.0;
+}
+
+double axis_next_feasible_duration(const AxisLimits& limits, const AxisState& start, double target,
+                                   double at_least_s) noexcept {
+  AxisMove move;
+  if (plan_axis_move(limits, start, target, AxisRange{}, move) != ScurveStatus::ok) {
+    return -1.0;
+  }
+  return axis_next_feasible_duration(move, at_least_s);
 }
 
 }  // namespace kr210::motion

@@ -210,39 +210,54 @@ PlanStatus plan_ptp(const JointLimits& limits, const JointState& start, const Jo
     }
   }
   // Each axis: the fastest profile that stays within the position limits, judged on the profile
-  // itself (a reversing move brakes at the limits and needs less room than a stop). None: no
-  // trajectory of the planner reaches the target without leaving the limits.
+  // itself (a reversing move brakes at the limits and needs less room than a stop; where no
+  // profile of the family fits, the hardest brake first). None: no trajectory within the limits
+  // reaches the target without leaving them.
+  std::array<AxisMove, kNumJoints> moves;
   std::array<AxisProfile, kNumJoints> axes;
   double duration = options.min_duration_s;
   for (int i = 0; i < kNumJoints; ++i) {
     const AxisState s{start.q[i], start.qd[i], start.qdd[i]};
     const AxisRange range{limits.lower_rad[i], limits.upper_rad[i]};
     const ScurveStatus status =
-        plan_axis_fastest(axis_limits(limits, i, speed_fraction), s, target[i], range, axes[i]);
+        plan_axis_move(axis_limits(limits, i, speed_fraction), s, target[i], range, moves[i]);
     if (status == ScurveStatus::out_of_range) {
       return refuse(PlanStatus::out_of_limits, i,
-                    "braking from the start velocity passes the position limit: no move to the "
-                    "target stays within it");
+                    "even the hardest braking from the start velocity passes the position limit: "
+                    "no move to the target stays within it");
     }
     if (status != ScurveStatus::ok) {
       return refuse(PlanStatus::infeasible, i, "no profile satisfies the limits");
     }
+    axes[i] = moves[i].fastest;
     duration = std::max(duration, axes[i].duration_s());
   }
-  // Stretch the faster axes to the common duration (KUKA PTP synchronisation). An axis that
-  // cannot be stretched within this profile family (it must brake exactly onto the target), or
-  // whose stretched profile would leave the position limits, keeps its fastest profile and rests
-  // at the target until the others arrive.
-  for (int i = 0; i < kNumJoints; ++i) {
-    if (axes[i].duration_s() >= duration * (1.0 - 1e-12)) {
-      continue;
+  // Stretch the faster axes to the common duration (KUKA PTP synchronisation), so that all arrive
+  // together. An axis that cannot last exactly that long (one that must brake exactly onto its
+  // target has a gap of durations above its fastest) moves the common duration to the next one
+  // it can, and every axis is stretched to that instead (as Ruckig skips blocked intervals).
+  for (int round = 0; round < 2 * kNumJoints + 2; ++round) {
+    bool moved = false;
+    for (int i = 0; i < kNumJoints && !moved; ++i) {
+      if (axes[i].duration_s() >= duration * (1.0 - 1e-9) &&
+          axes[i].duration_s() <= duration * (1.0 + 1e-9)) {
+        continue;
+      }
+      AxisProfile stretched;
+      if (plan_axis_timed(moves[i], duration, stretched) == ScurveStatus::ok) {
+        axes[i] = stretched;
+        continue;
+      }
+      const double next = axis_next_feasible_duration(moves[i], duration);
+      if (!(next > duration)) {
+        return refuse(PlanStatus::infeasible, i,
+                      "no profile of this axis lasts as long as the slowest axis needs");
+      }
+      duration = next;
+      moved = true;
     }
-    const AxisState s{start.q[i], start.qd[i], start.qdd[i]};
-    AxisProfile stretched;
-    if (plan_axis_timed(axis_limits(limits, i, speed_fraction), s, target[i], duration,
-                        stretched) == ScurveStatus::ok &&
-        within_position(limits, i, stretched)) {
-      axes[i] = stretched;
+    if (!moved) {
+      break;
     }
   }
   out.set_profiles(axes);

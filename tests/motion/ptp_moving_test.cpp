@@ -1,6 +1,6 @@
 // Synchronised PTP from random moving starts: no false refusals (judged against the room a
-// hardest braking needs, computed here on its own), every refusal names its joint, and every axis
-// arrives with the slowest.
+// hardest braking needs in either direction, computed here on its own), every refusal names its
+// joint, and every axis arrives with the slowest.
 #include "kr210/kinematics/model.hpp"
 #include "kr210/motion/motion.hpp"
 
@@ -21,29 +21,33 @@ constexpr int kCaseDivisor = 1;
 constexpr int kCaseDivisor = 20;
 #endif
 
-/// Furthest point of the hardest braking from (p, v, a) along its motion: jerk against the
-/// motion until the acceleration limit, then hold it, until v = 0 (mirrored to positive motion,
-/// written from the kinematics of the two pieces). No trajectory stays nearer.
-double braking_extent(double p, double v, double a, double A, double J) {
-  const double dir = v != 0.0 ? (v > 0.0 ? 1.0 : -1.0) : (a > 0.0 ? 1.0 : a < 0.0 ? -1.0 : 0.0);
-  if (dir == 0.0) {
-    return p;
-  }
-  v *= dir;  // >= 0 from here
-  a *= dir;
-  double x = 0.0;
-  // Piece 1: jerk -J for t1 = (a + A) / J; v(t) = v + a t - J t^2 / 2.
-  const double t1 = (a + A) / J;
+/// Furthest point towards `sigma` (+1 up, -1 down) that any trajectory from (p, v, a) must reach:
+/// the hardest braking against that direction (jerk -sigma J until the acceleration is -sigma A,
+/// then hold it), written from the kinematics of its two pieces. The motion towards sigma ends
+/// where the velocity last turns from towards sigma to away from it; a start accelerating
+/// towards sigma (v_stop on its side) gets there even when it starts moving away. No
+/// trajectory within the limits stays nearer.
+double braking_extent(double p, double v, double a, double A, double J, double sigma) {
+  v *= sigma;  // towards sigma is positive from here
+  a *= sigma;
+  double best = 0.0;
+  const double t1 = std::max(0.0, (a + A) / J);
+  auto x1 = [&](double t) { return v * t + a * t * t / 2.0 - J * t * t * t / 6.0; };
+  // Piece 1: v(t) = v + a t - J t^2 / 2 = 0.
   const double disc = a * a + 2.0 * J * v;
-  const double t_zero = (a + std::sqrt(disc)) / J;  // the positive root of v(t) = 0
-  if (t_zero <= t1) {
-    x = v * t_zero + a * t_zero * t_zero / 2.0 - J * t_zero * t_zero * t_zero / 6.0;
-    return p + dir * x;
+  if (disc >= 0.0) {
+    for (const double t : {(a - std::sqrt(disc)) / J, (a + std::sqrt(disc)) / J}) {
+      if (t > 0.0 && t <= t1) {
+        best = std::max(best, x1(t));
+      }
+    }
   }
-  x = v * t1 + a * t1 * t1 / 2.0 - J * t1 * t1 * t1 / 6.0;
+  // Piece 2: a = -A from t1 until v = 0.
   const double v1 = v + a * t1 - J * t1 * t1 / 2.0;
-  x += v1 * v1 / (2.0 * A);  // piece 2: a = -A until v = 0
-  return p + dir * x;
+  if (v1 > 0.0) {
+    best = std::max(best, x1(t1) + v1 * v1 / (2.0 * A));
+  }
+  return p + sigma * best;
 }
 
 // Set KR210_VERBOSE_PTP=1 to list every false refusal and early arrival as a failure.
@@ -90,9 +94,11 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
       start.qd[i] = v;
       start.qdd[i] = a;
       target[i] = l.lower_rad[i] + u01(rng) * (l.upper_rad[i] - l.lower_rad[i]);
-      const double extent = braking_extent(q, v, a, A, J);
+      // Both directions: a start moving up while accelerating down must also have room below.
+      const double up = braking_extent(q, v, a, A, J, 1.0);
+      const double down = braking_extent(q, v, a, A, J, -1.0);
       // 1e-9 rad of rounding either way is left undecided.
-      if (extent > l.upper_rad[i] + 1e-9 || extent < l.lower_rad[i] - 1e-9) {
+      if (up > l.upper_rad[i] + 1e-9 || down < l.lower_rad[i] - 1e-9) {
         if (truth_feasible) {
           infeasible_joint = i;
         }
@@ -106,7 +112,7 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
       ++refused;
       EXPECT_EQ(status, PlanStatus::out_of_limits) << why.reason;
       EXPECT_GE(why.joint, 0);
-      EXPECT_FALSE(std::string(why.reason).empty());
+      EXPECT_NE(std::string(why.reason).find("position limit"), std::string::npos) << why.reason;
       if (truth_feasible) {
         ++false_refusals;
         ADD_FAILURE_IF_VERBOSE() << "case " << n << " refused (joint " << why.joint + 1 << ": "
@@ -119,9 +125,13 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
           ADD_FAILURE_IF_VERBOSE()
               << "case " << n << " q " << start.q[j] << " v " << start.qd[j] << " a "
               << start.qdd[j] << " target " << target[j] << " limits [" << l.lower_rad[j] << ", "
-              << l.upper_rad[j] << "] extent "
+              << l.upper_rad[j] << "] extent ["
               << braking_extent(start.q[j], start.qd[j], start.qdd[j], l.acceleration_rad_s2[j],
-                                l.jerk_rad_s3[j]);
+                                l.jerk_rad_s3[j], -1.0)
+              << ", "
+              << braking_extent(start.q[j], start.qd[j], start.qdd[j], l.acceleration_rad_s2[j],
+                                l.jerk_rad_s3[j], 1.0)
+              << "]";
       }
       continue;
     }
@@ -143,15 +153,11 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
     traj.sample(traj.duration_s(), end);
     EXPECT_EQ(end.q, target);
   }
-  // Issue 16 asks for 0 and 0. Not there yet: a start that must brake at the acceleration limit
-  // through v = 0 and then approach a target just behind needs more pieces than one
-  // velocity-change / cruise / velocity-change profile has (a false refusal), and a duration
-  // between such an axis's fastest profile and the slowest of that family has no stretched
-  // profile (an early arrival; the axis then rests at its target). These bounds hold the present
-  // figures (42 and 834 of 12,129 planned, seed 16) so that they can only go down.
-  EXPECT_LE(false_refusals, 50 / kCaseDivisor + 2);
-  EXPECT_LE(joint_misnamed, 10 / kCaseDivisor + 2);
-  EXPECT_LE(early, planned / 12);
+  // Issue 16: no false refusals, every refusal names the joint that cannot stay inside, and no
+  // axis arrives early (set KR210_VERBOSE_PTP=1 to list each one as a failure).
+  EXPECT_EQ(false_refusals, 0);
+  EXPECT_EQ(joint_misnamed, 0);
+  EXPECT_EQ(early, 0);
   EXPECT_GT(refused, n_cases / 50);  // the near-limit starts do produce right refusals
   EXPECT_GT(planned, n_cases / 2);
   std::printf("cases %d planned %d refused %d false %d early %d\n", n_cases, planned, refused,

@@ -32,11 +32,12 @@ struct Segment {
 };
 
 /// Constant-jerk segments back to back from t = 0; after the last one the axis rests at `end`.
-/// Fixed capacity: copying allocates nothing. The planners here need at most 7 segments (jerk,
+/// Fixed capacity: copying allocates nothing. The planners here need at most 9 segments (a
+/// hardest brake of two pieces where nothing else stays within the position range; then jerk,
 /// hold, jerk to the peak velocity; cruise; jerk, hold, jerk to rest).
 class AxisProfile {
  public:
-  static constexpr int kMaxSegments = 8;
+  static constexpr int kMaxSegments = 10;
 
   /// The axis resting at `position` (duration 0).
   void set_rest(double position) noexcept;
@@ -105,6 +106,40 @@ enum class ScurveStatus : std::uint8_t {
 [[nodiscard]] ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start,
                                              double target, const AxisRange& range,
                                              AxisProfile& out) noexcept;
+
+/// One axis's fastest move and what it was built from, so that it can be stretched later
+/// (plan_axis_timed, axis_next_feasible_duration) without searching again. Fixed size, copying
+/// allocates nothing.
+struct AxisMove {
+  AxisLimits limits{};
+  AxisState start{};
+  double target = 0.0;
+  AxisRange range{};
+  AxisProfile fastest{};  ///< the fastest profile within `range`
+  /// > 0 when no profile of the family stays within the range: the move first brakes as hard as
+  /// the limits allow (brake_s long) to v = 0 at `resume`, then takes the family from there.
+  double brake_s = 0.0;
+  AxisState resume{};
+  double peak_velocity = 0.0;  ///< vp of the family part of `fastest`
+};
+
+/// plan_axis_fastest within `range`, keeping what stretching needs. A moving start for which no
+/// velocity-change / cruise / velocity-change profile stays inside brakes as hard as the limits
+/// allow first; out_of_range only when even that leaves the range (then no trajectory within
+/// the limits stays inside) or nothing from there reaches the target inside it.
+[[nodiscard]] ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start,
+                                          double target, const AxisRange& range,
+                                          AxisMove& out) noexcept;
+
+/// `move` stretched to last `duration_s` (>= its fastest duration), within its range; infeasible
+/// when no profile of the family lasts exactly that long inside it (see
+/// axis_next_feasible_duration).
+[[nodiscard]] ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s,
+                                           AxisProfile& out) noexcept;
+
+/// Shortest duration >= `at_least_s` to which `move` can be stretched (a move that must brake
+/// exactly onto its target has a gap above its fastest duration); negative if none is found.
+[[nodiscard]] double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noexcept;
 
 /// The same move stretched to last `duration_s` (>= the fastest duration) by lowering the peak
 /// velocity and cruising longer. Returns infeasible when no profile of that family lasts exactly
