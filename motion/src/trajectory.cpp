@@ -243,9 +243,7 @@ PlanStatus plan_ptp(const JointLimits& limits, const JointState& start, const Jo
           axes[i].duration_s() <= duration * (1.0 + 1e-9)) {
         continue;
       }
-      AxisProfile stretched;
-      if (plan_axis_timed(moves[i], duration, stretched) == ScurveStatus::ok) {
-        axes[i] = stretched;
+      if (plan_axis_timed(moves[i], duration, axes[i]) == ScurveStatus::ok) {
         continue;
       }
       const double next = axis_next_feasible_duration(moves[i], duration);

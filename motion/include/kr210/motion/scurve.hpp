@@ -133,7 +133,7 @@ struct AxisMove {
 
 /// `move` stretched to last `duration_s` (>= its fastest duration), within its range; infeasible
 /// when no profile of the family lasts exactly that long inside it (see
-/// axis_next_feasible_duration).
+/// axis_next_feasible_duration), and `out` is then `move.fastest`.
 [[nodiscard]] ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s,
                                            AxisProfile& out) noexcept;
 
