@@ -216,12 +216,15 @@ void build(const AxisState& start, double target, const Candidate& c, double cru
 
 /// Illinois (modified regula falsi) on a bracket [lo, hi] with f(lo) < 0 < f(hi) (either order
 /// of lo and hi). Keeps the bracket; returns it narrowed.
+/// Stops early once f at the positive end is at most f_tol.
 template <typename F>
-void narrow(F&& f, double& neg, double& f_neg, double& pos, double& f_pos) noexcept {
+void narrow(F&& f, double& neg, double& f_neg, double& pos, double& f_pos,
+            double f_tol = 0.0) noexcept {
   int side = 0;
   for (int iter = 0; iter < 200; ++iter) {
     const double width = std::fabs(pos - neg);
-    if (width <= 1e-15 * std::max(std::fabs(pos), std::fabs(neg)) || width < 1e-300) {
+    if (width <= 1e-15 * std::max(std::fabs(pos), std::fabs(neg)) || width < 1e-300 ||
+        f_pos <= f_tol) {
       return;
     }
     double x = (neg * f_pos - pos * f_neg) / (f_pos - f_neg);
@@ -550,18 +553,25 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   if (t_zero >= 0.0 && t_zero < T) {
     return false;
   }
-  // g(vp) = T - time(vp): negative near zero (too slow), >= 0 at the edge.
-  auto g = [&](double vp) {
-    Candidate cc;
-    const double t = candidate_time(l, start, distance, vp, cc);
-    return t < 0.0 ? -1.0 : T - t;
+  // h(vp) = |vp| (T - time(vp)) = |vp| (T - up - down) - sign(vp) residual: the sign of
+  // T - time(vp) without its pole at vp = 0 (the cruise residual / vp), so the secant steps
+  // converge in a few evaluations. Negative near zero (too slow), >= 0 at the edge.
+  const double sgn = edge > 0.0 ? 1.0 : -1.0;
+  auto h = [&](double vp) {
+    const Candidate cc = candidate(l, start, distance, vp);
+    return std::fabs(vp) * (T - cc.up.duration_s - cc.down.duration_s) - sgn * cc.residual;
   };
   double neg = near_zero;
-  double f_neg = t_zero < 0.0 ? -1.0 : T - t_zero;
+  double f_neg =
+      std::fabs(near_zero) * (T - c.up.duration_s - c.down.duration_s) - sgn * c.residual;
   double pos = edge;
-  double f_pos = T - t_edge;
+  double f_pos = std::fabs(edge) * (T - t_edge);
+  if (f_neg >= 0.0) {
+    return false;
+  }
   if (f_pos > 0.0) {
-    narrow(g, neg, f_neg, pos, f_pos);
+    // A duration within about 1e-12 T is exact enough (the check below allows 1e-9 T).
+    narrow(h, neg, f_neg, pos, f_pos, 1e-12 * T * std::fabs(edge) * 1e-3);
   }
   // The root side with time <= T keeps the cruise non-negative; take it (the axis is at most a
   // rounding error early and then rests).
