@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string>
 
 namespace kr210::motion {
@@ -54,21 +55,35 @@ struct Pass {
   std::vector<JointState> table;
 };
 
+/// Wrist threshold of the IK while a line leaves the wrist singularity [rad].
+constexpr double kFineWristSingularityRad = 1e-9;
+
+/// `leaving_singular`: the line starts at a singularity; samples below the manipulability bound
+/// are accepted while the manipulability does not fall (the wrist is leaving it), until it first
+/// reaches the bound. The joint velocity and acceleration checks still apply to them.
 Pass sample_path(const RobotModel& model, const JointVector& start_q, const LinePath& path,
-                 const AxisProfile& profile, double period_s, const LinLimits& ll) {
+                 const AxisProfile& profile, double period_s, const LinLimits& ll,
+                 bool leaving_singular) {
   Pass pass;
+  bool leaving = leaving_singular;
+  double w_prev = leaving ? kinematics::manipulability(model, start_q) : 0.0;
   const double T = profile.duration_s();
   const auto n = static_cast<std::size_t>(std::ceil(T / period_s - 1e-9));
   pass.table.resize(n + 1);
   pass.table[0].q = start_q;
   kinematics::IkResult ik;
   const kinematics::InverseKinematics solver(model);  // one per pass: the model's part done once
+  // While leaving the wrist singularity, q5 and q4 follow the geometry however small q5 is (the
+  // model's IK holds q4 at the seed and sets q5 = 0 below its threshold, a step when it ends).
+  RobotModel fine = model;
+  fine.wrist_singularity_rad = kFineWristSingularityRad;
+  const kinematics::InverseKinematics fine_solver(fine);
   const JointLimits& lim = model.limits;
   for (std::size_t k = 1; k <= n; ++k) {
     const double u = profile.sample(static_cast<double>(k) * period_s).p;
     const Pose pose = path.at(u);
     const JointVector& seed = pass.table[k - 1].q;
-    const kinematics::IkStatus status = solver.solve(pose, seed, ik);
+    const kinematics::IkStatus status = (leaving ? fine_solver : solver).solve(pose, seed, ik);
     const Eigen::Vector3d x = pose.translation();
     if (status != kinematics::IkStatus::ok || ik.count == 0) {
       pass.status = PlanStatus::unreachable;
@@ -106,7 +121,16 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
     }
     const kinematics::IkSolution& sol = ik.solutions[*best];
     const double w = kinematics::manipulability(model, sol.q);
-    if (sol.singular || w < ll.min_manipulability) {
+    if (leaving) {
+      if (w >= ll.min_manipulability) {
+        leaving = false;
+      } else if (w >= w_prev * (1.0 - 1e-9)) {
+        w_prev = w;
+      } else {
+        leaving = false;  // turned back towards the singularity: judged as any other sample
+      }
+    }
+    if ((sol.singular || w < ll.min_manipulability) && !leaving) {
       pass.status = PlanStatus::singular;
       const double w_start = kinematics::manipulability(model, start_q);
       if (w_start < ll.min_manipulability) {
@@ -141,6 +165,14 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
     }
     pass.table[k].q = sol.q;
   }
+  if (leaving && n > 0) {
+    pass.status = PlanStatus::singular;
+    pass.reason =
+        "the line starts at the wrist singularity (joint 5 = 0) and never leaves it: choose a "
+        "target orientation that tilts the gripper, or move joint 5 away from 0 first (plan ptp)";
+    pass.fail_fraction = 1.0;
+    return pass;
+  }
   // Velocity and acceleration by central differences; at rest at both ends.
   const double h = period_s;
   for (std::size_t k = 1; k < n; ++k) {
@@ -162,6 +194,88 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
     }
   }
   return pass;
+}
+
+/// At the wrist singularity: the joints with which the line leaves it (q4 from the IK of the
+/// line's first steps, q6 turned against it so that the gripper pose stays), or nothing when the
+/// line does not tilt the wrist or the turn leaves the joint limits.
+std::optional<JointVector> wrist_departure(const RobotModel& model, const JointVector& start_q,
+                                           const Pose& start_pose, const LinePath& path) {
+  RobotModel fine = model;
+  fine.wrist_singularity_rad = kFineWristSingularityRad;
+  const kinematics::InverseKinematics solver(fine);
+  kinematics::IkResult ik;
+  const JointLimits& lim = model.limits;
+  // The IK solution at u nearest to the start in the arm joints and q5 (q4 and q6 are free at
+  // the singularity), if it is off the singularity.
+  auto off_singular = [&](double u) -> std::optional<JointVector> {
+    if (solver.solve(path.at(u), start_q, ik) != kinematics::IkStatus::ok) {
+      return std::nullopt;
+    }
+    int best = -1;
+    double best_d = 1e300;
+    for (int c = 0; c < ik.count; ++c) {
+      const kinematics::IkSolution& sol = ik.solutions[c];
+      if (!sol.within_limits) {
+        continue;
+      }
+      const double d = (sol.q.head<3>() - start_q.head<3>()).norm() + std::fabs(sol.q[4]);
+      if (d < best_d) {
+        best_d = d;
+        best = c;
+      }
+    }
+    if (best < 0 || ik.solutions[best].singular) {
+      return std::nullopt;
+    }
+    return ik.solutions[best].q;
+  };
+  double u_lo = 0.0;
+  std::optional<JointVector> hit;
+  double u_hi = 0.0;
+  for (const double u : {1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0}) {
+    hit = off_singular(u);
+    if (hit) {
+      u_hi = u;
+      break;
+    }
+    u_lo = u;
+  }
+  if (!hit) {
+    return std::nullopt;
+  }
+  // Where the IK first leaves the singularity (below, it holds q4 at the seed): q4 from there
+  // continues without a step.
+  for (int i = 0; i < 20; ++i) {
+    const double mid = 0.5 * (u_lo + u_hi);
+    const std::optional<JointVector> q = off_singular(mid);
+    if (q) {
+      u_hi = mid;
+      hit = q;
+    } else {
+      u_lo = mid;
+    }
+  }
+  // q4 + q6 fixes the pose at q5 = 0 (checked by FK below); try the 2 pi copies of q6.
+  const double q4 = (*hit)[3];
+  std::optional<JointVector> found;
+  for (const double wrap : {0.0, 2.0 * M_PI, -2.0 * M_PI}) {
+    JointVector q = start_q;
+    q[3] = q4;
+    q[5] = start_q[5] + (start_q[3] - q4) + wrap;
+    if (q[5] < lim.lower_rad[5] || q[5] > lim.upper_rad[5]) {
+      continue;
+    }
+    const Pose p = kinematics::forward(model, q);
+    if ((p.translation() - start_pose.translation()).norm() > 1e-9 ||
+        (p.linear() - start_pose.linear()).norm() > 1e-9) {
+      continue;
+    }
+    if (!found || std::fabs(q[5] - start_q[5]) < std::fabs((*found)[5] - start_q[5])) {
+      found = q;
+    }
+  }
+  return found;
 }
 
 }  // namespace
@@ -212,6 +326,37 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
     plan.trajectory.set_rest(start_q);
     return plan;
   }
+  // A start at the wrist singularity (q5 = 0: joints 4 and 6 aligned, only q4 + q6 fixed by the
+  // pose): the line leaves it only with the q5 axis across the direction the gripper tilts, so
+  // take q4 from the line's first steps (as the IK seeds do) and turn joints 4 and 6 there first,
+  // against each other, with the gripper standing still.
+  const bool singular_start = kinematics::manipulability(model, start_q) < ll.min_manipulability;
+  JointVector line_start = start_q;
+  // The turn: q4 = q4_0 + s(t), q6 = q6_0 - s(t) with one profile s (the sum, and so the
+  // pose, stays), within the tighter limits of the two joints.
+  AxisProfile turn;
+  double turn_q6 = 0.0;  // q6 distance of the turn (q4's is turn.end().p)
+  if (singular_start && std::fabs(start_q[4]) <= model.wrist_singularity_rad) {
+    const std::optional<JointVector> aligned = wrist_departure(model, start_q, start_pose, path);
+    if (aligned && (*aligned - start_q).cwiseAbs().maxCoeff() > 1e-9) {
+      // q6 may turn further than q4 (a 2 pi copy): the limits of s are those of the faster one.
+      const double d4 = (*aligned)[3] - start_q[3];
+      const double r =
+          std::max(1.0, std::fabs((*aligned)[5] - start_q[5]) / std::max(std::fabs(d4), 1e-12));
+      const double sf = speed_fraction;
+      const AxisLimits tl{std::min(lim.velocity_rad_s[3], lim.velocity_rad_s[5]) * sf / r,
+                          std::min(lim.acceleration_rad_s2[3], lim.acceleration_rad_s2[5]) * sf *
+                              sf / r,
+                          std::min(lim.jerk_rad_s3[3], lim.jerk_rad_s3[5]) * sf * sf * sf / r};
+      if (plan_axis_fastest(tl, {0.0, 0.0, 0.0}, d4, turn) !=
+          ScurveStatus::ok) {
+        return refuse(PlanStatus::invalid_input, "joint limits of joints 4 and 6 must be positive",
+                      0.0);
+      }
+      turn_q6 = (*aligned)[5] - start_q[5];
+      line_start = *aligned;
+    }
+  }
   // Limits of u: the tighter of translation over the length and rotation over the angle.
   auto u_limit = [&](double linear, double angular) {
     double l = 1e300;
@@ -244,7 +389,7 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
                  profile.duration_s(), 100.0 * s, static_cast<double>(ll.max_samples), period_s),
           0.0);
     }
-    Pass pass = sample_path(model, start_q, path, profile, period_s, ll);
+    Pass pass = sample_path(model, line_start, path, profile, period_s, ll, singular_start);
     if (pass.status != PlanStatus::ok) {
       return refuse(pass.status, std::move(pass.reason), pass.fail_fraction);
     }
@@ -252,6 +397,25 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
       plan.status = PlanStatus::ok;
       plan.speed_reduced = s < speed_fraction;
       plan.speed_fraction_used = s;
+      if (turn.duration_s() > 0.0) {
+        // The wrist turn first, sampled at the same period, then the line.
+        const auto n_align = static_cast<std::size_t>(std::ceil(turn.duration_s() / period_s));
+        std::vector<JointState> table(n_align + pass.table.size());
+        const double d4 = turn.end().p;
+        for (std::size_t k = 0; k < n_align; ++k) {
+          const AxisState a = turn.sample(static_cast<double>(k) * period_s);
+          JointState& t = table[k];
+          t.q = start_q;
+          t.q[3] += a.p;
+          t.q[5] += a.p * turn_q6 / d4;
+          t.qd[3] = a.v;
+          t.qd[5] = a.v * turn_q6 / d4;
+          t.qdd[3] = a.a;
+          t.qdd[5] = a.a * turn_q6 / d4;
+        }
+        std::copy(pass.table.begin(), pass.table.end(), table.begin() + n_align);
+        pass.table = std::move(table);
+      }
       plan.trajectory.set_table(std::move(pass.table), period_s);
       return plan;
     }

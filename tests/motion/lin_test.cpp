@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <random>
 
@@ -118,22 +120,95 @@ TEST(Lin, ThroughTheWristSingularityIsRefused) {
   EXPECT_LT(plan.fail_fraction, 0.8);
 }
 
-TEST(Lin, FromTheSingularAllZeroStartTheRefusalSaysWhatToChange) {
+/// Every table sample of `plan` within the joint velocity limits and with the gripper on the
+/// segment from `from` to `to` (within tol_m).
+void expect_on_segment_within_limits(const RobotModel& model, const LinPlan& plan,
+                                     const Eigen::Vector3d& from, const Eigen::Vector3d& to,
+                                     double tol_m) {
+  const Eigen::Vector3d d = to - from;
+  for (const JointState& s : plan.trajectory.table()) {
+    const Eigen::Vector3d x = kinematics::forward(model, s.q).translation();
+    const double u = std::clamp((x - from).dot(d) / d.squaredNorm(), 0.0, 1.0);
+    ASSERT_LE((x - (from + u * d)).norm(), tol_m);
+    for (int i = 0; i < kNumJoints; ++i) {
+      ASSERT_LE(std::fabs(s.qd[i]), model.limits.velocity_rad_s[i] * (1.0 + 1e-6)) << i;
+    }
+  }
+}
+
+// Issue 15: `plan lin` from its default start (all zeros: joint 5 at 0 aligns joints 4 and 6, a
+// wrist singularity) was refused "singular at 0.0 % of the line". A line that leaves the
+// singularity is plannable.
+TEST(Lin, FromTheSingularAllZeroStartALineThatLeavesItIsPlanned) {
   const RobotModel model = kinematics::kr210_defaults();
   const JointVector zero = JointVector::Zero();
-  // The default start of `plan lin`: joint 5 at 0 aligns joints 4 and 6 (a wrist singularity).
-  Pose target = kinematics::forward(model, zero);
-  target.translation() += Eigen::Vector3d(-0.2, 0.1, -0.3);
+  const Pose start = kinematics::forward(model, zero);
+  for (const Eigen::Vector3d& step :
+       {Eigen::Vector3d(-0.2, 0.1, -0.3), Eigen::Vector3d(-0.153, 0.2, -0.046)}) {
+    Pose target = start;
+    target.translation() += step;
+    const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
+    ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
+    EXPECT_EQ(plan.trajectory.start_state().q, zero);
+    const Pose end = kinematics::forward(model, plan.trajectory.end_state().q);
+    EXPECT_LT((end.translation() - target.translation()).norm(), 1e-6);
+    EXPECT_LT((end.linear() - target.linear()).norm(), 1e-6);
+    expect_on_segment_within_limits(model, plan, start.translation(), target.translation(), 1e-3);
+  }
+}
+
+// A line that tilts the gripper across the q5 axis of the start: joints 4 and 6 turn against
+// each other first, the gripper standing still, then the line runs.
+TEST(Lin, FromTheWristSingularityTheWristTurnsFirstWithTheGripperStill) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector zero = JointVector::Zero();
+  const Pose start = kinematics::forward(model, zero);
+  Pose target = start;
+  target.translation() += Eigen::Vector3d(0.0, 0.3, -0.2);
+  target.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                    start.linear();
+  const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
+  ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
+  const auto& table = plan.trajectory.table();
+  // The turn: only joints 4 and 6 move (the arm joints and joint 5 stay at 0), and the gripper
+  // pose stays where it was.
+  double q4_turn = 0.0;
+  int turn_samples = 0;
+  for (const JointState& s : table) {
+    if (s.q.head<3>() != zero.head<3>() || s.q[4] != 0.0) {
+      break;
+    }
+    const Pose p = kinematics::forward(model, s.q);
+    EXPECT_LT((p.translation() - start.translation()).norm(), 1e-9);
+    EXPECT_LT((p.linear() - start.linear()).norm(), 1e-9);
+    q4_turn = s.q[3];
+    ++turn_samples;
+  }
+  EXPECT_GT(turn_samples, 10);
+  EXPECT_GT(std::fabs(q4_turn), 0.1);
+  const Pose end = kinematics::forward(model, plan.trajectory.end_state().q);
+  EXPECT_LT((end.translation() - target.translation()).norm(), 1e-6);
+  expect_on_segment_within_limits(model, plan, start.translation(), target.translation(), 1e-3);
+}
+
+// Where refusing is right (a line that only turns about the aligned axes of joints 4 and 6 never
+// leaves the singularity), the refusal says what to change.
+TEST(Lin, ALineThatStaysAtTheWristSingularityIsRefusedSayingWhatToChange) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector zero = JointVector::Zero();
+  JointVector turned = zero;
+  turned[5] = 0.5;  // only joint 6: the aligned axis
+  const Pose target = kinematics::forward(model, turned);
   const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
   ASSERT_EQ(plan.status, PlanStatus::singular) << plan.reason;
-  EXPECT_NE(plan.reason.find("starts at a singularity"), std::string::npos) << plan.reason;
   EXPECT_NE(plan.reason.find("move joint 5 away from 0"), std::string::npos) << plan.reason;
-  // Doing what it says makes the same line plannable.
+  // Doing what it says makes the same turn plannable.
   JointVector bent = zero;
   bent[4] = 0.5;
-  Pose moved = kinematics::forward(model, bent);
-  moved.translation() += Eigen::Vector3d(-0.2, 0.1, -0.3);
-  const LinPlan from_bent = plan_lin(model, bent, moved, 1.0, kPeriod);
+  JointVector bent_turned = bent;
+  bent_turned[5] = 0.5;
+  const LinPlan from_bent =
+      plan_lin(model, bent, kinematics::forward(model, bent_turned), 1.0, kPeriod);
   EXPECT_EQ(from_bent.status, PlanStatus::ok) << from_bent.reason;
 }
 

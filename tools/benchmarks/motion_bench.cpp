@@ -1,5 +1,10 @@
-// Motion planning and sampling costs: 6-axis PTP plan (goal <= 5 us), one sample (goal <= 100 ns),
-// a stop plan, and a 1 m LIN with all its IK checks.
+// Motion planning and sampling costs: 6-axis PTP plan from rest and from a moving state, one
+// sample, a stop plan, and a 1 m LIN with all its IK checks.
+//
+// Goal (issue 16): each of PTP from rest, PTP from moving and sampling at or below Ruckig 0.17's
+// time on this machine with the same limits: 2.8 us from rest, 6.3 us moving, 62 ns per sample
+// (quiet machine). The labels name it; compare side by side in one process (the machine's speed
+// swings up to 2x), never against a figure from another run.
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/motion/motion.hpp"
 
@@ -50,7 +55,7 @@ void BM_PlanPtp6AxisFromRest(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
 }
-BENCHMARK(BM_PlanPtp6AxisFromRest);
+BENCHMARK(BM_PlanPtp6AxisFromRest)->Name("BM_PlanPtp6AxisFromRest/goal:Ruckig_2.8us");
 
 void BM_PlanPtp6AxisFromMotion(benchmark::State& state) {
   const auto limits = kr210::kinematics::kr210_defaults().limits;
@@ -63,7 +68,7 @@ void BM_PlanPtp6AxisFromMotion(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
 }
-BENCHMARK(BM_PlanPtp6AxisFromMotion);
+BENCHMARK(BM_PlanPtp6AxisFromMotion)->Name("BM_PlanPtp6AxisFromMotion/goal:Ruckig_6.3us");
 
 void BM_PlanStop(benchmark::State& state) {
   const auto limits = kr210::kinematics::kr210_defaults().limits;
@@ -99,7 +104,7 @@ void BM_SamplePtpOneCycle(benchmark::State& state) {
     }
   }
 }
-BENCHMARK(BM_SamplePtpOneCycle);
+BENCHMARK(BM_SamplePtpOneCycle)->Name("BM_SamplePtpOneCycle/goal:Ruckig_62ns");
 
 JointVector lin_start() {
   JointVector q;
