@@ -148,10 +148,12 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
   result.approach = plan.approach;
   say(
       format("planned in %.0f ms: %.2f s of motion (plus gripper time) at %.0f %% speed, "
-             "approach yaw %.0f deg, back-off %.2f m, %d/%d/%d waypoints to the pre-grasp/bin/home",
+             "approach yaw %.0f deg, back-off %.2f m, grasp %.2f m back and %.2f m up, %d/%d/%d "
+             "waypoints to the pre-grasp/bin/home, drive torque at most %.0f %% of its limit",
              1e3 * plan.planning_time_s, plan.sequence.motion_duration_s(),
-             100.0 * options.speed_fraction, kinematics::rad_to_deg(plan.approach.yaw_rad),
-             plan.approach.backoff_m, plan.waypoints[0], plan.waypoints[1], plan.waypoints[2]));
+             100.0 * plan.speed_fraction, kinematics::rad_to_deg(plan.approach.yaw_rad),
+             plan.approach.backoff_m, plan.approach.depth_m, plan.approach.height_m,
+             plan.waypoints[0], plan.waypoints[1], plan.waypoints[2], 100.0 * plan.torque_ratio));
   if (plan.via_used) {
     say("  to the bin around the scene: " + plan.direct_refusal);
   }
@@ -254,19 +256,29 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
     result.cycle_time_s = ended_s - started_s;
   }
 
-  // Let the object come to rest, then judge it by the backend's ground truth.
-  const std::optional<Eigen::Vector3d> before = watch.object();
-  if (signal != 0) {
-    // Stopping: no settling.
-  } else if (options.realtime) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(scene.task.settle_time_s));
-  } else {
-    const auto settle = static_cast<int>(scene.task.settle_time_s / period);
-    for (int i = 0; i < settle && controller.step(); ++i) {
+  // Let the object come to rest, then judge it by the backend's ground truth: at rest = moved
+  // less than 2 mm over one settle time. A cylinder that lands on its side in the bin may roll
+  // for a while; it gets up to kSettleWindows settle times to stop (the arm is home by then).
+  constexpr int kSettleWindows = 4;
+  std::optional<Eigen::Vector3d> before = watch.object();
+  std::optional<Eigen::Vector3d> after = before;
+  for (int window = 0; window < kSettleWindows && signal == 0 && (window == 0 || !failed);
+       ++window) {
+    before = watch.object();
+    if (options.realtime) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(scene.task.settle_time_s));
+    } else {
+      const auto settle = static_cast<int>(scene.task.settle_time_s / period);
+      for (int i = 0; i < settle && controller.step(); ++i) {
+      }
+    }
+    drain();
+    after = watch.object();
+    const bool moving = before && after && (*after - *before).norm() >= 0.002;
+    if (!moving || !after || !inside_bin(scene.bin, *after)) {
+      break;
     }
   }
-  drain();
-  const std::optional<Eigen::Vector3d> after = watch.object();
   // shutdown() runs the cycles of the controlled stop (each with its telemetry row): count them.
   controller.shutdown();
   const StatsReport stats = controller.statistics();

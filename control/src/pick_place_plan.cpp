@@ -4,6 +4,7 @@
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/planning/planning.hpp"
 
+#include "joint_torque.hpp"
 #include "scene_check.hpp"
 
 #include <algorithm>
@@ -16,6 +17,29 @@ namespace {
 
 using detail::Carry;
 using detail::SceneCheck;
+
+/// The grasp-point variants of the search [m]: the fingers' pads are 0.15 m long, centred on the
+/// cylinder's axis by default; with the axis 0.015 m beyond their centre the simulated grip still
+/// settles as quickly (0.03 m: the squeezed cylinder chatters and the close may not finish within
+/// task.grasp_timeout). The fingers are 0.05 m tall on a 0.25 m cylinder, so the grasp may move
+/// 0.05 m up or down its axis and stay 0.05 m inside its ends.
+constexpr double kGraspDepthStepM = 0.015;
+constexpr double kGraspHeightStepM = 0.05;
+
+/// Share of a drive's torque limit a planned motion may ask for: the rest is the drive's
+/// headroom to correct its tracking error (a drive at its limit lags, and the following-error
+/// check trips at 0.05 rad). Measured: a to_bin that asked 1.23 of joint 2's limit tripped it;
+/// sequences at up to 0.9 track within 0.005 rad.
+constexpr double kTorqueBudget = 0.9;
+/// Where a sequence asks for more, it is planned again slower (the same paths, time-scaled: the
+/// inertial torques fall with the square of the speed), at the speed the samples' torques allow
+/// or at most kTorqueSlowdown of the last, kTorqueRetries times, down to kTorqueMinSpeed of the
+/// asked speed. The torque is sampled every kTorqueStepS (jerk-limited motion: it changes
+/// smoothly; the budget's margin covers what lies between samples).
+constexpr double kTorqueSlowdown = 0.95;
+constexpr int kTorqueRetries = 3;
+constexpr double kTorqueMinSpeed = 0.4;
+constexpr double kTorqueStepS = 0.02;
 
 template <typename... Args>
 std::string format(const char* fmt, Args... args) {
@@ -162,7 +186,15 @@ class Search {
         period_(period_s),
         options_(options),
         check_(robot, scene),
-        ik_(robot.model) {}
+        torques_(robot),
+        ik_(robot.model) {
+    // The drives' torque limits: the robot description's effort limits as the simulator scales
+    // them (simulation.effort_scale), the torque it gives its joint motors.
+    for (int j = 0; j < kinematics::kNumJoints; ++j) {
+      torque_limit_nm_[j] =
+          robot.urdf_joints[static_cast<std::size_t>(j)].effort_limit * scene.physics.effort_scale;
+    }
+  }
 
   PickPlacePlan run();
 
@@ -180,6 +212,9 @@ class Search {
   /// A LIN from q to pose, checked; on success q is its end.
   bool line(JointVector& q, const Pose& pose, Phase phase, const Carry& carry, std::string& why);
   void note(Stage stage, Phase phase, std::string reason);
+  /// Plans the built sequence from the start, slowing the joints whose drives it would ask for
+  /// more than kTorqueBudget of their torque; on failure notes why and returns false.
+  bool plan_within_torque(PickPlacePlan& plan);
   bool try_branch(const PickPlacePoses& poses, const JointVector& q_pre, PickPlacePlan& plan);
   void build(const PickPlacePoses& poses, const std::array<JointRoute, 3>& routes, double blend,
              MotionSequence& seq) const;
@@ -192,6 +227,8 @@ class Search {
   double period_;
   PickPlaceSearch options_;
   SceneCheck check_;
+  detail::JointTorques torques_;
+  JointVector torque_limit_nm_;
   kinematics::InverseKinematics ik_;
   Failure furthest_;
   bool any_failure_ = false;
@@ -206,19 +243,36 @@ std::vector<Approach> Search::approaches() const {
   const double toward = target_.y() >= 0.0 ? 1.0 : -1.0;
   const double d15 = kinematics::deg_to_rad(15.0);
   const double d30 = kinematics::deg_to_rad(30.0);
+  const double short_backoff = std::min(backoff, 0.3);
   std::vector<Approach> list;
-  for (const double b : {backoff, std::min(backoff, 0.3)}) {
-    for (const double yaw : {0.0, toward * d15, -toward * d15, toward * d30, -toward * d30}) {
-      if (b != backoff && yaw != 0.0 && std::abs(yaw) > d15) {
-        continue;
-      }
-      const bool seen = std::any_of(list.begin(), list.end(), [&](const Approach& a) {
-        return a.yaw_rad == yaw && a.backoff_m == b;
-      });
-      if (!seen) {
-        list.push_back({yaw, b});
-      }
+  auto add = [&](double yaw, double b, double depth, double height) {
+    const bool seen = std::any_of(list.begin(), list.end(), [&](const Approach& a) {
+      return a.yaw_rad == yaw && a.backoff_m == b && a.depth_m == depth && a.height_m == height;
+    });
+    if (!seen) {
+      list.push_back({yaw, b, depth, height});
     }
+  };
+  // The default grasp, yawed, then with a shorter back-off (a pre-grasp that clashes).
+  for (const double yaw : {0.0, toward * d15, -toward * d15, toward * d30, -toward * d30}) {
+    add(yaw, backoff, 0.0, 0.0);
+  }
+  for (const double yaw : {0.0, toward * d15, -toward * d15}) {
+    add(yaw, short_backoff, 0.0, 0.0);
+  }
+  // Other grasp points on the cylinder, for deep and far targets: with the grasp at mid height
+  // the link_5 box hangs 0.12 m below the wrist axis, 2-5 mm above the board, so it may not
+  // enter the bay's front; a grasp further back keeps it in front of the shelf and shortens the
+  // reach (the top board's far corners are at its limit), one higher lifts it over the board,
+  // one lower shortens the reach to the top board.
+  for (const double yaw : {0.0, toward * d15, -toward * d15}) {
+    add(yaw, backoff, kGraspDepthStepM, 0.0);
+  }
+  for (const double yaw : {0.0, toward * d15, -toward * d15}) {
+    add(yaw, backoff, 0.0, kGraspHeightStepM);
+  }
+  for (const double yaw : {0.0, toward * d15, -toward * d15}) {
+    add(yaw, backoff, kGraspDepthStepM, -kGraspHeightStepM);
   }
   return list;
 }
@@ -331,6 +385,57 @@ void Search::note(Stage stage, Phase phase, std::string reason) {
   }
 }
 
+bool Search::plan_within_torque(PickPlacePlan& plan) {
+  double speed = speed_;
+  for (int attempt = 0;; ++attempt) {
+    const SequencePlan planned = plan.sequence.plan(robot_.model, start_q_, speed, period_);
+    if (!planned.ok()) {
+      note(Stage::sequence, planned.phase,
+           std::string("cannot plan ") + phase_name(planned.phase) + " (" +
+               to_string(planned.status) + ")" +
+               (planned.reason.empty() ? "" : ": " + planned.reason));
+      return false;
+    }
+    detail::TorquePeak worst;
+    Phase worst_phase = Phase::idle;
+    for (int s = 0; s < plan.sequence.size(); ++s) {
+      const auto& step = plan.sequence.step(s);
+      if (step.kind == MotionSequence::StepKind::gripper ||
+          step.kind == MotionSequence::StepKind::wait) {
+        continue;
+      }
+      const detail::TorquePeak peak = detail::torque_peak(
+          torques_, step.trajectory, torque_limit_nm_, kTorqueBudget, kTorqueStepS);
+      worst.max_speed_scale = std::min(worst.max_speed_scale, peak.max_speed_scale);
+      if (peak.ratio > worst.ratio) {
+        const double scale = worst.max_speed_scale;
+        worst = peak;
+        worst.max_speed_scale = scale;
+        worst_phase = step.phase;
+      }
+    }
+    if (worst.ratio <= kTorqueBudget) {
+      plan.torque_ratio = worst.ratio;
+      plan.speed_fraction = speed;
+      return true;
+    }
+    const double next = speed * std::min(kTorqueSlowdown, 0.98 * worst.max_speed_scale);
+    if (attempt == kTorqueRetries || next < kTorqueMinSpeed * speed_) {
+      note(Stage::sequence, worst_phase,
+           format("cannot plan %s within the drives' torque: joint %d needs %.0f N m, more than "
+                  "%.0f %% of its %.0f N m limit, %.2f s into the step at %.0f %% of the asked "
+                  "speed%s",
+                  phase_name(worst_phase), worst.joint + 1, std::abs(worst.torque_nm),
+                  100.0 * kTorqueBudget, torque_limit_nm_[worst.joint], worst.t_s,
+                  100.0 * speed / speed_,
+                  worst.max_speed_scale <= 0.0 ? " (gravity alone asks for more)" : ""));
+      return false;
+    }
+    // The same paths, slower: velocity by s, acceleration by s^2 (the inertial torque with it).
+    speed = next;
+  }
+}
+
 void Search::build(const PickPlacePoses& poses, const std::array<JointRoute, 3>& routes,
                    double blend, MotionSequence& seq) const {
   auto add_route = [&](const JointRoute& r, Phase phase) {
@@ -401,15 +506,8 @@ bool Search::try_branch(const PickPlacePoses& poses, const JointVector& q_pre,
     const double blend =
         options_.waypoint_blend_s >= 0.0 ? options_.waypoint_blend_s : scene_.task.via_blend_s;
     for (const double b : {blend, 0.0}) {
-      const SequencePlan planned = [&] {
-        build(poses, routes, b, plan.sequence);
-        return plan.sequence.plan(robot_.model, start_q_, speed_, period_);
-      }();
-      if (!planned.ok()) {
-        note(Stage::sequence, planned.phase,
-             std::string("cannot plan ") + phase_name(planned.phase) + " (" +
-                 to_string(planned.status) + ")" +
-                 (planned.reason.empty() ? "" : ": " + planned.reason));
+      build(poses, routes, b, plan.sequence);
+      if (!plan_within_torque(plan)) {
         continue;
       }
       const ClearanceReport report = check_sequence(check_, scene_, carries_, plan.sequence);
@@ -497,7 +595,8 @@ PickPlacePoses pick_place_poses(const config::SceneConfig& scene, const Eigen::V
   const Eigen::Matrix3d r = kinematics::rotation_from_rpy(0.0, 0.0, approach.yaw_rad);
   const Eigen::Vector3d along = r.col(0);
   PickPlacePoses poses;
-  const Eigen::Vector3d grasp = target_m + r * task.grasp_offset_m;
+  const Eigen::Vector3d grasp = target_m + r * task.grasp_offset_m - approach.depth_m * along +
+                                approach.height_m * Eigen::Vector3d::UnitZ();
   poses.grasp = make_pose(r, grasp);
   poses.pregrasp = make_pose(r, grasp - approach.backoff_m * along);
   const Eigen::Vector3d lifted = grasp + task.lift_m * Eigen::Vector3d::UnitZ();

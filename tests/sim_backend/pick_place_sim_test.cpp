@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -109,7 +110,7 @@ TEST(PickPlaceSim, EverySpawnLocationIsPlacedTheSameWayThreeTimes) {
 // Issue 17: a pillar between the robot and the bin and a box on board 2 beside target 5
 // (config/scene_obstacles.yaml). Today's scripted routes sweep link_3 and link_4 through the
 // pillar on the way to the bin and home; enable this once the planner routes around the scene.
-TEST(PickPlaceSim, DISABLED_EverySpawnLocationIsPlacedAmongExtraObstacles) {
+TEST(PickPlaceSim, EverySpawnLocationIsPlacedAmongExtraObstacles) {
   const auto obstacles =
       kr210::config::load_scene(std::string(KR210_SOURCE_DIR) + "/config/scene_obstacles.yaml");
   ASSERT_FALSE(obstacles.obstacles.empty());
@@ -156,6 +157,46 @@ TEST(PickPlaceSim, RandomShelfTargetsArePlacedOrRefusedBeforeMotion) {
   }
   std::printf("random targets: %d placed, %d refused of 50\n", placed, refused);
   EXPECT_GT(placed, 10);  // the check must not simply refuse everything
+}
+
+TEST(PickPlaceSim, ReducedRandomCampaignFailsNothingInMotion) {
+  // The campaign of `pick-place --random 40 --seed 11` (targets and planner seed), reduced from
+  // 200: before the torque-aware speed, target 36 (far corner of the top board) tripped the
+  // following-error check in to_bin (joint 2 at its torque limit lagged 0.050 rad), and target
+  // 31's cylinder was still rolling in the bin after one settle time. About 15 s of CPU.
+  constexpr int kCount = 40;
+  constexpr std::uint32_t kSeed = 11;
+  const auto targets = kr210::control::random_shelf_targets(scene(), kCount, kSeed);
+  int placed = 0;
+  int refused = 0;
+  int failed = 0;
+  double worst_error = 0.0;
+  for (const Eigen::Vector3d& target : targets) {
+    kr210::sim::SimOptions options;
+    options.object_position_m = target;
+    kr210::sim::SimBackend sim(robot(), scene(), options);
+    kr210::control::PickPlaceOptions run;
+    run.search.seed = kSeed;
+    const PickPlaceResult r =
+        kr210::control::run_pick_place(robot(), controller_config(), scene(), sim, target, run);
+    if (r.placed) {
+      ++placed;
+    } else if (r.refused) {
+      ++refused;
+      EXPECT_NE(r.reason.find("tried"), std::string::npos) << r.reason;
+    } else {
+      ++failed;
+      ADD_FAILURE() << "failed in motion at " << target.transpose() << ": " << r.reason;
+    }
+    EXPECT_EQ(sim.stats().collision_events, 0) << target.transpose();
+    worst_error = std::max(worst_error, r.max_following_error_rad);
+  }
+  std::printf("campaign of %d: %d placed, %d refused, %d failed, max following error %.4f rad\n",
+              kCount, placed, refused, failed, worst_error);
+  EXPECT_EQ(failed, 0);
+  EXPECT_GE(placed, kCount - 1);
+  // Well within the following-error limit (0.05 rad), not just under it.
+  EXPECT_LT(worst_error, 0.025);
 }
 
 TEST(PickPlaceSim, TargetOutOfReachIsRefusedBeforeMotion) {

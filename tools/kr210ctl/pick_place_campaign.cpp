@@ -83,7 +83,9 @@ nlohmann::json run_json(int index, const control::PickPlaceResult& r) {
   j["route"] = r.refused ? nlohmann::json(nullptr) : nlohmann::json(r.via_used ? "via" : "direct");
   j["approach"] = r.refused ? nlohmann::json(nullptr)
                             : nlohmann::json{{"yaw_rad", r.approach.yaw_rad},
-                                             {"backoff_m", r.approach.backoff_m}};
+                                             {"backoff_m", r.approach.backoff_m},
+                                             {"depth_m", r.approach.depth_m},
+                                             {"height_m", r.approach.height_m}};
   j["object_final"] = r.object_final_m ? xyz(*r.object_final_m) : nlohmann::json(nullptr);
   j["max_following_error_rad"] = r.max_following_error_rad;
   j["overruns"] = r.overruns;

@@ -38,6 +38,13 @@ namespace kr210::control {
 struct Approach {
   double yaw_rad = 0.0;    ///< approach direction about the vertical axis (0: along base +x)
   double backoff_m = 0.0;  ///< pre-grasp distance before the grasp along the approach
+  /// Grasp point moved back along the approach from task.grasp_offset [m]: the fingers close
+  /// with the cylinder's axis this far beyond their centre (still on the pads), which pulls the
+  /// wrist out of a deep bay and shortens the reach.
+  double depth_m = 0.0;
+  /// Grasp point moved up the cylinder's axis [m] (negative: down): lifts the wrist (link_5)
+  /// clear of the board the cylinder stands on, or lowers it for reach on the top board.
+  double height_m = 0.0;
 };
 
 /// gripper_link poses of one pick-and-place (base_link).
@@ -54,8 +61,9 @@ struct PickPlacePoses {
 [[nodiscard]] PickPlacePoses pick_place_poses(const config::SceneConfig& scene,
                                               const Eigen::Vector3d& target_m);
 /// The poses of one approach: the gripper turned by yaw about the vertical, the grasp at
-/// task.grasp_offset in the turned frame, the pre-grasp backoff_m before it and the withdraw along
-/// the approach direction; bin, drop and retreat as the default.
+/// task.grasp_offset in the turned frame (moved back by depth_m and up by height_m), the pre-grasp
+/// backoff_m before it and the withdraw along the approach direction; bin, drop and retreat as the
+/// default.
 [[nodiscard]] PickPlacePoses pick_place_poses(const config::SceneConfig& scene,
                                               const Eigen::Vector3d& target_m,
                                               const Approach& approach);
@@ -103,7 +111,13 @@ struct PickPlacePlan {
   /// Intermediate waypoints of the planned moves (to_pregrasp, to_bin, home).
   std::array<int, 3> waypoints{};
   int approaches_tried = 0;
-  int ik_branches_tried = 0;     ///< pre-grasp IK solutions tried over all approaches
+  int ik_branches_tried = 0;  ///< pre-grasp IK solutions tried over all approaches
+  /// Largest share of a drive's torque limit the sequence asks for (rigid-body model of the
+  /// robot description; the planner keeps it at most 0.9 by slowing the joint at fault).
+  double torque_ratio = 0.0;
+  /// The speed fraction the sequence was planned at: the asked one, or lower where the drives'
+  /// torque required it (torque_ratio).
+  double speed_fraction = 1.0;
   double planning_time_s = 0.0;  ///< wall clock, for reports
 };
 /// Builds and plans the sequence from `start_q` (the controller's q_cmd) and checks it: the
