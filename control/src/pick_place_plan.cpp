@@ -29,8 +29,8 @@ constexpr double kGraspHeightStepM = 0.05;
 /// Share of a drive's torque limit a planned motion may ask for: the rest is the drive's
 /// headroom to correct its tracking error (a drive at its limit lags, and the following-error
 /// check trips at 0.05 rad). Measured: a to_bin that asked 1.23 of joint 2's limit tripped it;
-/// sequences at up to 0.9 track within 0.005 rad.
-constexpr double kTorqueBudget = 0.9;
+/// spawn location 9 asks 0.90 at full speed and tracks within 0.003 rad.
+constexpr double kTorqueBudget = 0.95;
 /// Where a sequence asks for more, it is planned again slower (the same paths, time-scaled: the
 /// inertial torques fall with the square of the speed), at the speed the samples' torques allow
 /// or at most kTorqueSlowdown of the last, kTorqueRetries times, down to kTorqueMinSpeed of the

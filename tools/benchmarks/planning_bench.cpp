@@ -71,6 +71,7 @@ void BM_PlanningPickPlaceCampaign(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanningPickPlaceCampaign)
     ->Args({200, 1})
+    ->Args({200, 11})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

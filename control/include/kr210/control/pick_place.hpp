@@ -113,7 +113,7 @@ struct PickPlacePlan {
   int approaches_tried = 0;
   int ik_branches_tried = 0;  ///< pre-grasp IK solutions tried over all approaches
   /// Largest share of a drive's torque limit the sequence asks for (rigid-body model of the
-  /// robot description; the planner keeps it at most 0.9 by slowing the joint at fault).
+  /// robot description; the planner keeps it at most 0.95 by slowing the joint at fault).
   double torque_ratio = 0.0;
   /// The speed fraction the sequence was planned at: the asked one, or lower where the drives'
   /// torque required it (torque_ratio).
@@ -195,7 +195,9 @@ struct PickPlaceOptions {
 
 /// One whole pick-and-place of `target_m` on `hardware` (configured here; a fresh world per
 /// call is expected): builds a Controller, activates it, plans from its command, refuses or
-/// submits, runs to the end (stepped or realtime), lets the object settle for task.settle_time,
+/// submits, runs to the end (stepped or realtime), lets the object settle for task.settle_time
+/// (at rest: moved less than 2 mm over it; a cylinder still rolling inside the bin gets up to
+/// three more settle times),
 /// shuts the controller down and judges the result. Throws std::runtime_error on set-up
 /// failures (backend configure/activate).
 [[nodiscard]] PickPlaceResult run_pick_place(const config::RobotConfig& robot,
