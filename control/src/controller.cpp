@@ -438,6 +438,7 @@ class Controller::Impl {
     // 4. Motion.
     JointState setpoint = sample_motion(read_ok ? &state : nullptr);
     if (hook_ != nullptr) {
+      hook_->on_cycle_state(motion_, safety_state());
       hook_->on_cycle(t_s_, state, setpoint);
     }
 

@@ -163,6 +163,10 @@ class CycleHook {
   virtual ~CycleHook() = default;
   virtual void on_cycle(double t_s, const hal::JointState& measured,
                         JointState& setpoint) noexcept = 0;
+  /// Called just before on_cycle with the cycle's motion mode and safety state (default: ignored).
+  /// A hook that drives the arm by itself (a jog, streamed targets) acts only while the motion is
+  /// idle and safety ok, and leaves the setpoint alone during the stop or hold a fault starts.
+  virtual void on_cycle_state(MotionMode /*motion*/, SafetyState /*safety*/) noexcept {}
 };
 
 /// A lifecycle call of the backend failed (configure, activate, deactivate): the hardware, not

@@ -1,0 +1,314 @@
+openapi: 3.0.3
+info:
+  title: kr210ctl control plane
+  version: "1"
+  description: |
+    The HTTP + WebSocket API of `kr210ctl serve` (README "Drive it from outside"). All bodies
+    are JSON, SI units (radians, metres, seconds), speed in percent (1..100). Errors are 4xx/5xx
+    with {"error": "text"}. A loopback peer needs no token; any other peer sends
+    `Authorization: Bearer <token>` (the token file of the serve host; browsers may add
+    `?token=` to the URL instead, e.g. for the WebSocket). Bodies above the limit (serve
+    --max-body, default 65536 bytes) get 413, malformed ones 400, an unknown path 404, a wrong
+    method 405. Moves, gripper actions and pick-and-place are jobs run in order; their ids are
+    returned with 202 and their results are under /api/v1/jobs. tests/server checks that the
+    paths and methods here are exactly the server's routes.
+  license:
+    name: see the LICENSE file of the repository
+servers:
+  - url: http://127.0.0.1:8210
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error: {type: string}
+    Ok:
+      type: object
+      required: [ok]
+      properties:
+        ok: {type: boolean}
+    JobId:
+      type: object
+      required: [job]
+      properties:
+        job: {type: integer}
+    Vec3:
+      type: array
+      items: {type: number}
+      minItems: 3
+      maxItems: 3
+    Vec6:
+      type: array
+      items: {type: number}
+      minItems: 6
+      maxItems: 6
+    Pose:
+      type: object
+      required: [xyz, rpy]
+      properties:
+        xyz: {$ref: '#/components/schemas/Vec3'}
+        rpy: {$ref: '#/components/schemas/Vec3'}
+    Fault:
+      type: object
+      nullable: true
+      properties:
+        reason: {type: string, description: "control's FaultReason, e.g. following_error, collision"}
+        joint: {type: integer, description: "0-based, -1 when not joint specific"}
+        value: {type: number}
+        limit: {type: number}
+        message: {type: string}
+        part: {type: string, description: "collision: the robot part"}
+        obstacle: {type: string, description: "collision: what it hit"}
+        cycle: {type: integer}
+        t_s: {type: number}
+    Status:
+      type: object
+      required: [api, backend, enabled, safety, phase, motion, joints, tcp, gripper, fault, job, cycle, t_s]
+      properties:
+        api: {type: integer, enum: [1]}
+        backend: {type: string}
+        enabled: {type: boolean}
+        safety: {type: string, enum: [ok, stopping, fault]}
+        phase: {type: string}
+        motion: {type: string, enum: [idle, sequence, trajectory, stopping, holding]}
+        joints:
+          type: object
+          properties:
+            position: {$ref: '#/components/schemas/Vec6'}
+            velocity: {$ref: '#/components/schemas/Vec6'}
+        command:
+          type: object
+          description: the last command written (extension)
+          properties:
+            position: {$ref: '#/components/schemas/Vec6'}
+            velocity: {$ref: '#/components/schemas/Vec6'}
+        tcp: {$ref: '#/components/schemas/Pose'}
+        gripper:
+          type: object
+          properties:
+            width: {type: number}
+            closed: {type: boolean}
+            holding: {type: boolean}
+            force: {type: number}
+        fault: {$ref: '#/components/schemas/Fault'}
+        job: {type: integer, nullable: true, description: the running job}
+        jog:
+          type: object
+          properties:
+            active: {type: boolean}
+        ground_truth:
+          type: object
+          nullable: true
+          description: backends with ground truth (the simulator) only
+          properties:
+            object:
+              type: object
+              properties:
+                xyz: {$ref: '#/components/schemas/Vec3'}
+                quat_xyzw: {type: array, items: {type: number}}
+            in_bin: {type: boolean}
+        rate_hz: {type: number}
+        cycle: {type: integer}
+        t_s: {type: number}
+    Job:
+      type: object
+      required: [id, kind, state, result, error]
+      properties:
+        id: {type: integer}
+        kind: {type: string, enum: [move, gripper, pick-place]}
+        state: {type: string, enum: [queued, running, done, failed, cancelled]}
+        request: {type: object}
+        result: {type: object, nullable: true}
+        error: {type: string, nullable: true}
+        created_s: {type: number}
+        started_s: {type: number, nullable: true}
+        finished_s: {type: number, nullable: true}
+  responses:
+    Ok:
+      description: done
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Ok'}
+    Accepted:
+      description: the job is queued
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/JobId'}
+    Error:
+      description: refused (400 bad input, 401 no token, 409 state conflict, 413 too large)
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+security:
+  - bearer: []
+paths:
+  /api/v1/status:
+    get:
+      summary: controller state
+      responses:
+        "200":
+          description: the state
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Status'}
+        "401": {$ref: '#/components/responses/Error'}
+  /api/v1/enable:
+    post:
+      summary: bring the loop up (backend activated, drives enabled); idempotent
+      responses:
+        "200": {$ref: '#/components/responses/Ok'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/disable:
+    post:
+      summary: controlled stop, drives disabled, telemetry finished; queued jobs are cancelled
+      responses:
+        "200": {$ref: '#/components/responses/Ok'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/acknowledge:
+    post:
+      summary: clear the latched fault (effective once the stop has ended; waits up to 3 s)
+      description: answers {"ok":true,"cleared":bool}
+      responses:
+        "200": {$ref: '#/components/responses/Ok'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/stop:
+    post:
+      summary: stop the motion and the jog, cancel the queued jobs
+      description: answers {"ok":true,"cancelled":N}
+      responses:
+        "200": {$ref: '#/components/responses/Ok'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/move:
+    post:
+      summary: queue a PTP to joints or a pose, or a LIN to a pose
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [type]
+              properties:
+                type: {type: string, enum: [ptp, lin]}
+                joints: {$ref: '#/components/schemas/Vec6'}
+                pose: {$ref: '#/components/schemas/Pose'}
+                speed: {type: number, minimum: 1, maximum: 100, default: 50}
+      responses:
+        "202": {$ref: '#/components/responses/Accepted'}
+        "400": {$ref: '#/components/responses/Error'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/jog:
+    post:
+      summary: jog one axis or the TCP; stops by itself unless renewed within 200 ms
+      description: |
+        Percent of the jog limits (100 % = a quarter of each joint's velocity limit, 0.25 m/s,
+        0.5 rad/s). Answers {"ok":true,"deadman_s":0.2}. Refused (409) while a job or motion
+        runs or a fault is latched.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [mode]
+              properties:
+                mode: {type: string, enum: [joint, cartesian, stop]}
+                axis: {type: integer, minimum: 0, maximum: 5}
+                speed: {type: number, minimum: -100, maximum: 100}
+                frame: {type: string, enum: [base, tool], default: base}
+                linear: {$ref: '#/components/schemas/Vec3'}
+                angular: {$ref: '#/components/schemas/Vec3'}
+      responses:
+        "200": {$ref: '#/components/responses/Ok'}
+        "400": {$ref: '#/components/responses/Error'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/gripper:
+    post:
+      summary: queue a gripper open or close (a job; result width and holding)
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [action]
+              properties:
+                action: {type: string, enum: [open, close]}
+      responses:
+        "202": {$ref: '#/components/responses/Accepted'}
+        "400": {$ref: '#/components/responses/Error'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/pick-place:
+    post:
+      summary: queue a pick-and-place of the cylinder at a target position
+      description: |
+        Planned with control's plan_pick_place from the current command. The result has
+        placed (the simulator's ground truth: at rest inside the bin), placement_measured,
+        object_final, cycle_time_s, route; a part not placed makes the job failed.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [target]
+              properties:
+                target: {$ref: '#/components/schemas/Vec3'}
+                speed: {type: number, minimum: 1, maximum: 100, default: 100}
+      responses:
+        "202": {$ref: '#/components/responses/Accepted'}
+        "400": {$ref: '#/components/responses/Error'}
+        "409": {$ref: '#/components/responses/Error'}
+  /api/v1/jobs:
+    get:
+      summary: all jobs (the newest 1000), {"jobs":[Job...]}
+      responses:
+        "200":
+          description: the jobs
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  jobs: {type: array, items: {$ref: '#/components/schemas/Job'}}
+  /api/v1/jobs/{id}:
+    get:
+      summary: one job
+      parameters:
+        - {name: id, in: path, required: true, schema: {type: integer}}
+      responses:
+        "200":
+          description: the job
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Job'}
+        "404": {$ref: '#/components/responses/Error'}
+  /api/v1/stream:
+    get:
+      summary: "WebSocket: state and events (?rate=HZ, 1 up to the loop rate, default 50)"
+      description: |
+        Text messages {"type":"state", ...the status document} at the rate, and
+        {"type":"event","kind":K,...} as they happen: the controller's events (motion_accepted,
+        motion_rejected, phase_changed, step_finished, sequence_done, sequence_failed,
+        stop_requested, stopped, fault_latched, fault_acknowledged) and the server's (enabled,
+        disabled, job with id, state, result, error). A plain GET gets 400.
+      parameters:
+        - {name: rate, in: query, required: false, schema: {type: number}}
+      responses:
+        "101": {description: switching to the WebSocket protocol}
+        "400": {$ref: '#/components/responses/Error'}
+  /api/v1/debug/fault:
+    post:
+      summary: test only (serve --debug-api, else 404) - latch a real command fault
+      description: |
+        The next idle cycle writes a command step beyond joint 1's velocity limit, so the
+        controller's supervisor latches command_velocity_limit and stops as for any fault.
+      responses:
+        "200": {$ref: '#/components/responses/Ok'}
+        "404": {$ref: '#/components/responses/Error'}
+        "409": {$ref: '#/components/responses/Error'}

@@ -1,0 +1,91 @@
+#pragma once
+/// kr210::server, the front door: the control plane of `kr210ctl serve`. An HTTP + WebSocket
+/// server (civetweb) over one control::Controller, API v1 as docs/api/openapi.yaml documents it:
+///
+///   Server server(robot, controller_config, scene, backend, options);  // backend: configured
+///   server.start();          // binds options.listen, starts its threads
+///   server.enable();         // or POST /api/v1/enable: Controller up, loop in realtime clock
+///   ... until a signal ...
+///   server.stop();           // controlled stop, drives disabled, telemetry complete, unbound
+///
+/// Enable builds a Controller on `backend` (configure, activate, start_realtime) with the jog
+/// hook (jog.hpp) and options.extra_hook chained; disable shuts it down (controlled stop,
+/// hw.deactivate, telemetry finished). Moves, gripper actions and pick-and-place are jobs: a
+/// queue run in order by one worker thread (planning happens there, never on a request thread
+/// or the loop). Commands reach the loop only through the Controller's command ring, state only
+/// through status()/poll_event(): the control thread never waits for the server.
+///
+/// Access: a loopback peer needs no token; any other peer needs "Authorization: Bearer T" with
+/// the token of options.token_file (created 0600 at the first start when the listen address is
+/// not loopback). Bodies above options.max_body_bytes get 413, malformed ones 400.
+///
+/// Threads: construct, start, enable, disable, stop and destroy on one set-up thread (enable and
+/// disable are also served to requests, serialised inside). Allocates; nothing here runs on the
+/// control thread except the hooks.
+
+#include "kr210/config/controller.hpp"
+#include "kr210/config/robot.hpp"
+#include "kr210/config/scene.hpp"
+#include "kr210/control/controller.hpp"
+#include "kr210/server/jog.hpp"
+#include "kr210/server/request.hpp"
+#include "kr210/server/session_backend.hpp"
+
+#include <memory>
+#include <string>
+
+namespace kr210::server {
+
+struct ServerOptions {
+  std::string listen = "127.0.0.1:8210";  ///< ADDR:PORT (port 0: any free port, see port())
+  /// Needed when `listen` is not a loopback address: read, or created (0600) with a new token.
+  std::string token_file;
+  std::string www_dir;   ///< static files for "/" and "/pendant/..." (empty: none, 404)
+  std::string tls_cert;  ///< PEM with certificate and key: serve HTTPS/WSS (empty: plain HTTP)
+  std::size_t max_body_bytes = 64 * 1024;
+  int threads = 8;         ///< civetweb worker threads (each WebSocket holds one)
+  bool debug_api = false;  ///< POST /api/v1/debug/fault (tests only)
+  JogLimits jog;
+  /// Telemetry of each enable: this path for the first, PATH.N for the N-th after it (empty:
+  /// none).
+  std::string telemetry;
+  control::CycleHook* extra_hook = nullptr;  ///< runs after the jog hook (must outlive stop())
+};
+
+class Server {
+ public:
+  /// Keeps references to all of them; they must outlive the server.
+  Server(const config::RobotConfig& robot, const config::ControllerConfig& controller,
+         const config::SceneConfig& scene, SessionBackend& backend, ServerOptions options);
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+  ~Server();
+
+  /// Binds and starts serving. Throws std::runtime_error naming the address, or the token
+  /// file and what is wrong with it.
+  void start();
+  /// Controller up and running (idempotent). Throws on a backend failure.
+  void enable();
+  /// Controlled stop and drives disabled (idempotent); queued jobs are cancelled.
+  void disable();
+  /// disable(), then stop serving and join every thread. Idempotent.
+  void stop();
+
+  /// The port bound (after start).
+  [[nodiscard]] int port() const noexcept;
+  /// The status document of GET /api/v1/status.
+  [[nodiscard]] Json status_json() const;
+  /// The path of the token file in use (empty when the listen address is loopback).
+  [[nodiscard]] std::string token_file() const;
+
+  class Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Reads the token from `path`, or creates the file (mode 0600, 32 random bytes as hex) when it
+/// does not exist. Throws when it exists but is readable by group or others, or is empty.
+[[nodiscard]] std::string load_or_create_token(const std::string& path);
+
+}  // namespace kr210::server

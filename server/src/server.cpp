@@ -1,0 +1,1173 @@
+// The control plane: civetweb glue, the session (Controller lifecycle), the job queue, the event
+// pump and the state stream. See server.hpp for the threads.
+#include "kr210/server/server.hpp"
+
+#include "kr210/control/pick_place.hpp"
+#include "kr210/kinematics/kinematics.hpp"
+
+#include <civetweb.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include <sys/stat.h>
+
+namespace kr210::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+Json json_vec(const Eigen::Ref<const Eigen::VectorXd>& v) {
+  Json a = Json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    a.push_back(v[i]);
+  }
+  return a;
+}
+
+const char* safety_name(control::SafetyState s) {
+  switch (s) {
+    case control::SafetyState::ok:
+      return "ok";
+    case control::SafetyState::stopping:
+      return "stopping";
+    case control::SafetyState::fault:
+      return "fault";
+  }
+  return "unknown";
+}
+
+const char* reason_text(int status) {
+  switch (status) {
+    case 200:
+      return "OK";
+    case 202:
+      return "Accepted";
+    case 400:
+      return "Bad Request";
+    case 401:
+      return "Unauthorized";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 409:
+      return "Conflict";
+    case 413:
+      return "Payload Too Large";
+    default:
+      return status >= 500 ? "Internal Server Error" : "Error";
+  }
+}
+
+int send_json(mg_connection* conn, int status, const Json& body, const char* extra = "") {
+  const std::string text = body.dump();
+  mg_printf(conn,
+            "HTTP/1.1 %d %s\r\nContent-Type: application/json\r\nContent-Length: %zu\r\n"
+            "Cache-Control: no-store\r\n%s\r\n",
+            status, reason_text(status), text.size(), extra);
+  mg_write(conn, text.data(), text.size());
+  return status;
+}
+
+int send_error(mg_connection* conn, int status, const std::string& message,
+               const char* extra = "") {
+  return send_json(conn, status, Json{{"error", message}}, extra);
+}
+
+/// Why a motion ended, from the controller's events.
+struct Outcome {
+  enum class Kind { done, failed, rejected, stopped } kind = Kind::done;
+  std::string message;
+};
+
+struct Job {
+  std::uint64_t id = 0;
+  std::string kind;  // "move", "gripper", "pick-place"
+  std::string state = "queued";
+  Json request;
+  Json result;  // null until known
+  std::string error;
+  double created_s = 0.0;
+  double started_s = -1.0;
+  double finished_s = -1.0;
+  [[nodiscard]] Json to_json() const {
+    return Json{{"id", id},
+                {"kind", kind},
+                {"state", state},
+                {"request", request},
+                {"result", result},
+                {"error", error.empty() ? Json(nullptr) : Json(error)},
+                {"created_s", created_s},
+                {"started_s", started_s < 0 ? Json(nullptr) : Json(started_s)},
+                {"finished_s", finished_s < 0 ? Json(nullptr) : Json(finished_s)}};
+  }
+};
+
+/// A job ends with this: "failed" with its message (and an optional result).
+struct JobFailure : std::runtime_error {
+  JobFailure(const std::string& message, Json result_ = nullptr)
+      : std::runtime_error(message), result(std::move(result_)) {}
+  Json result;
+};
+struct JobCancelled : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct WsClient {
+  mg_connection* conn = nullptr;
+  double period_s = 0.02;
+  Clock::time_point next{};
+};
+
+}  // namespace
+
+class Server::Impl {
+ public:
+  Impl(const config::RobotConfig& robot, const config::ControllerConfig& controller,
+       const config::SceneConfig& scene, SessionBackend& backend, ServerOptions options)
+      : robot_(robot),
+        controller_config_(controller),
+        scene_(scene),
+        backend_(backend),
+        options_(std::move(options)),
+        jog_(robot.model, options_.jog, controller.period_s()),
+        start_(Clock::now()) {
+    jog_.set_next(options_.extra_hook);
+  }
+
+  ~Impl() {
+    try {
+      stop();
+    } catch (const std::exception& e) {
+      spdlog::error("serve: stop failed: {}", e.what());
+    }
+  }
+
+  // ------------------------------------------------------------------ lifecycle (set-up)
+  void start() {
+    const std::string host = options_.listen.substr(0, options_.listen.rfind(':'));
+    const bool loopback = host == "localhost" || host == "[::1]" || is_loopback(host);
+    if (options_.listen.rfind(':') == std::string::npos || host.empty()) {
+      throw std::runtime_error("--listen " + options_.listen + ": give ADDR:PORT");
+    }
+    if (!loopback) {
+      token_ = load_or_create_token(options_.token_file);
+      token_path_ = options_.token_file;
+      spdlog::info("serve: non-loopback listener: clients need the bearer token in {}",
+                   token_path_);
+    }
+    std::string ports = options_.listen;
+    if (!options_.tls_cert.empty()) {
+      ports += "s";
+    }
+    const std::string threads = std::to_string(std::max(2, options_.threads));
+    std::vector<const char*> opts = {
+        "listening_ports",    ports.c_str(), "num_threads",          threads.c_str(),
+        "request_timeout_ms", "10000",       "enable_keep_alive",    "yes",
+        "max_request_size",   "16384",       "websocket_timeout_ms", "3600000"};
+    if (!options_.tls_cert.empty()) {
+      opts.push_back("ssl_certificate");
+      opts.push_back(options_.tls_cert.c_str());
+    }
+    opts.push_back(nullptr);
+    mg_init_library(options_.tls_cert.empty() ? 0 : MG_FEATURES_TLS);
+    library_ = true;
+    mg_callbacks callbacks{};
+    callbacks.log_message = [](const mg_connection*, const char* message) {
+      spdlog::warn("serve: civetweb: {}", message);
+      return 1;
+    };
+    char error_text[256] = {0};
+    mg_init_data init{};
+    init.callbacks = &callbacks;
+    init.user_data = this;
+    init.configuration_options = opts.data();
+    mg_error_data error{};
+    error.text = error_text;
+    error.text_buffer_size = sizeof error_text;
+    ctx_ = mg_start2(&init, &error);
+    if (ctx_ == nullptr) {
+      throw std::runtime_error("serve: cannot listen on " + options_.listen + ": " +
+                               (error_text[0] != '\0' ? error_text : "civetweb failed to start"));
+    }
+    mg_server_port ports_out[4];
+    const int n = mg_get_server_ports(ctx_, 4, ports_out);
+    port_ = n > 0 ? ports_out[0].port : 0;
+    mg_set_request_handler(ctx_, "/api/v1", &Impl::api_entry, this);
+    mg_set_request_handler(ctx_, "/", &Impl::static_entry, this);
+    mg_set_websocket_handler(ctx_, "/api/v1/stream", &Impl::ws_connect, &Impl::ws_ready,
+                             &Impl::ws_data, &Impl::ws_close, this);
+    running_.store(true);
+    pump_ = std::thread([this] { pump_main(); });
+    streamer_ = std::thread([this] { streamer_main(); });
+    worker_ = std::thread([this] { worker_main(); });
+    spdlog::info("serve: API v1 on {}://{}:{} ({} backend, loop {:.0f} Hz)",
+                 options_.tls_cert.empty() ? "http" : "https", host, port_, backend_.name(),
+                 controller_config_.rate_hz);
+  }
+
+  void enable() {
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (controller_) {
+      return;
+    }
+    config::ControllerConfig cfg = controller_config_;
+    cfg.telemetry.enabled = !options_.telemetry.empty();
+    if (cfg.telemetry.enabled) {
+      cfg.telemetry.path = sessions_ == 0 ? options_.telemetry
+                                          : options_.telemetry + "." + std::to_string(sessions_);
+    }
+    jog_.reset();
+    auto controller = std::make_unique<control::Controller>(robot_, cfg, backend_);
+    controller->set_cycle_hook(&jog_);
+    controller->configure();
+    controller->activate();
+    controller->start_realtime();
+    controller_ = std::move(controller);
+    ++sessions_;
+    spdlog::info("serve: enabled ({} backend, telemetry {})", backend_.name(),
+                 cfg.telemetry.enabled ? cfg.telemetry.path : std::string("off"));
+    broadcast_event(Json{{"type", "event"}, {"kind", "enabled"}});
+  }
+
+  void disable() {
+    cancel_queued("disabled");
+    std::unique_ptr<control::Controller> controller;
+    {
+      std::lock_guard<std::mutex> lock(session_mutex_);
+      if (!controller_) {
+        return;
+      }
+      controller = std::move(controller_);
+      disabling_ = true;
+    }
+    std::string error;
+    try {
+      controller->shutdown();
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    drain_events(*controller);
+    last_status_ = controller->status();
+    const control::StatsReport stats = controller->statistics();
+    const std::string telemetry_error = controller->telemetry_error();
+    spdlog::info("serve: disabled after {} cycles, {} overruns, telemetry {} rows{}", stats.cycles,
+                 stats.overruns, controller->telemetry_rows_written(),
+                 telemetry_error.empty() ? "" : " (incomplete: " + telemetry_error + ")");
+    controller.reset();
+    disabling_ = false;
+    broadcast_event(Json{{"type", "event"}, {"kind", "disabled"}});
+    if (!error.empty()) {
+      throw std::runtime_error(error);
+    }
+  }
+
+  void stop() {
+    if (stopped_) {
+      return;
+    }
+    stopped_ = true;
+    std::string error;
+    try {
+      disable();
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    running_.store(false);
+    jobs_cv_.notify_all();
+    if (ctx_ != nullptr) {
+      mg_stop(ctx_);  // closes the WebSockets (ws_close) and joins civetweb's threads
+      ctx_ = nullptr;
+    }
+    for (std::thread* t : {&pump_, &streamer_, &worker_}) {
+      if (t->joinable()) {
+        t->join();
+      }
+    }
+    if (library_) {
+      mg_exit_library();
+      library_ = false;
+    }
+    if (!error.empty()) {
+      throw std::runtime_error(error);
+    }
+  }
+
+  int port() const noexcept { return port_; }
+  std::string token_file() const { return token_path_; }
+
+  // ------------------------------------------------------------------------ status
+  Json status_json() {
+    control::ControllerStatus s;
+    bool enabled = false;
+    {
+      std::lock_guard<std::mutex> lock(session_mutex_);
+      enabled = controller_ != nullptr;
+      s = enabled ? controller_->status() : last_status_;
+    }
+    ObjectTruth truth;
+    {
+      std::lock_guard<std::mutex> lock(truth_mutex_);
+      truth = backend_.object_truth();
+    }
+    const kinematics::Pose tcp = kinematics::forward(robot_.model, s.q);
+    const Eigen::Vector3d rpy = kinematics::rpy_from_rotation(tcp.rotation());
+    const auto& g = robot_.gripper;
+    const double open_gap = g.gap_at_zero_m - 2.0 * g.open_command_m;
+    const double closed_gap = g.gap_at_zero_m - 2.0 * g.close_command_m;
+    Json fault = nullptr;
+    if (s.fault.latched()) {
+      fault = Json{{"reason", control::to_string(s.fault.reason)},
+                   {"joint", s.fault.joint},
+                   {"value", s.fault.value},
+                   {"limit", s.fault.limit},
+                   {"message", s.fault.message.data()},
+                   {"part", s.fault.part.data()},
+                   {"obstacle", s.fault.obstacle.data()},
+                   {"cycle", s.fault.cycle},
+                   {"t_s", s.fault.t_s}};
+    }
+    Json truth_json = nullptr;
+    if (truth.known) {
+      truth_json =
+          Json{{"object",
+                {{"xyz", json_vec(truth.position_m)},
+                 {"quat_xyzw", Json::array({truth.orientation.x(), truth.orientation.y(),
+                                            truth.orientation.z(), truth.orientation.w()})}}},
+               {"in_bin", control::inside_bin(scene_.bin, truth.position_m)}};
+    }
+    const std::uint64_t job = running_job_.load();
+    return Json{
+        {"api", 1},
+        {"backend", backend_.name()},
+        {"enabled", enabled},
+        {"safety", safety_name(s.safety)},
+        {"phase", control::phase_name(s.phase)},
+        {"motion", control::to_string(s.motion)},
+        {"joints", {{"position", json_vec(s.q)}, {"velocity", json_vec(s.qd_cmd)}}},
+        {"command", {{"position", json_vec(s.q_cmd)}, {"velocity", json_vec(s.qd_cmd)}}},
+        {"tcp", {{"xyz", json_vec(tcp.translation())}, {"rpy", json_vec(rpy)}}},
+        {"gripper",
+         {{"width", s.gripper.opening_m},
+          {"closed", s.gripper.holding || s.gripper.opening_m < 0.5 * (open_gap + closed_gap)},
+          {"holding", s.gripper.holding},
+          {"force", s.gripper.force_n}}},
+        {"fault", fault},
+        {"job", job == 0 ? Json(nullptr) : Json(job)},
+        {"jog", {{"active", jog_.active()}}},
+        {"ground_truth", truth_json},
+        {"rate_hz", controller_config_.rate_hz},
+        {"cycle", s.cycle},
+        {"t_s", s.t_s}};
+  }
+
+ private:
+  double now_s() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // ------------------------------------------------------------------ HTTP entry points
+  static int api_entry(mg_connection* conn, void* data) {
+    return static_cast<Impl*>(data)->handle_api(conn);
+  }
+  static int static_entry(mg_connection* conn, void* data) {
+    return static_cast<Impl*>(data)->handle_static(conn);
+  }
+
+  /// 0 when granted, else the status sent.
+  int check(mg_connection* conn) {
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const char* auth = mg_get_header(conn, "Authorization");
+    const std::string query_token =
+        query_value(ri->query_string != nullptr ? ri->query_string : "", "token");
+    const Access access =
+        check_access(ri->remote_addr, auth != nullptr ? auth : "", query_token, token_);
+    if (access == Access::granted) {
+      return 0;
+    }
+    return send_error(conn, 401,
+                      access == Access::missing_token
+                          ? "a non-local client needs \"Authorization: Bearer <token>\" (the token "
+                            "file of the serve host)"
+                          : "wrong token",
+                      "WWW-Authenticate: Bearer\r\n");
+  }
+
+  int handle_api(mg_connection* conn) {
+    if (const int denied = check(conn); denied != 0) {
+      return denied;
+    }
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const std::string method = ri->request_method != nullptr ? ri->request_method : "";
+    const std::string path = ri->local_uri != nullptr ? ri->local_uri : "";
+    try {
+      std::string id;
+      const Route* route = match_route(method, path, id);
+      if (route == nullptr) {
+        return send_error(conn, 404, "no resource " + path + " (see docs/api/openapi.yaml)");
+      }
+      Json body = Json::object();
+      if (method == "POST") {
+        body = parse_body(read_body(conn), options_.max_body_bytes);
+      }
+      return dispatch(conn, route->path, id, body);
+    } catch (const RequestError& e) {
+      return send_error(conn, e.status(), e.what(),
+                        e.status() == 413 ? "Connection: close\r\n" : "");
+    } catch (const std::exception& e) {
+      spdlog::error("serve: {} {}: {}", method, path, e.what());
+      return send_error(conn, 500, e.what());
+    }
+  }
+
+  std::string read_body(mg_connection* conn) {
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const std::size_t limit = options_.max_body_bytes;
+    if (ri->content_length > static_cast<long long>(limit)) {
+      throw RequestError(413, "request body of " + std::to_string(ri->content_length) +
+                                  " bytes exceeds the limit of " + std::to_string(limit));
+    }
+    std::string body;
+    char buffer[4096];
+    for (;;) {
+      const int n = mg_read(conn, buffer, sizeof buffer);
+      if (n <= 0) {
+        break;
+      }
+      body.append(buffer, static_cast<std::size_t>(n));
+      if (body.size() > limit) {
+        throw RequestError(413,
+                           "request body exceeds the limit of " + std::to_string(limit) + " bytes");
+      }
+    }
+    return body;
+  }
+
+  int dispatch(mg_connection* conn, const std::string& route, const std::string& id,
+               const Json& body) {
+    const Json ok = Json{{"ok", true}};
+    if (route == "/api/v1/status") {
+      return send_json(conn, 200, status_json());
+    }
+    if (route == "/api/v1/stream") {
+      return send_error(conn, 400, "/api/v1/stream is a WebSocket: send an Upgrade request");
+    }
+    if (route == "/api/v1/enable") {
+      try {
+        enable();
+      } catch (const std::exception& e) {
+        return send_error(conn, 409, std::string("enable failed: ") + e.what());
+      }
+      return send_json(conn, 200, ok);
+    }
+    if (route == "/api/v1/disable") {
+      try {
+        disable();
+      } catch (const std::exception& e) {
+        return send_error(conn, 409, std::string("disable: ") + e.what());
+      }
+      return send_json(conn, 200, ok);
+    }
+    if (route == "/api/v1/jobs") {
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      Json list = Json::array();
+      for (const auto& [job_id, job] : jobs_) {
+        list.push_back(job.to_json());
+      }
+      return send_json(conn, 200, Json{{"jobs", list}});
+    }
+    if (route == "/api/v1/jobs/{id}") {
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(id.c_str(), &end, 10);
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      const auto it = end != id.c_str() && *end == '\0' ? jobs_.find(n) : jobs_.end();
+      if (it == jobs_.end()) {
+        return send_error(conn, 404, "no job " + id);
+      }
+      return send_json(conn, 200, it->second.to_json());
+    }
+    // Everything below needs the loop.
+    const control::ControllerStatus s = controller_status_or_throw();
+    if (route == "/api/v1/acknowledge") {
+      with_controller([](control::Controller& c) { (void)c.acknowledge_fault(); });
+      // The acknowledgement takes effect once the stop has ended.
+      const auto until = Clock::now() + std::chrono::seconds(3);
+      bool cleared = !s.fault.latched();
+      while (!cleared && Clock::now() < until) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        cleared = !controller_status_or_throw().fault.latched();
+      }
+      return send_json(conn, 200, Json{{"ok", true}, {"cleared", cleared}});
+    }
+    if (route == "/api/v1/stop") {
+      const std::size_t cancelled = cancel_queued("stopped by POST /api/v1/stop");
+      (void)jog_.command(JogCommand{});
+      with_controller([](control::Controller& c) { (void)c.request_stop(); });
+      return send_json(conn, 200, Json{{"ok", true}, {"cancelled", cancelled}});
+    }
+    if (route == "/api/v1/jog") {
+      const JogRequest r = parse_jog(body);
+      JogCommand c;
+      if (r.mode == JogRequest::Mode::joint) {
+        c.kind = JogCommand::Kind::joint;
+        c.axis = r.axis;
+        c.fraction = r.speed_pct / 100.0;
+      } else if (r.mode == JogRequest::Mode::cartesian) {
+        c.kind = JogCommand::Kind::cartesian;
+        c.tool_frame = r.tool_frame;
+        for (int i = 0; i < 3; ++i) {
+          c.twist_fraction[static_cast<std::size_t>(i)] = r.linear_pct[i] / 100.0;
+          c.twist_fraction[static_cast<std::size_t>(i) + 3] = r.angular_pct[i] / 100.0;
+        }
+      }
+      if (c.kind != JogCommand::Kind::stop) {
+        if (s.fault.latched()) {
+          throw RequestError(409, "fault latched: POST /api/v1/acknowledge first");
+        }
+        if (running_job_.load() != 0 || !s.at_rest()) {
+          throw RequestError(409, "busy: a job or motion is running (POST /api/v1/stop first)");
+        }
+      }
+      std::lock_guard<std::mutex> lock(jog_mutex_);
+      if (!jog_.command(c)) {
+        throw RequestError(409, "jog commands arrive faster than the loop takes them");
+      }
+      return send_json(conn, 200, Json{{"ok", true}, {"deadman_s", options_.jog.deadman_s}});
+    }
+    if (route == "/api/v1/debug/fault") {
+      if (!options_.debug_api) {
+        throw RequestError(404, "the debug API is off (serve --debug-api)");
+      }
+      if (s.fault.latched() || !s.at_rest() || jog_.active()) {
+        throw RequestError(409, "debug/fault needs the arm at rest without a fault");
+      }
+      jog_.inject_fault();
+      return send_json(conn, 200, ok);
+    }
+    if (s.fault.latched()) {
+      throw RequestError(409, std::string("fault latched (") + s.fault.message.data() +
+                                  "): POST /api/v1/acknowledge first");
+    }
+    Job job;
+    job.request = body;
+    if (route == "/api/v1/move") {
+      (void)parse_move(body, robot_.model.limits);
+      job.kind = "move";
+    } else if (route == "/api/v1/gripper") {
+      (void)parse_gripper(body);
+      job.kind = "gripper";
+    } else if (route == "/api/v1/pick-place") {
+      (void)parse_pick_place(body);
+      job.kind = "pick-place";
+    } else {
+      return send_error(conn, 404, "no resource " + route);
+    }
+    const std::uint64_t job_id = queue(std::move(job));
+    return send_json(conn, 202, Json{{"job", job_id}});
+  }
+
+  int handle_static(mg_connection* conn) {
+    const mg_request_info* ri = mg_get_request_info(conn);
+    std::string path = ri->local_uri != nullptr ? ri->local_uri : "/";
+    if (path.rfind("/api/", 0) == 0) {
+      return send_error(conn, 404, "no resource " + path + " (API v1 is under /api/v1)");
+    }
+    if (const int denied = check(conn); denied != 0) {
+      return denied;
+    }
+    if (options_.www_dir.empty()) {
+      return send_error(conn, 404, "no pendant page: serve was started without --www");
+    }
+    if (path.find("..") != std::string::npos) {
+      return send_error(conn, 400, "'..' in a path");
+    }
+    std::string file;
+    if (path == "/" || path == "/pendant" || path == "/pendant/") {
+      file = "/index.html";
+    } else if (path.rfind("/pendant/", 0) == 0) {
+      file = path.substr(8);
+    } else {
+      file = path;
+    }
+    const std::string full = options_.www_dir + file;
+    struct stat st {};
+    if (::stat(full.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+      return send_error(conn, 404, "no file " + path);
+    }
+    mg_send_file(conn, full.c_str());
+    return 200;
+  }
+
+  // ------------------------------------------------------------------ WebSocket
+  static int ws_connect(const mg_connection* conn, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const std::string query = ri->query_string != nullptr ? ri->query_string : "";
+    const char* auth = mg_get_header(conn, "Authorization");
+    if (check_access(ri->remote_addr, auth != nullptr ? auth : "", query_value(query, "token"),
+                     self->token_) != Access::granted) {
+      spdlog::warn("serve: WebSocket from {} refused: no valid token", ri->remote_addr);
+      return 1;
+    }
+    try {
+      (void)parse_stream_rate(query, self->controller_config_.rate_hz);
+    } catch (const RequestError& e) {
+      spdlog::warn("serve: WebSocket from {} refused: {}", ri->remote_addr, e.what());
+      return 1;
+    }
+    return 0;
+  }
+
+  static void ws_ready(mg_connection* conn, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const double hz = parse_stream_rate(ri->query_string != nullptr ? ri->query_string : "",
+                                        self->controller_config_.rate_hz);
+    std::lock_guard<std::mutex> lock(self->ws_mutex_);
+    self->clients_.push_back({conn, 1.0 / hz, Clock::now()});
+  }
+
+  static int ws_data(mg_connection* /*conn*/, int opcode, char* /*data*/, size_t /*len*/,
+                     void* /*cbdata*/) {
+    // Clients only listen; a close frame ends the connection.
+    return (opcode & 0xf) == MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE ? 0 : 1;
+  }
+
+  static void ws_close(const mg_connection* conn, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    std::lock_guard<std::mutex> lock(self->ws_mutex_);
+    std::erase_if(self->clients_, [conn](const WsClient& c) { return c.conn == conn; });
+  }
+
+  void broadcast_event(const Json& event) {
+    const std::string text = event.dump();
+    std::lock_guard<std::mutex> lock(ws_mutex_);
+    for (WsClient& c : clients_) {
+      mg_websocket_write(c.conn, MG_WEBSOCKET_OPCODE_TEXT, text.data(), text.size());
+    }
+  }
+
+  void streamer_main() {
+    while (running_.load()) {
+      const auto now = Clock::now();
+      bool due = false;
+      {
+        std::lock_guard<std::mutex> lock(ws_mutex_);
+        for (const WsClient& c : clients_) {
+          due = due || c.next <= now;
+        }
+      }
+      if (due) {
+        Json state = status_json();
+        state["type"] = "state";
+        const std::string text = state.dump();
+        std::lock_guard<std::mutex> lock(ws_mutex_);
+        for (WsClient& c : clients_) {
+          if (c.next <= now) {
+            mg_websocket_write(c.conn, MG_WEBSOCKET_OPCODE_TEXT, text.data(), text.size());
+            // Skip, never burst: a late tick does not send twice.
+            c.next += std::chrono::duration_cast<Clock::duration>(
+                std::chrono::duration<double>(c.period_s));
+            if (c.next < now) {
+              c.next = now;
+            }
+          }
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+  }
+
+  // ------------------------------------------------------------------ events
+  void pump_main() {
+    while (running_.load()) {
+      {
+        std::lock_guard<std::mutex> lock(session_mutex_);
+        if (controller_) {
+          drain_events(*controller_);
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+
+  // Under session_mutex_.
+  void drain_events(control::Controller& controller) {
+    control::Event e;
+    while (controller.poll_event(e)) {
+      if (e.kind == control::EventKind::fault_latched) {
+        spdlog::warn("serve: {}", control::describe(e));
+      } else {
+        spdlog::info("serve: {}", control::describe(e));
+      }
+      record_outcome(e);
+      Json event = {{"type", "event"},
+                    {"kind", control::to_string(e.kind)},
+                    {"cycle", e.cycle},
+                    {"t_s", e.t_s},
+                    {"phase", control::phase_name(e.phase)},
+                    {"motion_id", e.motion_id},
+                    {"step", e.step},
+                    {"message", e.message.data()}};
+      if (e.kind == control::EventKind::phase_changed) {
+        event["previous_phase"] = control::phase_name(e.previous_phase);
+        event["duration_s"] = e.duration_s;
+      }
+      if (e.fault != control::FaultReason::none) {
+        event["fault"] = control::to_string(e.fault);
+      }
+      if (e.kind == control::EventKind::sequence_failed) {
+        event["failure"] = control::to_string(e.failure);
+      }
+      broadcast_event(event);
+    }
+  }
+
+  void record_outcome(const control::Event& e) {
+    std::optional<Outcome> o;
+    switch (e.kind) {
+      case control::EventKind::sequence_done:
+        o = Outcome{Outcome::Kind::done, {}};
+        break;
+      case control::EventKind::sequence_failed:
+        o = Outcome{Outcome::Kind::failed, std::string("the motion failed in ") +
+                                               control::phase_name(e.phase) + ": " +
+                                               control::to_string(e.failure)};
+        break;
+      case control::EventKind::motion_rejected:
+        o = Outcome{Outcome::Kind::rejected, std::string("refused: ") + e.message.data()};
+        break;
+      case control::EventKind::stop_requested:
+        o = Outcome{Outcome::Kind::stopped, "stopped"};
+        break;
+      case control::EventKind::fault_latched:
+        o = Outcome{Outcome::Kind::failed, std::string("fault: ") + e.message.data()};
+        break;
+      default:
+        break;
+    }
+    if (o && e.motion_id != 0) {
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      outcomes_.emplace(e.motion_id, *o);  // the first word on a motion counts
+      jobs_cv_.notify_all();
+    }
+  }
+
+  // ------------------------------------------------------------------ jobs
+  template <typename F>
+  void with_controller(F&& f) {
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (!controller_) {
+      throw RequestError(409, "not enabled: POST /api/v1/enable first");
+    }
+    f(*controller_);
+  }
+
+  control::ControllerStatus controller_status_or_throw() {
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (!controller_) {
+      throw RequestError(409, "not enabled: POST /api/v1/enable first");
+    }
+    return controller_->status();
+  }
+
+  std::uint64_t queue(Job job) {
+    std::lock_guard<std::mutex> lock(jobs_mutex_);
+    job.id = ++next_job_;
+    job.created_s = now_s();
+    const std::uint64_t id = job.id;
+    jobs_.emplace(id, std::move(job));
+    queue_.push_back(id);
+    while (jobs_.size() > 1000 && jobs_.begin()->second.state != "queued" &&
+           jobs_.begin()->second.state != "running") {
+      jobs_.erase(jobs_.begin());
+    }
+    jobs_cv_.notify_all();
+    return id;
+  }
+
+  std::size_t cancel_queued(const std::string& why) {
+    std::vector<Json> events;
+    std::size_t n = 0;
+    {
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      for (const std::uint64_t id : queue_) {
+        Job& job = jobs_.at(id);
+        job.state = "cancelled";
+        job.error = why;
+        job.finished_s = now_s();
+        events.push_back(job_event(job));
+        ++n;
+      }
+      queue_.clear();
+      cancel_running_ = true;
+      jobs_cv_.notify_all();
+    }
+    for (const Json& e : events) {
+      broadcast_event(e);
+    }
+    return n;
+  }
+
+  static Json job_event(const Job& job) {
+    return Json{{"type", "event"},
+                {"kind", "job"},
+                {"id", job.id},
+                {"job_kind", job.kind},
+                {"state", job.state},
+                {"result", job.result},
+                {"error", job.error.empty() ? Json(nullptr) : Json(job.error)}};
+  }
+
+  void worker_main() {
+    for (;;) {
+      std::uint64_t id = 0;
+      Job job;
+      {
+        std::unique_lock<std::mutex> lock(jobs_mutex_);
+        jobs_cv_.wait(lock, [this] { return !running_.load() || !queue_.empty(); });
+        if (!running_.load()) {
+          return;
+        }
+        id = queue_.front();
+        queue_.pop_front();
+        Job& stored = jobs_.at(id);
+        stored.state = "running";
+        stored.started_s = now_s();
+        job = stored;
+        running_job_.store(id);
+        cancel_running_ = false;
+      }
+      broadcast_event(job_event(job));
+      std::string state = "done";
+      Json result = nullptr;
+      std::string error;
+      try {
+        result = run_job(job);
+      } catch (const JobCancelled& e) {
+        state = "cancelled";
+        error = e.what();
+      } catch (const JobFailure& e) {
+        state = "failed";
+        error = e.what();
+        result = e.result;
+      } catch (const std::exception& e) {
+        state = "failed";
+        error = e.what();
+      }
+      Job finished;
+      {
+        std::lock_guard<std::mutex> lock(jobs_mutex_);
+        Job& stored = jobs_.at(id);
+        stored.state = state;
+        stored.result = result;
+        stored.error = error;
+        stored.finished_s = now_s();
+        finished = stored;
+        running_job_.store(0);
+      }
+      spdlog::info("serve: job {} ({}) {}{}", id, finished.kind, state,
+                   error.empty() ? "" : ": " + error);
+      broadcast_event(job_event(finished));
+    }
+  }
+
+  /// Waits until the controller is at rest with no motion pending and no jog running.
+  control::ControllerStatus wait_ready() {
+    const auto until = Clock::now() + std::chrono::seconds(10);
+    for (;;) {
+      control::ControllerStatus s;
+      try {
+        s = controller_status_or_throw();
+      } catch (const RequestError& e) {
+        throw JobFailure(e.what());
+      }
+      if (s.fault.latched()) {
+        throw JobFailure(std::string("fault latched: ") + s.fault.message.data());
+      }
+      if (s.at_rest() && !jog_.active() && s.last_finished_id >= s.motion_id) {
+        return s;
+      }
+      if (Clock::now() > until) {
+        throw JobFailure(jog_.active() ? "jogging: the job waits for the jog to end"
+                                       : "the arm did not come to rest");
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+
+  void check_cancel() {
+    std::lock_guard<std::mutex> lock(jobs_mutex_);
+    if (cancel_running_) {
+      throw JobCancelled("cancelled before it moved");
+    }
+  }
+
+  /// Submits under the session lock; the id of the motion.
+  template <typename Motion>
+  std::uint64_t submit(const Motion& motion) {
+    check_cancel();
+    control::SubmitResult r;
+    {
+      std::lock_guard<std::mutex> lock(session_mutex_);
+      if (!controller_) {
+        throw JobFailure("disabled");
+      }
+      r = controller_->submit(motion);
+    }
+    if (!r.ok()) {
+      throw JobFailure(std::string("submit refused: ") + r.error);
+    }
+    return r.id;
+  }
+
+  /// Waits for the outcome of motion `id` (loop time bound: duration + margin).
+  Outcome wait_motion(std::uint64_t id, double timeout_s) {
+    const auto until = Clock::now() + std::chrono::duration<double>(timeout_s);
+    std::unique_lock<std::mutex> lock(jobs_mutex_);
+    for (;;) {
+      if (const auto it = outcomes_.find(id); it != outcomes_.end()) {
+        Outcome o = it->second;
+        outcomes_.erase(it);
+        return o;
+      }
+      if (!running_.load()) {
+        return Outcome{Outcome::Kind::stopped, "serve is stopping"};
+      }
+      if (Clock::now() > until) {
+        return Outcome{Outcome::Kind::failed, "timed out waiting for the motion to end"};
+      }
+      jobs_cv_.wait_for(lock, std::chrono::milliseconds(20));
+      lock.unlock();
+      bool gone = false;
+      {
+        std::lock_guard<std::mutex> session(session_mutex_);
+        gone = !controller_ && !disabling_;
+      }
+      lock.lock();
+      if (gone && outcomes_.find(id) == outcomes_.end()) {
+        return Outcome{Outcome::Kind::stopped, "disabled while the motion ran"};
+      }
+    }
+  }
+
+  void finish_motion(const Outcome& o, Json result) {
+    switch (o.kind) {
+      case Outcome::Kind::done:
+        return;
+      case Outcome::Kind::stopped:
+        throw JobCancelled(o.message);
+      case Outcome::Kind::failed:
+      case Outcome::Kind::rejected:
+        throw JobFailure(o.message, std::move(result));
+    }
+  }
+
+  Json pose_result(const control::ControllerStatus& s) {
+    const kinematics::Pose tcp = kinematics::forward(robot_.model, s.q);
+    return Json{{"joints", json_vec(s.q)},
+                {"command", json_vec(s.q_cmd)},
+                {"tcp",
+                 {{"xyz", json_vec(tcp.translation())},
+                  {"rpy", json_vec(kinematics::rpy_from_rotation(tcp.rotation()))}}}};
+  }
+
+  Json run_job(const Job& job) {
+    const control::ControllerStatus s = wait_ready();
+    const double period = controller_config_.period_s();
+    if (job.kind == "move") {
+      const MoveRequest m = parse_move(job.request, robot_.model.limits);
+      const double speed = m.speed_pct / 100.0;
+      control::Trajectory trajectory;
+      if (m.type == MoveRequest::Type::lin_pose) {
+        kinematics::Pose target = kinematics::Pose::Identity();
+        target.translation() = m.xyz_m;
+        target.linear() =
+            kinematics::rotation_from_rpy(m.rpy_rad.x(), m.rpy_rad.y(), m.rpy_rad.z());
+        control::LinPlan plan = control::plan_lin(robot_.model, s.q_cmd, target, speed, period);
+        if (plan.status != control::PlanStatus::ok) {
+          throw JobFailure("LIN refused: " + plan.reason);
+        }
+        trajectory = std::move(plan.trajectory);
+      } else {
+        kinematics::JointVector goal = m.joints;
+        if (m.type == MoveRequest::Type::ptp_pose) {
+          kinematics::Pose target = kinematics::Pose::Identity();
+          target.translation() = m.xyz_m;
+          target.linear() =
+              kinematics::rotation_from_rpy(m.rpy_rad.x(), m.rpy_rad.y(), m.rpy_rad.z());
+          kinematics::IkResult ik;
+          const kinematics::IkStatus status =
+              kinematics::inverse(robot_.model, target, s.q_cmd, ik);
+          const std::optional<int> best =
+              status == kinematics::IkStatus::ok
+                  ? kinematics::select_nearest(robot_.model, ik, s.q_cmd)
+                  : std::nullopt;
+          if (!best) {
+            throw JobFailure(status == kinematics::IkStatus::unreachable
+                                 ? "pose unreachable (the wrist centre is out of reach)"
+                                 : "no IK solution within the joint limits");
+          }
+          goal = ik.solutions[static_cast<std::size_t>(*best)].q;
+        }
+        control::JointState start;
+        start.q = s.q_cmd;
+        const control::PlanStatus planned =
+            control::plan_ptp(robot_.model.limits, start, goal, speed, trajectory);
+        if (planned != control::PlanStatus::ok) {
+          throw JobFailure(std::string("PTP refused: ") + control::to_string(planned));
+        }
+      }
+      const double duration = trajectory.duration_s();
+      const std::uint64_t id = submit(trajectory);
+      const Outcome o = wait_motion(id, duration + 10.0);
+      const control::ControllerStatus after = controller_status_or_throw();
+      Json result = pose_result(after);
+      result["duration_s"] = duration;
+      finish_motion(o, result);
+      return result;
+    }
+    if (job.kind == "gripper") {
+      const bool close = parse_gripper(job.request);
+      check_cancel();
+      hal::GripperCommand command;
+      command.action = close ? hal::GripperAction::close : hal::GripperAction::open;
+      with_controller([&](control::Controller& c) {
+        if (!c.command_gripper(command)) {
+          throw JobFailure("command ring full");
+        }
+      });
+      // Done when the fingers have moved and stopped (the state's `done` may still be that of
+      // the previous action for a few cycles).
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      const auto until = Clock::now() + std::chrono::seconds(10);
+      control::ControllerStatus g = controller_status_or_throw();
+      while (!g.gripper.done && Clock::now() < until) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        g = controller_status_or_throw();
+      }
+      Json result = {{"width", g.gripper.opening_m}, {"holding", g.gripper.holding}};
+      if (!g.gripper.done) {
+        throw JobFailure("the gripper did not finish within 10 s", result);
+      }
+      return result;
+    }
+    // pick-place
+    const PickPlaceRequest p = parse_pick_place(job.request);
+    const control::PickPlacePlan plan =
+        control::plan_pick_place(robot_, scene_, p.target_m, s.q_cmd, p.speed_pct / 100.0, period);
+    if (!plan.ok) {
+      throw JobFailure(
+          "refused in " + std::string(control::phase_name(plan.failed_phase)) + ": " + plan.reason,
+          Json{{"placed", false}, {"refused", true}});
+    }
+    const double duration = plan.sequence.motion_duration_s();
+    const std::uint64_t id = submit(plan.sequence);
+    const auto started = Clock::now();
+    const Outcome o = wait_motion(id, duration + 30.0);
+    const double cycle_time = std::chrono::duration<double>(Clock::now() - started).count();
+    Json result = {{"placed", false},
+                   {"refused", false},
+                   {"cycle_time_s", cycle_time},
+                   {"route", plan.via_used ? "via" : "direct"},
+                   {"planning_time_s", plan.planning_time_s},
+                   {"target", json_vec(p.target_m)}};
+    finish_motion(o, result);
+    // Let the cylinder settle in the bin before judging (as run_pick_place does).
+    std::this_thread::sleep_for(std::chrono::duration<double>(scene_.task.settle_time_s));
+    ObjectTruth truth;
+    {
+      std::lock_guard<std::mutex> lock(truth_mutex_);
+      truth = backend_.object_truth();
+    }
+    result["placement_measured"] = truth.known;
+    if (!truth.known) {
+      result["object_final"] = nullptr;
+      return result;  // the sequence completed; the backend cannot tell where the part is
+    }
+    result["object_final"] = json_vec(truth.position_m);
+    result["placed"] = control::inside_bin(scene_.bin, truth.position_m);
+    if (!result["placed"].get<bool>()) {
+      throw JobFailure("the sequence completed but the part is not in the bin", result);
+    }
+    return result;
+  }
+
+  const config::RobotConfig& robot_;
+  const config::ControllerConfig controller_config_;
+  const config::SceneConfig& scene_;
+  SessionBackend& backend_;
+  const ServerOptions options_;
+  JogHook jog_;
+  const Clock::time_point start_;
+  std::string token_;
+  std::string token_path_;
+
+  mg_context* ctx_ = nullptr;
+  bool library_ = false;
+  int port_ = 0;
+  bool stopped_ = false;
+  std::atomic<bool> running_{false};
+  std::thread pump_;
+  std::thread streamer_;
+  std::thread worker_;
+
+  std::mutex session_mutex_;  // controller_, last_status_, sessions_, disabling_; ring producer
+  std::unique_ptr<control::Controller> controller_;
+  control::ControllerStatus last_status_{};
+  int sessions_ = 0;
+  bool disabling_ = false;
+  std::mutex truth_mutex_;
+  std::mutex jog_mutex_;
+
+  std::mutex jobs_mutex_;
+  std::condition_variable jobs_cv_;
+  std::map<std::uint64_t, Job> jobs_;
+  std::deque<std::uint64_t> queue_;
+  std::map<std::uint64_t, Outcome> outcomes_;
+  std::uint64_t next_job_ = 0;
+  std::atomic<std::uint64_t> running_job_{0};
+  bool cancel_running_ = false;
+
+  std::mutex ws_mutex_;
+  std::vector<WsClient> clients_;
+};
+
+Server::Server(const config::RobotConfig& robot, const config::ControllerConfig& controller,
+               const config::SceneConfig& scene, SessionBackend& backend, ServerOptions options)
+    : impl_(std::make_unique<Impl>(robot, controller, scene, backend, std::move(options))) {}
+Server::~Server() = default;
+void Server::start() {
+  impl_->start();
+}
+void Server::enable() {
+  impl_->enable();
+}
+void Server::disable() {
+  impl_->disable();
+}
+void Server::stop() {
+  impl_->stop();
+}
+int Server::port() const noexcept {
+  return impl_->port();
+}
+Json Server::status_json() const {
+  return impl_->status_json();
+}
+std::string Server::token_file() const {
+  return impl_->token_file();
+}
+
+}  // namespace kr210::server

@@ -1,0 +1,219 @@
+// kr210ctl serve [--backend B] [--listen ADDR:PORT] [--enable] [--www DIR] [--token-file FILE]
+//                [--tls-cert PEM] [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
+//                [--debug-api] [--port-file FILE] [--controller FILE] [--config FILE]
+//                [--scene FILE] [--can-config FILE]
+//
+// A long-running controller with the control plane of API v1 (docs/api/openapi.yaml, README
+// "Drive it from outside"): brings the backend up (configure), serves HTTP + WebSocket on
+// --listen (default 127.0.0.1:8210; port 0 takes a free port, written to --port-file), and runs
+// the control loop in realtime clock while enabled (POST /api/v1/enable, or --enable at start).
+// A listen address other than loopback needs the bearer token of --token-file (created 0600 at
+// the first start). SIGINT/SIGTERM: controlled stop, drives disabled, telemetry complete, exit 0.
+// Logs go to stderr; state and events are on the API. Exit 1 when the backend or the listener
+// fails, 2 on bad arguments or configuration.
+#include "backend_registry.hpp"
+#include "cli_util.hpp"
+#include "command.hpp"
+#include "fail_safe.hpp"
+#include "kr210/config/controller.hpp"
+#include "kr210/config/robot.hpp"
+#include "kr210/config/scene.hpp"
+#include "kr210/control/rt_setup.hpp"
+#include "kr210/server/server.hpp"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+namespace kr210::cli {
+namespace {
+
+struct ServeOptions {
+  std::string backend;  // empty: the controller file's
+  std::string listen = "127.0.0.1:8210";
+  std::string controller_path;
+  std::string robot_path;
+  std::string scene_path = config::default_scene_path();
+  std::string can_path;
+  std::string token_file;
+  std::string www;
+  std::string tls_cert;
+  std::string telemetry;
+  std::string port_file;
+  double rate_hz = 0.0;  // 0: the controller file's
+  std::vector<double> object_xyz;
+  int spawn = 0;
+  bool enable = false;
+  bool debug_api = false;
+  std::size_t max_body = 64 * 1024;
+};
+
+std::string default_token_file() {
+  const char* xdg = std::getenv("XDG_CONFIG_HOME");
+  const char* home = std::getenv("HOME");
+  const std::string base = xdg != nullptr && *xdg != '\0' ? std::string(xdg)
+                           : home != nullptr              ? std::string(home) + "/.config"
+                                                          : std::string(".");
+  return base + "/kr210ctl/serve.token";
+}
+
+std::string default_www() {
+  if (const char* env = std::getenv("KR210_PENDANT_DIR"); env != nullptr && *env != '\0') {
+    return env;
+  }
+  for (const char* candidate : {"/build/pendant", "/tools/pendant/dist"}) {
+    const std::filesystem::path p = std::filesystem::path(KR210_SOURCE_DIR) / (candidate + 1);
+    if (std::filesystem::is_regular_file(p / "index.html")) {
+      return p.string();
+    }
+  }
+  return {};
+}
+
+int run_serve(const ServeOptions& opt) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("serve"));
+  const config::RobotConfig robot = config::load_robot(opt.robot_path);
+  config::ControllerConfig cfg = config::load_controller(opt.controller_path);
+  if (!opt.backend.empty()) {
+    cfg.backend = opt.backend;
+  }
+  if (opt.rate_hz > 0.0) {
+    cfg.rate_hz = opt.rate_hz;
+  }
+  cfg.telemetry.enabled = false;  // per enable, from --telemetry (server::ServerOptions)
+  if (!opt.telemetry.empty()) {
+    check_writable(opt.telemetry, "--telemetry");
+  }
+  const config::SceneConfig scene = config::load_scene(opt.scene_path, robot);
+
+  BackendContext context;
+  context.robot = &robot;
+  context.clock = ClockMode::realtime;
+  context.period_s = cfg.period_s();
+  context.scene_path = opt.scene_path;
+  context.can_path = opt.can_path;
+  if (!opt.object_xyz.empty()) {
+    std::ostringstream xyz;
+    xyz << opt.object_xyz[0] << ',' << opt.object_xyz[1] << ',' << opt.object_xyz[2];
+    context.options["target_xyz"] = xyz.str();
+  } else if (opt.spawn > 0) {
+    context.options["target_index"] = std::to_string(opt.spawn);
+  }
+
+  server::ServerOptions options;
+  options.listen = opt.listen;
+  options.token_file = opt.token_file.empty() ? default_token_file() : opt.token_file;
+  options.www_dir = opt.www.empty() ? default_www() : opt.www;
+  options.tls_cert = opt.tls_cert;
+  options.telemetry = opt.telemetry;
+  options.debug_api = opt.debug_api;
+  options.max_body_bytes = opt.max_body;
+
+  FailSafe fail_safe;  // SIGINT/SIGTERM: a stop request; a crash: the drives are stopped
+  auto hw = make_backend(cfg.backend, context);
+  const FailSafe::Armed armed = fail_safe.arm(*hw);
+  server::SessionBackend backend(*hw);
+  {
+    const hal::Status configured = backend.configure();
+    if (!configured.ok) {
+      spdlog::error("serve: configure {}: {}", cfg.backend, configured.message);
+      return kExitFailure;
+    }
+  }
+  server::Server server(robot, cfg, scene, backend, options);
+  try {
+    server.start();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return kExitFailure;
+  }
+  if (!opt.port_file.empty()) {
+    std::ofstream(opt.port_file) << server.port() << "\n";
+  }
+  if (!options.www_dir.empty()) {
+    spdlog::info("serve: pendant page from {} at http://{}:{}/", options.www_dir,
+                 opt.listen.substr(0, opt.listen.rfind(':')), server.port());
+  }
+  int status = kExitOk;
+  if (opt.enable) {
+    try {
+      server.enable();
+    } catch (const std::exception& e) {
+      spdlog::error("serve: enable: {}", e.what());
+      status = kExitFailure;
+    }
+  }
+  while (status == kExitOk && control::stop_signal_received() == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (const int signal = control::stop_signal_received(); signal != 0) {
+    spdlog::info("serve: signal {}: controlled stop, drives disabled", signal);
+  }
+  try {
+    server.stop();
+  } catch (const std::exception& e) {
+    spdlog::error("serve: stop: {}", e.what());
+    status = kExitFailure;
+  }
+  const hal::Status shut = hw->shutdown();
+  if (!shut.ok) {
+    spdlog::error("serve: shutdown {}: {}", cfg.backend, shut.message);
+    status = kExitFailure;
+  }
+  spdlog::info("serve: done");
+  return status;
+}
+
+const Registrar cmd_serve_registrar(
+    "serve",
+    "long-running controller with the HTTP/WebSocket control plane (API v1); SIGINT/SIGTERM stop "
+    "it cleanly",
+    [](CLI::App& app) -> Runner {
+      auto opt = std::make_shared<ServeOptions>();
+      opt->controller_path = config::default_controller_path();
+      app.add_option("--backend", opt->backend, "sim | can | loopback (default: the config's)");
+      app.add_option("--listen", opt->listen,
+                     "ADDR:PORT to serve on (not loopback: a bearer token is required; port 0: "
+                     "a free port)")
+          ->capture_default_str();
+      app.add_flag("--enable", opt->enable, "enable at start (else POST /api/v1/enable)");
+      app.add_option("--controller", opt->controller_path, "controller file")
+          ->capture_default_str();
+      add_robot_config(app, opt->robot_path);
+      add_can_config(app, opt->can_path);
+      app.add_option("--scene", opt->scene_path, "scene file (sim, pick-place)")
+          ->capture_default_str();
+      app.add_option("--token-file", opt->token_file,
+                     "bearer token file of a non-loopback listener (default: "
+                     "$XDG_CONFIG_HOME or ~/.config, kr210ctl/serve.token; created 0600)");
+      app.add_option("--www", opt->www,
+                     "pendant page directory (default: $KR210_PENDANT_DIR, else build/pendant)");
+      app.add_option("--tls-cert", opt->tls_cert,
+                     "PEM file with certificate and private key: serve HTTPS and WSS");
+      app.add_option("--telemetry", opt->telemetry,
+                     "telemetry CSV of the first enable (FILE.N for later ones)");
+      app.add_option("--rate", opt->rate_hz, "loop rate [Hz] (default: the controller file's)")
+          ->check(CLI::Range(100.0, 4000.0));
+      auto* xyz =
+          app.add_option("--object-xyz", opt->object_xyz, "sim: the cylinder's centre [m] at start")
+              ->expected(3);
+      app.add_option("--spawn", opt->spawn, "sim: the cylinder at spawn location N at start")
+          ->check(CLI::Range(1, 99))
+          ->excludes(xyz);
+      app.add_flag("--debug-api", opt->debug_api,
+                   "test only: POST /api/v1/debug/fault latches a real command fault");
+      app.add_option("--port-file", opt->port_file, "write the bound port here");
+      app.add_option("--max-body", opt->max_body, "largest request body [bytes]")
+          ->check(CLI::Range(256, 16 * 1024 * 1024))
+          ->capture_default_str();
+      return [opt] { return run_serve(*opt); };
+    });
+
+}  // namespace
+}  // namespace kr210::cli
