@@ -350,6 +350,7 @@ class Server::Impl {
                {"in_bin", control::inside_bin(scene_.bin, truth.position_m)}};
     }
     const std::uint64_t job = running_job_.load();
+    const Json loop = loop_json();
     return Json{
         {"api", 1},
         {"backend", backend_.name()},
@@ -370,11 +371,29 @@ class Server::Impl {
         {"jog", {{"active", jog_.active()}}},
         {"ground_truth", truth_json},
         {"rate_hz", controller_config_.rate_hz},
+        {"loop", loop},
         {"cycle", s.cycle},
         {"t_s", s.t_s}};
   }
 
  private:
+  /// Loop statistics of the running session, refreshed at most every 0.25 s (the report
+  /// allocates its histograms: not at the stream's rate).
+  Json loop_json() {
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (controller_ && Clock::now() - loop_stamp_ > std::chrono::milliseconds(250)) {
+      const control::StatsReport r = controller_->statistics();
+      loop_cache_ = Json{{"cycles", r.cycles},
+                         {"overruns", r.overruns},
+                         {"skipped_periods", r.skipped_periods},
+                         {"max_consecutive_overruns", r.max_consecutive_overruns},
+                         {"compute_max_us", r.compute.max_us},
+                         {"wakeup_max_us", r.wakeup.max_us}};
+      loop_stamp_ = Clock::now();
+    }
+    return loop_cache_;
+  }
+
   double now_s() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
   // ------------------------------------------------------------------ HTTP entry points
@@ -1128,6 +1147,8 @@ class Server::Impl {
   control::ControllerStatus last_status_{};
   int sessions_ = 0;
   bool disabling_ = false;
+  Json loop_cache_ = nullptr;
+  Clock::time_point loop_stamp_{};
   std::mutex truth_mutex_;
   std::mutex jog_mutex_;
 

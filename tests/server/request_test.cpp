@@ -1,0 +1,148 @@
+// The request side of the control plane without a socket: parsers, routes, the access rule.
+#include "kr210/server/request.hpp"
+#include "kr210/config/robot.hpp"
+
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <string>
+
+namespace kr210::server {
+namespace {
+
+int status_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const RequestError& e) {
+    return e.status();
+  }
+  return 0;
+}
+
+const kinematics::JointLimits& limits() {
+  static const config::RobotConfig robot = config::load_robot(config::default_robot_path());
+  return robot.model.limits;
+}
+
+TEST(ServerRequest, BodyLimitsAndSyntax) {
+  EXPECT_EQ(parse_body("", 100), Json::object());
+  EXPECT_EQ(parse_body(" {\"a\":1} ", 100)["a"], 1);
+  EXPECT_EQ(status_of([] { (void)parse_body(std::string(101, ' '), 100); }), 413);
+  EXPECT_EQ(status_of([] { (void)parse_body("{\"a\":", 100); }), 400);
+  EXPECT_EQ(status_of([] { (void)parse_body("[1,2]", 100); }), 400);
+  EXPECT_EQ(status_of([] { (void)parse_body("\xff\xfe", 100); }), 400);
+  try {
+    (void)parse_body(std::string(101, ' '), 100);
+  } catch (const RequestError& e) {
+    EXPECT_NE(std::string(e.what()).find("limit of 100"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ServerRequest, MoveParsesTheThreeFormsAndRefusesBadOnes) {
+  MoveRequest m =
+      parse_move(Json::parse(R"({"type":"ptp","joints":[0.1,0,0,0,0.2,0],"speed":30})"), limits());
+  EXPECT_EQ(m.type, MoveRequest::Type::ptp_joints);
+  EXPECT_DOUBLE_EQ(m.joints[4], 0.2);
+  EXPECT_DOUBLE_EQ(m.speed_pct, 30.0);
+  m = parse_move(Json::parse(R"({"type":"lin","pose":{"xyz":[2,0,1.5],"rpy":[0,1.5,0]}})"),
+                 limits());
+  EXPECT_EQ(m.type, MoveRequest::Type::lin_pose);
+  EXPECT_DOUBLE_EQ(m.xyz_m.x(), 2.0);
+  EXPECT_DOUBLE_EQ(m.speed_pct, 50.0);  // default
+  m = parse_move(Json::parse(R"({"type":"ptp","pose":{"xyz":[2,0,1.5],"rpy":[0,0,0]}})"), limits());
+  EXPECT_EQ(m.type, MoveRequest::Type::ptp_pose);
+
+  for (const char* bad : {
+           R"({})",
+           R"({"type":"circ","joints":[0,0,0,0,0,0]})",
+           R"({"type":"ptp"})",
+           R"({"type":"ptp","joints":[0,0,0,0,0]})",
+           R"({"type":"ptp","joints":[0,0,0,0,0,"x"]})",
+           R"({"type":"ptp","joints":[0,0,0,0,0,0],"speed":0})",
+           R"({"type":"ptp","joints":[0,0,0,0,0,0],"speed":101})",
+           R"({"type":"ptp","joints":[0,0,0,0,0,0],"speed":"fast"})",
+           R"({"type":"ptp","joints":[9,0,0,0,0,0]})",
+           R"({"type":"lin","joints":[0,0,0,0,0,0]})",
+           R"({"type":"lin","pose":{"xyz":[2,0,1.5]}})",
+           R"({"type":"lin","pose":[1,2,3]})",
+           R"({"type":"ptp","joints":[0,0,0,0,0,0],"pose":{"xyz":[2,0,1.5],"rpy":[0,0,0]}})",
+           R"({"type":1})",
+       }) {
+    EXPECT_EQ(status_of([&] { (void)parse_move(Json::parse(bad), limits()); }), 400) << bad;
+  }
+  // A joint outside its limits names the joint and its limits.
+  try {
+    (void)parse_move(Json::parse(R"({"type":"ptp","joints":[0,3,0,0,0,0]})"), limits());
+    FAIL() << "joint 2 at 3 rad accepted";
+  } catch (const RequestError& e) {
+    EXPECT_NE(std::string(e.what()).find("joint 2's limits"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ServerRequest, JogModesAndBounds) {
+  JogRequest j = parse_jog(Json::parse(R"({"mode":"joint","axis":3,"speed":-40})"));
+  EXPECT_EQ(j.mode, JogRequest::Mode::joint);
+  EXPECT_EQ(j.axis, 3);
+  EXPECT_DOUBLE_EQ(j.speed_pct, -40.0);
+  j = parse_jog(Json::parse(R"({"mode":"cartesian","frame":"tool","linear":[10,0,0]})"));
+  EXPECT_EQ(j.mode, JogRequest::Mode::cartesian);
+  EXPECT_TRUE(j.tool_frame);
+  EXPECT_DOUBLE_EQ(j.linear_pct.x(), 10.0);
+  EXPECT_TRUE(j.angular_pct.isZero());
+  EXPECT_EQ(parse_jog(Json::parse(R"({"mode":"stop"})")).mode, JogRequest::Mode::stop);
+  for (const char* bad :
+       {R"({"mode":"joint","axis":6,"speed":10})", R"({"mode":"joint","axis":1.5,"speed":10})",
+        R"({"mode":"joint","axis":1,"speed":101})", R"({"mode":"joint","axis":1})",
+        R"({"mode":"cartesian","frame":"world","linear":[1,0,0]})",
+        R"({"mode":"cartesian","linear":[200,0,0]})", R"({"mode":"fly"})", R"({})"}) {
+    EXPECT_EQ(status_of([&] { (void)parse_jog(Json::parse(bad)); }), 400) << bad;
+  }
+}
+
+TEST(ServerRequest, GripperPickPlaceAndStreamRate) {
+  EXPECT_TRUE(parse_gripper(Json::parse(R"({"action":"close"})")));
+  EXPECT_FALSE(parse_gripper(Json::parse(R"({"action":"open"})")));
+  EXPECT_EQ(status_of([] { (void)parse_gripper(Json::parse(R"({"action":"squeeze"})")); }), 400);
+  const PickPlaceRequest p = parse_pick_place(Json::parse(R"({"target":[2.6,0.9,0.911]})"));
+  EXPECT_DOUBLE_EQ(p.target_m.z(), 0.911);
+  EXPECT_EQ(status_of([] { (void)parse_pick_place(Json::parse(R"({"target":[2.6,0.9]})")); }), 400);
+  EXPECT_EQ(status_of([] { (void)parse_pick_place(Json::parse(R"({"target":[1e9,0,0]})")); }), 400);
+  EXPECT_DOUBLE_EQ(parse_stream_rate("", 1000), 50.0);
+  EXPECT_DOUBLE_EQ(parse_stream_rate("rate=250", 1000), 250.0);
+  EXPECT_DOUBLE_EQ(parse_stream_rate("token=x&rate=5000", 1000), 1000.0);  // up to the loop rate
+  EXPECT_EQ(status_of([] { (void)parse_stream_rate("rate=fast", 1000); }), 400);
+  EXPECT_EQ(status_of([] { (void)parse_stream_rate("rate=-1", 1000); }), 400);
+  EXPECT_EQ(query_value("a=1&token=abc&b", "token"), "abc");
+  EXPECT_EQ(query_value("a=1&b", "token"), "");
+}
+
+TEST(ServerRequest, RoutesMatchWith404And405) {
+  std::string id;
+  ASSERT_NE(match_route("GET", "/api/v1/status", id), nullptr);
+  ASSERT_NE(match_route("GET", "/api/v1/jobs/17", id), nullptr);
+  EXPECT_EQ(id, "17");
+  EXPECT_EQ(match_route("GET", "/api/v1/nothing", id), nullptr);
+  EXPECT_EQ(match_route("GET", "/api/v1/jobs/1/2", id), nullptr);
+  EXPECT_EQ(status_of([&] { (void)match_route("DELETE", "/api/v1/status", id); }), 405);
+  EXPECT_EQ(status_of([&] { (void)match_route("GET", "/api/v1/move", id); }), 405);
+}
+
+TEST(ServerRequest, AccessNeedsTheTokenFromNonLocalPeersOnly) {
+  const std::string token = "0123456789abcdef0123456789abcdef";
+  EXPECT_EQ(check_access("127.0.0.1", "", "", token), Access::granted);
+  EXPECT_EQ(check_access("127.3.2.1", "", "", ""), Access::granted);
+  EXPECT_EQ(check_access("::1", "", "", token), Access::granted);
+  EXPECT_EQ(check_access("::ffff:127.0.0.1", "", "", token), Access::granted);
+  EXPECT_EQ(check_access("192.0.2.7", "", "", token), Access::missing_token);
+  EXPECT_EQ(check_access("::ffff:10.0.0.1", "", "", token), Access::missing_token);
+  EXPECT_EQ(check_access("192.0.2.7", "Bearer " + token, "", token), Access::granted);
+  EXPECT_EQ(check_access("192.0.2.7", "", token, token), Access::granted);
+  EXPECT_EQ(check_access("192.0.2.7", "Bearer " + token + "x", "", token), Access::wrong_token);
+  EXPECT_EQ(check_access("192.0.2.7", "Bearer " + token.substr(1), "", token), Access::wrong_token);
+  EXPECT_EQ(check_access("192.0.2.7", "Basic abc", "", token), Access::missing_token);
+  EXPECT_EQ(check_access("192.0.2.7", "Bearer ", "", ""), Access::wrong_token);
+  EXPECT_EQ(check_access("1270.0.0.1", "", "", token), Access::missing_token);
+}
+
+}  // namespace
+}  // namespace kr210::server
