@@ -45,3 +45,17 @@ add_executable(kr210_fuzz_config ${PROJECT_SOURCE_DIR}/fuzz/config_fuzz.cpp)
 target_compile_options(kr210_fuzz_config PRIVATE ${fuzz_flags})
 target_link_options(kr210_fuzz_config PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(kr210_fuzz_config PRIVATE kr210_fuzz_config_lib kr210_warnings)
+
+# The control plane's request parsers (fuzz/request_fuzz.cpp): server/src/request.cpp
+# instrumented; nlohmann-json is header-only and instrumented with it.
+add_library(kr210_fuzz_request_lib STATIC ${PROJECT_SOURCE_DIR}/server/src/request.cpp)
+target_include_directories(kr210_fuzz_request_lib PUBLIC ${PROJECT_SOURCE_DIR}/server/include
+                                                         ${PROJECT_SOURCE_DIR}/kinematics/include)
+target_compile_options(kr210_fuzz_request_lib PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                                      -fno-sanitize-recover=all -g -O1)
+target_link_libraries(kr210_fuzz_request_lib PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+                                             PRIVATE kr210_warnings)
+add_executable(kr210_fuzz_request ${PROJECT_SOURCE_DIR}/fuzz/request_fuzz.cpp)
+target_compile_options(kr210_fuzz_request PRIVATE ${fuzz_flags})
+target_link_options(kr210_fuzz_request PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(kr210_fuzz_request PRIVATE kr210_fuzz_request_lib kr210_warnings)
