@@ -14,3 +14,19 @@ if(sources AND TARGET kr210::server)
     add_dependencies(server_tests kr210ctl)
   endif()
 endif()
+
+# The Python client and the vision example (tools/python) against the real serve: Debian's
+# python3 with python3-websockets (a python3 earlier on PATH, e.g. pyenv's, may lack it).
+find_program(KR210_PYTHON3 NAMES python3 HINTS /usr/bin)
+if(KR210_PYTHON3 AND TARGET kr210ctl)
+  execute_process(COMMAND ${KR210_PYTHON3} -c "import websockets" RESULT_VARIABLE ws_missing
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(ws_missing)
+    message(STATUS "ServeSim.PythonClientAndVisionExample left out: ${KR210_PYTHON3} has no websockets (python3-websockets)")
+  else()
+    add_test(NAME ServeSim.PythonClientAndVisionExample
+             COMMAND ${KR210_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/client_test.py)
+    set_tests_properties(ServeSim.PythonClientAndVisionExample PROPERTIES LABELS sim TIMEOUT 600
+                         ENVIRONMENT "KR210_CTL_EXE=$<TARGET_FILE:kr210ctl>;KR210_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  endif()
+endif()
