@@ -168,21 +168,16 @@ class Server::Impl {
       spdlog::info("serve: non-loopback listener: clients need the bearer token in {}",
                    token_path_);
     }
-    std::string ports = options_.listen;
-    if (!options_.tls_cert.empty()) {
-      ports += "s";
-    }
+    // Plain HTTP only: Debian 12's civetweb 1.15 loads OpenSSL 3 at run time with the 1.1 ABI
+    // and crashes on the first TLS handshake (README "Drive it from outside": TLS in front).
+    const std::string ports = options_.listen;
     const std::string threads = std::to_string(std::max(2, options_.threads));
     std::vector<const char*> opts = {
         "listening_ports",    ports.c_str(), "num_threads",          threads.c_str(),
         "request_timeout_ms", "10000",       "enable_keep_alive",    "yes",
         "max_request_size",   "16384",       "websocket_timeout_ms", "3600000"};
-    if (!options_.tls_cert.empty()) {
-      opts.push_back("ssl_certificate");
-      opts.push_back(options_.tls_cert.c_str());
-    }
     opts.push_back(nullptr);
-    mg_init_library(options_.tls_cert.empty() ? 0 : MG_FEATURES_TLS);
+    mg_init_library(0);
     library_ = true;
     mg_callbacks callbacks{};
     callbacks.log_message = [](const mg_connection*, const char* message) {
@@ -213,9 +208,8 @@ class Server::Impl {
     pump_ = std::thread([this] { pump_main(); });
     streamer_ = std::thread([this] { streamer_main(); });
     worker_ = std::thread([this] { worker_main(); });
-    spdlog::info("serve: API v1 on {}://{}:{} ({} backend, loop {:.0f} Hz)",
-                 options_.tls_cert.empty() ? "http" : "https", host, port_, backend_.name(),
-                 controller_config_.rate_hz);
+    spdlog::info("serve: API v1 on http://{}:{} ({} backend, loop {:.0f} Hz)", host, port_,
+                 backend_.name(), controller_config_.rate_hz);
   }
 
   void enable() {

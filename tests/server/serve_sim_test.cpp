@@ -501,6 +501,28 @@ TEST(ServeSim, EveryDocumentedRouteAnswers) {
   }
 }
 
+TEST(ServeSim, ServesThePendantPageFromWww) {
+  const std::string www = temp_dir("www");
+  std::ofstream(www + "/index.html") << "<!doctype html><title>pendant</title>";
+  std::ofstream(www + "/app.js") << "console.log('kr210');";
+  Serve serve("www", with(kSim, {"--www", www}));
+  ASSERT_GT(serve.port(), 0) << serve.err();
+  Response r = serve.get("/");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_NE(r.body.find("<title>pendant</title>"), std::string::npos) << r.body;
+  EXPECT_NE(r.head.find("text/html"), std::string::npos) << r.head;
+  r = serve.get("/pendant/");
+  EXPECT_EQ(r.status, 200);
+  r = serve.get("/pendant/app.js");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, "console.log('kr210');");
+  EXPECT_EQ(serve.get("/pendant/missing.js").status, 404);
+  r = serve.get("/pendant/../../etc/passwd");
+  EXPECT_TRUE(r.status >= 400 && r.status < 500) << r.status;
+  EXPECT_EQ(r.body.find("root:"), std::string::npos);
+  EXPECT_EQ(serve.get("/api/v2/status").status, 404);
+}
+
 TEST(ServeSim, SigtermStopsInControlWithTelemetryComplete) {
   const std::string dir = temp_dir("sigterm");
   const std::string telemetry = dir + "/serve.csv";

@@ -1,5 +1,5 @@
 // kr210ctl serve [--backend B] [--listen ADDR:PORT] [--enable] [--www DIR] [--token-file FILE]
-//                [--tls-cert PEM] [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
+//                [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
 //                [--debug-api] [--port-file FILE] [--controller FILE] [--config FILE]
 //                [--scene FILE] [--can-config FILE]
 //
@@ -43,7 +43,6 @@ struct ServeOptions {
   std::string can_path;
   std::string token_file;
   std::string www;
-  std::string tls_cert;
   std::string telemetry;
   std::string port_file;
   double rate_hz = 0.0;  // 0: the controller file's
@@ -110,7 +109,6 @@ int run_serve(const ServeOptions& opt) {
   options.listen = opt.listen;
   options.token_file = opt.token_file.empty() ? default_token_file() : opt.token_file;
   options.www_dir = opt.www.empty() ? default_www() : opt.www;
-  options.tls_cert = opt.tls_cert;
   options.telemetry = opt.telemetry;
   options.debug_api = opt.debug_api;
   options.max_body_bytes = opt.max_body;
@@ -194,8 +192,6 @@ const Registrar cmd_serve_registrar(
                      "$XDG_CONFIG_HOME or ~/.config, kr210ctl/serve.token; created 0600)");
       app.add_option("--www", opt->www,
                      "pendant page directory (default: $KR210_PENDANT_DIR, else build/pendant)");
-      app.add_option("--tls-cert", opt->tls_cert,
-                     "PEM file with certificate and private key: serve HTTPS and WSS");
       app.add_option("--telemetry", opt->telemetry,
                      "telemetry CSV of the first enable (FILE.N for later ones)");
       app.add_option("--rate", opt->rate_hz, "loop rate [Hz] (default: the controller file's)")

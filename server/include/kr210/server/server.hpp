@@ -40,8 +40,7 @@ struct ServerOptions {
   std::string listen = "127.0.0.1:8210";  ///< ADDR:PORT (port 0: any free port, see port())
   /// Needed when `listen` is not a loopback address: read, or created (0600) with a new token.
   std::string token_file;
-  std::string www_dir;   ///< static files for "/" and "/pendant/..." (empty: none, 404)
-  std::string tls_cert;  ///< PEM with certificate and key: serve HTTPS/WSS (empty: plain HTTP)
+  std::string www_dir;  ///< static files for "/" and "/pendant/..." (empty: none, 404)
   std::size_t max_body_bytes = 64 * 1024;
   int threads = 8;         ///< civetweb worker threads (each WebSocket holds one)
   bool debug_api = false;  ///< POST /api/v1/debug/fault (tests only)
