@@ -42,7 +42,9 @@ void JogHook::on_cycle(double t_s, const hal::JointState& measured,
     driving_ = false;
     current_ = JogCommand{};
     renewed_s_ = -1.0;
+    cycles_ = 0;
   }
+  ++cycles_;
   JogCommand c;
   while (ring_.try_pop(c)) {
     current_ = c;
@@ -53,8 +55,9 @@ void JogHook::on_cycle(double t_s, const hal::JointState& measured,
     driving_ = false;
     current_ = JogCommand{};
     active_.store(false, std::memory_order_release);
-  } else if (inject_.exchange(false, std::memory_order_acq_rel)) {
-    // One cycle's step of twice joint 1's velocity limit: the supervisor's own check trips.
+  } else if (cycles_ > 2 && inject_.exchange(false, std::memory_order_acq_rel)) {
+    // One cycle's step of twice joint 1's velocity limit: the supervisor's own check trips. Not
+    // in the controller's first cycle, whose command has no previous one to be rated against.
     setpoint.q[0] += 2.0 * model_.limits.velocity_rad_s[0] * period_s_;
     driving_ = false;
     current_ = JogCommand{};

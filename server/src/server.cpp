@@ -213,7 +213,7 @@ class Server::Impl {
   }
 
   void enable() {
-    std::lock_guard<std::mutex> lock(session_mutex_);
+    std::unique_lock<std::mutex> lock(session_mutex_);
     if (controller_) {
       return;
     }
@@ -233,6 +233,7 @@ class Server::Impl {
     ++sessions_;
     spdlog::info("serve: enabled ({} backend, telemetry {})", backend_.name(),
                  cfg.telemetry.enabled ? cfg.telemetry.path : std::string("off"));
+    lock.unlock();
     broadcast_event(Json{{"type", "event"}, {"kind", "enabled"}});
   }
 
@@ -253,17 +254,23 @@ class Server::Impl {
     } catch (const std::exception& e) {
       error = e.what();
     }
-    std::lock_guard<std::mutex> lock(session_mutex_);
-    drain_events(*controller);
-    last_status_ = controller->status();
-    const control::StatsReport stats = controller->statistics();
-    const std::string telemetry_error = controller->telemetry_error();
-    spdlog::info("serve: disabled after {} cycles, {} overruns, telemetry {} rows{}", stats.cycles,
-                 stats.overruns, controller->telemetry_rows_written(),
-                 telemetry_error.empty() ? "" : " (incomplete: " + telemetry_error + ")");
-    controller.reset();
-    disabling_ = false;
-    broadcast_event(Json{{"type", "event"}, {"kind", "disabled"}});
+    std::vector<Json> events;
+    {
+      std::lock_guard<std::mutex> lock(session_mutex_);
+      drain_events(*controller, events);
+      last_status_ = controller->status();
+      const control::StatsReport stats = controller->statistics();
+      const std::string telemetry_error = controller->telemetry_error();
+      spdlog::info("serve: disabled after {} cycles, {} overruns, telemetry {} rows{}",
+                   stats.cycles, stats.overruns, controller->telemetry_rows_written(),
+                   telemetry_error.empty() ? "" : " (incomplete: " + telemetry_error + ")");
+      controller.reset();
+      disabling_ = false;
+    }
+    events.push_back(Json{{"type", "event"}, {"kind", "disabled"}});
+    for (const Json& event : events) {
+      broadcast_event(event);
+    }
     if (!error.empty()) {
       throw std::runtime_error(error);
     }
@@ -704,19 +711,27 @@ class Server::Impl {
 
   // ------------------------------------------------------------------ events
   void pump_main() {
+    std::vector<Json> events;
     while (running_.load()) {
       {
         std::lock_guard<std::mutex> lock(session_mutex_);
         if (controller_) {
-          drain_events(*controller_);
+          drain_events(*controller_, events);
         }
       }
+      // Sent outside the session lock: a slow WebSocket client holds up the stream, never the
+      // commands and the status.
+      for (const Json& event : events) {
+        broadcast_event(event);
+      }
+      events.clear();
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   }
 
-  // Under session_mutex_.
-  void drain_events(control::Controller& controller) {
+  // Under session_mutex_: the events as stream messages into `out`, each logged and its
+  // motion's outcome recorded.
+  void drain_events(control::Controller& controller, std::vector<Json>& out) {
     control::Event e;
     while (controller.poll_event(e)) {
       if (e.kind == control::EventKind::fault_latched) {
@@ -743,7 +758,7 @@ class Server::Impl {
       if (e.kind == control::EventKind::sequence_failed) {
         event["failure"] = control::to_string(e.failure);
       }
-      broadcast_event(event);
+      out.push_back(std::move(event));
     }
   }
 

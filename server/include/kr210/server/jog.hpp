@@ -75,6 +75,7 @@ class JogHook final : public control::CycleHook {
 
   // Control thread.
   bool may_drive_ = false;
+  std::uint64_t cycles_ = 0;  ///< cycles since reset()
   bool driving_ = false;
   JogCommand current_{};
   double renewed_s_ = -1.0;
