@@ -9,6 +9,11 @@
 /// drive side of the CiA 402 power state machine, and an axis model in cyclic synchronous position
 /// mode: the position follows the target with a first-order lag under a velocity limit.
 ///
+/// Identity (DriveIdentity): 0x1018, device name and versions (segmented SDO when longer than 4
+/// bytes), supported modes 0x6502, the error history 0x1003 (every EMCY with a code), the vendor
+/// objects of od.hpp with their access rights. The SDO server does expedited and segmented
+/// transfers (one at a time; block transfer is answered with abort 0x05040001).
+///
 /// Fault injection (all seeded, deterministic): drop a fraction of the frames it sends, corrupt a
 /// fraction (one payload bit flipped, or the length cut by one byte), release TPDOs N SYNC cycles
 /// late and SDO responses N interpolation periods (0x60C2) late (there are no SYNCs during an SDO
@@ -21,6 +26,10 @@
 /// 2 disable voltage, 3 quick stop: Quick stop active, then per 0x605A Switch on disabled or stay).
 /// A new heartbeat re-arms it.
 ///
+/// Sources: drive_emulator.cpp (set-up, NMT, PDOs, watchdog, frames in and out),
+/// emulator_cia402.cpp (state machine, faults, axis), emulator_sdo.cpp (SDO server);
+/// emulator_internal.hpp shares helpers.
+///
 /// Construction is set-up code (throws std::invalid_argument); on_frame and poll are noexcept and
 /// allocation free. One thread uses an emulator at a time.
 
@@ -28,6 +37,7 @@
 #include "kr210/can_backend/cia402.hpp"
 #include "kr210/can_backend/frame.hpp"
 #include "kr210/can_backend/od.hpp"
+#include "kr210/can_backend/sdo.hpp"
 #include "kr210/config/can.hpp"
 
 #include <array>
@@ -36,6 +46,7 @@
 #include <optional>
 #include <random>
 #include <span>
+#include <string>
 
 namespace kr210::can_backend {
 
@@ -68,8 +79,39 @@ struct AxisModel {
   std::int32_t target_window_counts = 100;  ///< statusword bit 10 within this distance
 };
 
+/// The drive's commissioning inputs (kr210-drives --sto, and the homing switches).
+struct CommissioningModel {
+  /// Safe Torque Off input active: the drive configures and switches on but does not enable;
+  /// 0x60FD bit 3 (kStoInputBit) reads 1.
+  bool sto = false;
+  /// Homing methods 17 / 18 find their limit switch this far from where the search started.
+  double home_switch_distance = 200000.0;
+  /// A drive-managed holding brake (can.yaml brake: {mode: drive}): it opens release_ms after
+  /// Operation enabled is reached; setpoints before that are ignored (the axis holds), as on a
+  /// real drive. It closes on leaving Operation enabled.
+  bool drive_brake = false;
+  int brake_release_ms = 0;
+};
+/// The 0x60FD bit the emulated drive shows its STO input in (can.yaml sto_input_mask).
+inline constexpr std::uint32_t kStoInputBit = 1u << 3;
+
+/// What the drive says about itself: 0x1018 identity, 0x1008/0x1009/0x100A strings (each up to
+/// od::kMaxStringBytes; longer than 4 bytes they are read by segmented SDO), 0x6502.
+struct DriveIdentity {
+  std::uint32_t vendor_id = 0x00000A1B;     ///< no registered CiA vendor: an emulator's own
+  std::uint32_t product_code = 0x00402210;  ///< "402" servo, KR210 axis drive
+  std::uint32_t revision = 0x00010002;      ///< major 1, minor 2
+  std::uint32_t serial = 0;                 ///< 0: 0x20260000 + node id
+  std::string device_name = "kr210-drives CiA 402 servo (emulated)";
+  std::string hardware_version = "emulated rev B";
+  std::string software_version = "kr210-drives 1.2";
+  /// 0x6502: bit 7 CSP and bit 5 homing (emulated: methods 17, 18, 35, 37); 0 pp, ...
+  std::uint32_t supported_modes = (1u << 7) | (1u << 5);
+};
+
 struct DriveEmulatorConfig {
   canopen::NodeId node = 1;
+  DriveIdentity identity;
   std::uint16_t heartbeat_ms = 100;  ///< 0x1017 at boot (0 = no heartbeat)
   std::array<EmulatedPdo, 4> rpdo{};
   std::uint8_t rpdo_count = 0;
@@ -78,6 +120,7 @@ struct DriveEmulatorConfig {
   bool fd = false;  ///< send TPDOs as CAN FD frames
   AxisModel axis;
   FaultPlan faults;
+  CommissioningModel commissioning;
 };
 
 /// The emulator configuration of joint 1..6 of a can.yaml (mappings, heartbeat, node id).
@@ -158,6 +201,12 @@ class DriveEmulator {
   void handle_rpdo(const Frame& frame, int pdo) noexcept;
   void handle_sdo(const Frame& frame, Duration now) noexcept;
   [[nodiscard]] canopen::SdoAbort sdo_download(const canopen::SdoMessage& m) noexcept;
+  [[nodiscard]] canopen::SdoAbort sdo_download_bytes(std::uint16_t index, std::uint8_t sub,
+                                                     std::span<const std::uint8_t> data) noexcept;
+  void send_sdo(const sdo::SdoFrame& response, Duration now) noexcept;
+  void sdo_abort_reply(std::uint16_t index, std::uint8_t sub, canopen::SdoAbort code,
+                       Duration now) noexcept;
+  void record_error(std::uint16_t code) noexcept;
   void apply_controlword(std::uint16_t controlword) noexcept;
   void enter_state(cia402::State s) noexcept;
   void step_axis(double dt_s) noexcept;
@@ -167,6 +216,27 @@ class DriveEmulator {
   void send_sdo_response(const Frame& f, Duration now) noexcept;
   void check_watchdog(Duration now) noexcept;
   void send_emcy(std::uint16_t code, std::uint8_t error_register) noexcept;
+  // Commissioning (emulator_commissioning.cpp).
+  void add_commissioning_objects();
+  [[nodiscard]] bool sto_blocks(cia402::State from, cia402::State next) const noexcept;
+  [[nodiscard]] canopen::SdoAbort commissioning_sdo_check(
+      const canopen::SdoMessage& m) const noexcept;
+  void on_commissioning_controlword(std::uint16_t controlword, std::uint16_t previous) noexcept;
+  [[nodiscard]] std::uint16_t commissioning_statusword(std::uint16_t sw) const noexcept;
+  /// One axis step of homing (mode 6) or of the CSP limits; true when it moved the axis itself.
+  bool step_commissioning(double dt_s) noexcept;
+  struct HomingRun {
+    bool active = false;
+    bool attained = false;
+    bool error = false;
+    std::int8_t method = 0;
+    double start_counts = 0.0;
+  };
+  HomingRun homing_;
+  bool brake_open_ = false;
+  std::optional<Duration> brake_opens_at_;
+  bool limit_active_ = false;
+  std::optional<Duration> following_error_since_;
 
   DriveEmulatorConfig config_;
   od::ObjectDictionary od_;
@@ -199,6 +269,19 @@ class DriveEmulator {
   std::array<ActivePdo, 4> tpdos_{};
   std::array<canopen::PdoValues, 4> rpdo_pending_{};
   std::array<bool, 4> rpdo_has_pending_{};
+  // The segmented SDO transfer in progress (one at a time, as CiA 301 has one per server).
+  struct SdoServerTransfer {
+    bool active = false;
+    bool upload = true;
+    std::uint16_t index = 0;
+    std::uint8_t sub = 0;
+    bool toggle = false;
+    std::size_t size = 0;  // bytes of the object (download: as announced)
+    std::size_t offset = 0;
+    std::array<std::uint8_t, od::kMaxStringBytes> data{};
+    bool size_indicated = false;
+  };
+  SdoServerTransfer sdo_server_;
   Outbox now_box_;
   Outbox delayed_box_;
   EmulatorCounters counters_;
