@@ -34,6 +34,8 @@ const char* to_string(MotionMode mode) noexcept {
       return "stopping";
     case MotionMode::holding:
       return "holding";
+    case MotionMode::streaming:
+      return "streaming";
   }
   return "unknown";
 }
@@ -438,7 +440,19 @@ class Controller::Impl {
     // 4. Motion.
     JointState setpoint = sample_motion(read_ok ? &state : nullptr);
     if (hook_ != nullptr) {
-      hook_->on_cycle(t_s_, state, setpoint);
+      CycleContext ctx;
+      ctx.t_s = t_s_;
+      ctx.cycle = cycle_;
+      ctx.period_s = motion_dt_s;
+      ctx.motion = motion_;
+      ctx.safety = safety_state();
+      ctx.fault = fault_.reason;
+      ctx.last_command = &last_;
+      const HookResult verdict = hook_->update(ctx, state, setpoint);
+      if (!verdict.fault.ok() && !fault_.latched()) {
+        latch(verdict.fault, verdict.message);
+        setpoint = sample_motion(nullptr);  // the stop replaces the hook's command
+      }
     }
 
     // 5. The command.
@@ -515,7 +529,8 @@ class Controller::Impl {
         start_motion(c);
         break;
       case CommandKind::stop:
-        if (motion_ == MotionMode::sequence || motion_ == MotionMode::trajectory) {
+        if (motion_ == MotionMode::sequence || motion_ == MotionMode::trajectory ||
+            hook_streaming()) {
           begin_stop(false);
           push_event(make_event(EventKind::stop_requested));
         }
@@ -542,6 +557,8 @@ class Controller::Impl {
       refusal = "fault latched: acknowledge_fault() first";
     } else if (motion_ != MotionMode::idle) {
       refusal = "busy: a motion is running (request_stop() first)";
+    } else if (hook_streaming()) {
+      refusal = "busy: the real-time stream drives the arm (request_stop() first)";
     } else if ((start - last_.q).cwiseAbs().maxCoeff() > config_.safety.following_error_rad) {
       refusal = "does not start at the current command (plan from status().q_cmd)";
     } else if (c.sequence != nullptr && !c.sequence->planned()) {
@@ -603,6 +620,7 @@ class Controller::Impl {
     setpoint.q = last_.q;  // hold, velocity and acceleration zero
     switch (motion_) {
       case MotionMode::idle:
+      case MotionMode::streaming:  // never the cycle's own mode
         break;
       case MotionMode::holding:
         setpoint = hold_;
@@ -720,6 +738,11 @@ class Controller::Impl {
     }
   }
 
+  // A hook drives the arm while the cycle itself is idle under it.
+  bool hook_streaming() const noexcept {
+    return hook_ != nullptr && motion_ == MotionMode::idle && hook_->drives_motion();
+  }
+
   Phase current_phase() const noexcept {
     switch (motion_) {
       case MotionMode::sequence:
@@ -730,6 +753,7 @@ class Controller::Impl {
         return Phase::stopping;
       case MotionMode::idle:
       case MotionMode::holding:
+      case MotionMode::streaming:
         return rest_phase_;
     }
     return Phase::idle;
@@ -814,7 +838,7 @@ class Controller::Impl {
     s.t_s = t_s_;
     s.phase = current_phase();
     s.safety = safety_state();
-    s.motion = motion_;
+    s.motion = hook_streaming() ? MotionMode::streaming : motion_;
     s.runner = runner_.status();
     s.runner_failure = runner_.failure();
     s.step = runner_.current_step();

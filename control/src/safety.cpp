@@ -36,6 +36,8 @@ const char* to_string(FaultReason reason) noexcept {
       return "overrun";
     case FaultReason::collision:
       return "collision";
+    case FaultReason::stream_timeout:
+      return "stream_timeout";
   }
   return "unknown";
 }

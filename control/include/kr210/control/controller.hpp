@@ -74,6 +74,9 @@ enum class MotionMode : std::uint8_t {
   trajectory,  ///< a single submitted Trajectory
   stopping,    ///< the jerk-limited stop (request_stop or a fault)
   holding,     ///< a backend fault: the last commanded position, velocity zero
+  /// A cycle hook drives the setpoint (CycleHook::drives_motion(), e.g. the real-time stream of
+  /// kr210::streaming). Reported in ControllerStatus only: the cycle itself is idle under it.
+  streaming,
 };
 [[nodiscard]] const char* to_string(MotionMode mode) noexcept;
 
@@ -155,14 +158,45 @@ struct SubmitResult {
   [[nodiscard]] bool ok() const noexcept { return id != 0; }
 };
 
-/// Optional per-cycle extension (a workload, an online filter). Runs on the control thread after
-/// the motion sample and before the command checks, so anything it does to `setpoint` is
-/// checked. Must be noexcept and allocation free.
+/// What a cycle hook sees of the controller at its point in the cycle (control thread).
+struct CycleContext {
+  double t_s = 0.0;                      ///< loop time of this cycle
+  std::uint64_t cycle = 0;               ///< index of this cycle
+  double period_s = 0.0;                 ///< the loop period
+  MotionMode motion = MotionMode::idle;  ///< what the controller runs (never `streaming` here)
+  SafetyState safety = SafetyState::ok;
+  FaultReason fault = FaultReason::none;     ///< the latched fault, if any
+  const JointState* last_command = nullptr;  ///< the command written in the previous cycle
+};
+
+/// A hook's verdict on its cycle: a fault (reason != none) is latched like a failed command
+/// check, with the same controlled stop from the last command.
+struct HookResult {
+  Violation fault{};
+  const char* message = nullptr;  ///< static text for the fault message, or nullptr
+};
+
+/// Optional per-cycle extension (a workload, an online filter, a streamed setpoint). Runs on the
+/// control thread after the motion sample and before the command checks, so anything it does to
+/// `setpoint` is checked. Must be noexcept and allocation free.
+///
+/// A hook overrides either the simple on_cycle() or update(), which also sees the controller's
+/// state and may latch a fault. A hook that drives the arm by itself (streaming) answers
+/// drives_motion() = true while it does: the controller then refuses submitted motions ("busy"),
+/// reports MotionMode::streaming, and request_stop()/shutdown() brake from the hook's last
+/// command; the hook must then leave the setpoint alone while ctx.motion is not idle.
 class CycleHook {
  public:
   virtual ~CycleHook() = default;
-  virtual void on_cycle(double t_s, const hal::JointState& measured,
-                        JointState& setpoint) noexcept = 0;
+  virtual void on_cycle(double /*t_s*/, const hal::JointState& /*measured*/,
+                        JointState& /*setpoint*/) noexcept {}
+  virtual HookResult update(const CycleContext& ctx, const hal::JointState& measured,
+                            JointState& setpoint) noexcept {
+    on_cycle(ctx.t_s, measured, setpoint);
+    return {};
+  }
+  /// Read by the control thread only, between cycles.
+  [[nodiscard]] virtual bool drives_motion() const noexcept { return false; }
 };
 
 /// A lifecycle call of the backend failed (configure, activate, deactivate): the hardware, not

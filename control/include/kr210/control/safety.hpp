@@ -29,6 +29,9 @@ enum class FaultReason : std::uint8_t {
   backend_write_error,
   overrun,    ///< too many consecutive overruns
   collision,  ///< the backend detected a collision (hal::CollisionReport: part and obstacle)
+  /// A cycle hook driving the arm from an outside stream (kr210::streaming) got no new target
+  /// for its configured number of cycles (value = cycles without a target, limit = the bound).
+  stream_timeout,
 };
 
 /// Lower-case name ("following_error").
