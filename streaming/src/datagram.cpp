@@ -169,8 +169,8 @@ DecodeStatus decode_target(std::span<const std::uint8_t> bytes, Target& out) noe
     return s;
   }
   const std::uint8_t* p = bytes.data();
-  if (p[8] != static_cast<std::uint8_t>(TargetType::joint) &&
-      p[8] != static_cast<std::uint8_t>(TargetType::cartesian)) {
+  if (p[8] < static_cast<std::uint8_t>(TargetType::joint) ||
+      p[8] > static_cast<std::uint8_t>(TargetType::query)) {
     return DecodeStatus::bad_type;
   }
   if ((p[9] & ~kFlagFinal) != 0 || get_u16(p + 10) != 0 || get_u32(p + 72) != 0) {

@@ -53,6 +53,9 @@ LoopSideState StreamHook::snapshot() const {
 bool StreamHook::to_joints(const Target& target, JointVector& out) noexcept {
   const auto& v = target.value;
   const JointVector& seed = tracker_.state().q;
+  if (target.type == TargetType::query) {
+    return false;  // the receiver answers queries itself; never a target
+  }
   if (target.type == TargetType::joint) {
     for (int j = 0; j < kNumJoints; ++j) {
       out[j] = v[static_cast<std::size_t>(j)];

@@ -130,6 +130,7 @@ PlaneStatus UdpPlane::status() const {
   c.ring_full = ring_full_.load();
   c.dropped = c.dropped_foreign + c.dropped_oversized + c.dropped_malformed + c.ring_full;
   c.late = late_.load();
+  c.queries = queries_.load();
   c.replies = replies_.load();
   c.last_malformed = static_cast<DecodeStatus>(last_malformed_.load());
   s.loop = hook_.snapshot();
@@ -159,6 +160,15 @@ Verdict UdpPlane::handle(std::span<const std::uint8_t> bytes, std::size_t length
   if (have_sequence_ && static_cast<std::int32_t>(sample.target.sequence - last_sequence_) <= 0) {
     late_.fetch_add(1, std::memory_order_relaxed);
     return Verdict::late;
+  }
+  if (sample.target.type == TargetType::query) {
+    have_sequence_ = true;
+    last_sequence_ = sample.target.sequence;
+    queries_.fetch_add(1, std::memory_order_relaxed);
+    if (fd_ >= 0) {
+      reply(from);
+    }
+    return Verdict::query;
   }
   sample.received_ns = now_ns;
   if (!hook_.offer(sample)) {

@@ -106,7 +106,10 @@ TEST(Datagram, EveryMalformationIsNamed) {
   b[30] ^= 0x10;  // a value bit, CRC not updated
   EXPECT_EQ(decode_target(b, out), DecodeStatus::bad_crc);
   b = good;
-  b[8] = 3;
+  b[8] = 4;
+  reseal(b);
+  EXPECT_EQ(decode_target(b, out), DecodeStatus::bad_type);
+  b[8] = 0;
   reseal(b);
   EXPECT_EQ(decode_target(b, out), DecodeStatus::bad_type);
   b = good;

@@ -143,20 +143,26 @@ TEST(UdpPlane, OnePeerEveryDropCountedStateReplied) {
   plane.start();
   const std::uint16_t port = plane.port();
 
-  peer.send_target(joint_target(home(), 1), port);
+  Target query = joint_target(home(), 1);
+  query.type = TargetType::query;
+  peer.send_target(query, port);
   StateReply reply;
+  ASSERT_TRUE(peer.receive_state(reply));
+  EXPECT_EQ(reply.received, 0u);
+  EXPECT_EQ(plane.status().counters.queries, 1u);
+  peer.send_target(joint_target(home(), 2), port);
   ASSERT_TRUE(peer.receive_state(reply));
   EXPECT_EQ(reply.received, 1u);
   EXPECT_EQ(reply.plane, PlaneMode::waiting);  // no loop has run yet
 
-  stranger.send_target(joint_target(home(), 2), port);  // another port of the same host
+  stranger.send_target(joint_target(home(), 3), port);  // another port of the same host
   std::vector<std::uint8_t> big(1500, 0x55);
   peer.send(big.data(), big.size(), port);
   std::array<std::uint8_t, kTargetSize> garbage{};
   garbage.fill(0xA5);
   peer.send(garbage.data(), garbage.size(), port);
   peer.send(garbage.data(), 7, port);
-  peer.send_target(joint_target(home(), 1), port);  // a repeated sequence
+  peer.send_target(joint_target(home(), 2), port);  // a repeated sequence
   peer.send_target(joint_target(home(), 3), port);
   ASSERT_TRUE(wait_for([&] { return plane.status().counters.received == 2; }));
   ASSERT_TRUE(wait_for([&] { return plane.status().counters.late == 1; }));
@@ -166,7 +172,7 @@ TEST(UdpPlane, OnePeerEveryDropCountedStateReplied) {
   EXPECT_EQ(n.dropped_malformed, 2u);
   EXPECT_EQ(n.dropped, 4u);
   EXPECT_EQ(n.ring_full, 0u);
-  EXPECT_EQ(n.replies, 2u);
+  EXPECT_EQ(n.replies, 3u);
   EXPECT_EQ(n.last_malformed, DecodeStatus::wrong_size);
   StateReply none;
   EXPECT_FALSE(stranger.receive_state(none)) << "a stranger must get no reply";

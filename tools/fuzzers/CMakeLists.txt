@@ -45,3 +45,12 @@ add_executable(kr210_fuzz_config ${PROJECT_SOURCE_DIR}/fuzz/config_fuzz.cpp)
 target_compile_options(kr210_fuzz_config PRIVATE ${fuzz_flags})
 target_link_options(kr210_fuzz_config PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(kr210_fuzz_config PRIVATE kr210_fuzz_config_lib kr210_warnings)
+
+# The real-time plane's datagram decoders (streaming/src/datagram.cpp has no dependency beyond
+# the standard library).
+add_executable(kr210_fuzz_datagram ${PROJECT_SOURCE_DIR}/fuzz/datagram_fuzz.cpp
+                                   ${PROJECT_SOURCE_DIR}/streaming/src/datagram.cpp)
+target_include_directories(kr210_fuzz_datagram PRIVATE ${PROJECT_SOURCE_DIR}/streaming/include)
+target_compile_options(kr210_fuzz_datagram PRIVATE ${fuzz_flags})
+target_link_options(kr210_fuzz_datagram PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(kr210_fuzz_datagram PRIVATE kr210_warnings)

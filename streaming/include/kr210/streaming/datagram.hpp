@@ -9,7 +9,9 @@
 ///     0  4    magic   u32 0x5452324B (bytes "K2RT")
 ///     4  2    version u16 = 1
 ///     6  2    size    u16 = 80 (the whole datagram; any other length is dropped)
-///     8  1    type    u8: 1 joint target, 2 Cartesian target
+///     8  1    type    u8: 1 joint target, 2 Cartesian target, 3 state query (values ignored
+///                     but finite: only asks for a state reply, never starts or feeds a stream;
+///                     a client reads the current pose with it before it starts streaming)
 ///     9  1    flags   u8: bit 0 `final` (the last target: the arm comes to rest there and the
 ///                     stream ends without a fault); bits 1..7 must be 0
 ///    10  2    reserved, must be 0
@@ -22,7 +24,7 @@
 ///    76  4    crc32 u32 (IEEE 802.3: reflected 0xEDB88320, init and final xor 0xFFFFFFFF)
 ///             over bytes 0..75
 ///
-/// State, controller -> peer (kStateSize = 240 bytes), one reply per accepted target:
+/// State, controller -> peer (kStateSize = 240 bytes), one reply per accepted target or query:
 ///     0  4    magic, 4 2 version = 1, 6 2 size = 240
 ///     8  1    type = 0x81
 ///     9  1    plane u8: 0 waiting (no stream), 1 streaming, 2 released (stopped: pause the
@@ -55,7 +57,7 @@ inline constexpr std::uint16_t kVersion = 1;
 inline constexpr std::size_t kTargetSize = 80;
 inline constexpr std::size_t kStateSize = 240;
 
-enum class TargetType : std::uint8_t { joint = 1, cartesian = 2 };
+enum class TargetType : std::uint8_t { joint = 1, cartesian = 2, query = 3 };
 inline constexpr std::uint8_t kStateType = 0x81;
 inline constexpr std::uint8_t kFlagFinal = 0x01;
 

@@ -5,7 +5,8 @@
 /// drops it unless it comes from the configured peer (address, and port if one was given:
 /// `dropped_foreign`), or is longer than a target (`dropped_oversized`, the kernel reports the
 /// full length), or fails decode_target (`dropped_malformed`); a target whose sequence is not
-/// newer than the last accepted one is `late` and dropped; otherwise it goes to the loop through
+/// newer than the last accepted one is `late` and dropped; a state query is answered and goes no
+/// further (`queries`); otherwise it goes to the loop through
 /// StreamHook's lock-free ring (`ring_full` if the loop does not drain it) and is `received`. Each
 /// received target is answered at once with a state datagram to the sender's address, built from
 /// the loop's newest published state (no I/O ever happens on the control thread).
@@ -48,7 +49,8 @@ struct PlaneCounters {
   std::uint64_t dropped_oversized = 0;
   std::uint64_t dropped_malformed = 0;
   std::uint64_t ring_full = 0;
-  std::uint64_t late = 0;  ///< sequence not newer than the last accepted (not used)
+  std::uint64_t late = 0;     ///< sequence not newer than the last accepted (not used)
+  std::uint64_t queries = 0;  ///< state queries answered (not counted in received)
   std::uint64_t replies = 0;
   DecodeStatus last_malformed = DecodeStatus::ok;
 };
@@ -63,7 +65,15 @@ struct PlaneStatus {
 };
 
 /// What happened to one datagram.
-enum class Verdict : std::uint8_t { received, foreign, oversized, malformed, late, ring_full };
+enum class Verdict : std::uint8_t {
+  received,
+  query,
+  foreign,
+  oversized,
+  malformed,
+  late,
+  ring_full
+};
 
 class UdpPlane {
  public:
@@ -105,7 +115,7 @@ class UdpPlane {
 
   // Written by the receiver, read anywhere.
   std::atomic<std::uint64_t> received_{0}, foreign_{0}, oversized_{0}, malformed_{0}, ring_full_{0},
-      late_{0}, replies_{0};
+      late_{0}, queries_{0}, replies_{0};
   std::atomic<std::uint8_t> last_malformed_{0};
   bool have_sequence_ = false;
   std::uint32_t last_sequence_ = 0;
