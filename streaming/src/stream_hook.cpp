@@ -1,5 +1,6 @@
 #include "kr210/streaming/stream_hook.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -166,7 +167,16 @@ control::HookResult StreamHook::update(const control::CycleContext& ctx,
       const bool moving = age < config_.extrapolate_max_s;
       const double ahead = std::clamp(age, 0.0, config_.extrapolate_max_s);
       local_.q_ref = ref_q_ + ref_qd_ * ahead;
-      const JointVector rv = moving ? ref_qd_ : JointVector::Zero();
+      JointVector rv = moving ? ref_qd_ : JointVector::Zero();
+      // The extrapolation never leads beyond a position limit (targets are within them).
+      for (int j = 0; j < kNumJoints; ++j) {
+        const double lo = model_.limits.lower_rad[j];
+        const double hi = model_.limits.upper_rad[j];
+        if (local_.q_ref[j] <= lo || local_.q_ref[j] >= hi) {
+          local_.q_ref[j] = std::clamp(local_.q_ref[j], lo, hi);
+          rv[j] = 0.0;
+        }
+      }
       const control::JointState& next = tracker_.step(local_.q_ref, rv, ctx.period_s);
       setpoint = next;
       if (final_ && tracker_.time_to_target_s() == 0.0 && next.qd.isZero(0.0) &&

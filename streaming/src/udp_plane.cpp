@@ -157,13 +157,15 @@ Verdict UdpPlane::handle(std::span<const std::uint8_t> bytes, std::size_t length
     return Verdict::malformed;
   }
   // Serial-number order (RFC 1982 style): newer when 0 < seq - last < 2^31.
-  if (have_sequence_ && static_cast<std::int32_t>(sample.target.sequence - last_sequence_) <= 0) {
+  if (have_sequence_ && now_ns - last_accept_ns_ < kSequenceResetNs &&
+      static_cast<std::int32_t>(sample.target.sequence - last_sequence_) <= 0) {
     late_.fetch_add(1, std::memory_order_relaxed);
     return Verdict::late;
   }
   if (sample.target.type == TargetType::query) {
     have_sequence_ = true;
     last_sequence_ = sample.target.sequence;
+    last_accept_ns_ = now_ns;
     queries_.fetch_add(1, std::memory_order_relaxed);
     if (fd_ >= 0) {
       reply(from);
@@ -177,6 +179,7 @@ Verdict UdpPlane::handle(std::span<const std::uint8_t> bytes, std::size_t length
   }
   have_sequence_ = true;
   last_sequence_ = sample.target.sequence;
+  last_accept_ns_ = now_ns;
   received_.fetch_add(1, std::memory_order_relaxed);
   if (fd_ >= 0) {
     reply(from);

@@ -176,6 +176,11 @@ TEST(UdpPlane, OnePeerEveryDropCountedStateReplied) {
   EXPECT_EQ(n.last_malformed, DecodeStatus::wrong_size);
   StateReply none;
   EXPECT_FALSE(stranger.receive_state(none)) << "a stranger must get no reply";
+  // A peer silent for kSequenceResetNs may start its sequence again.
+  std::this_thread::sleep_for(std::chrono::nanoseconds(kSequenceResetNs) + 50ms);
+  peer.send_target(joint_target(home(), 1), port);
+  ASSERT_TRUE(wait_for([&] { return plane.status().counters.received == 3; }));
+  EXPECT_EQ(plane.status().counters.late, 1u);
   plane.stop();
 }
 

@@ -89,6 +89,7 @@ def main():
           % (["%.3f" % c for c in centre], args.radius, args.period, args.rate), file=sys.stderr)
     period = 1.0 / args.rate
     contour_err, lag_err, missing, late_sends = [], [], 0, 0
+    worst_at = None
     sent = {}
     t0 = time.monotonic()
     next_send = t0
@@ -110,12 +111,16 @@ def main():
             missing += 1
         else:
             last = state
-            if state["plane"] != "streaming":
+            # The first replies may still show "waiting": the loop takes a target at its next cycle.
+            if state["plane"] in ("released", "fault"):
                 print("stream_circle: the plane is %s (safety %s, fault %d)"
                       % (state["plane"], state["safety"], state["fault"]), file=sys.stderr)
                 return 1
             if t > args.settle + 0.25:
                 contour_err.append(contour(state["tcp_xyz"]))
+                if contour_err[-1] >= max(contour_err):
+                    worst_at = (round(t, 3), state["cycle"], [round(v, 4) for v in state["q"]],
+                                [round(v, 4) for v in state["q_cmd"]])
                 target = sent.get(state["sequence"])
                 if target is not None:
                     lag_err.append(math.dist(state["tcp_xyz"], target))
@@ -138,6 +143,7 @@ def main():
         "lag_error_mm": {"p50": 1e3 * percentile(lag_err, 0.5),
                          "p99": 1e3 * percentile(lag_err, 0.99),
                          "max": 1e3 * max(lag_err, default=float("nan"))},
+        "contour_worst": worst_at,
         "replies_missing": missing,
         "late_sends": late_sends,
         "controller": {"received": last["received"], "dropped": last["dropped"],

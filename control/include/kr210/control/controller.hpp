@@ -190,8 +190,14 @@ class CycleHook {
   virtual ~CycleHook() = default;
   virtual void on_cycle(double /*t_s*/, const hal::JointState& /*measured*/,
                         JointState& /*setpoint*/) noexcept {}
+  /// Called just before on_cycle with the cycle's motion mode and safety state (default: ignored).
+  /// A hook that drives the arm by itself (a jog, streamed targets) acts only while the motion is
+  /// idle and safety ok, and leaves the setpoint alone during the stop or hold a fault starts.
+  virtual void on_cycle_state(MotionMode /*motion*/, SafetyState /*safety*/) noexcept {}
+  /// The controller calls this one; the default runs on_cycle_state and on_cycle.
   virtual HookResult update(const CycleContext& ctx, const hal::JointState& measured,
                             JointState& setpoint) noexcept {
+    on_cycle_state(ctx.motion, ctx.safety);
     on_cycle(ctx.t_s, measured, setpoint);
     return {};
   }

@@ -5,12 +5,12 @@
 /// drops it unless it comes from the configured peer (address, and port if one was given:
 /// `dropped_foreign`), or is longer than a target (`dropped_oversized`, the kernel reports the
 /// full length), or fails decode_target (`dropped_malformed`); a target whose sequence is not
-/// newer than the last accepted one is `late` and dropped; a state query is answered and goes no
-/// further (`queries`); otherwise it goes to the loop through
-/// StreamHook's lock-free ring (`ring_full` if the loop does not drain it) and is `received`. Each
-/// received target is answered at once with a state datagram to the sender's address, built from
-/// the loop's newest published state (no I/O ever happens on the control thread).
-/// IPv4 only.
+/// newer than the last accepted one is `late` and dropped (after kSequenceResetNs without an
+/// accepted datagram any sequence is accepted again: a restarted peer starts anew); a state query
+/// is answered and goes no further (`queries`); otherwise it goes to the loop through StreamHook's
+/// lock-free ring (`ring_full` if the loop does not drain it) and is `received`. Each received
+/// target is answered at once with a state datagram to the sender's address, built from the loop's
+/// newest published state (no I/O ever happens on the control thread). IPv4 only.
 
 #include "kr210/streaming/stream_hook.hpp"
 
@@ -63,6 +63,9 @@ struct PlaneStatus {
   LoopSideState loop{};
   StreamConfig stream{};
 };
+
+/// A peer silent this long [ns] may restart its sequence numbers.
+inline constexpr std::int64_t kSequenceResetNs = 500'000'000;
 
 /// What happened to one datagram.
 enum class Verdict : std::uint8_t {
@@ -119,6 +122,7 @@ class UdpPlane {
   std::atomic<std::uint8_t> last_malformed_{0};
   bool have_sequence_ = false;
   std::uint32_t last_sequence_ = 0;
+  std::int64_t last_accept_ns_ = 0;
 };
 
 }  // namespace kr210::streaming
