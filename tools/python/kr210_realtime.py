@@ -90,15 +90,18 @@ class RealtimeClient:
     def close(self):
         self.sock.close()
 
-    def _send(self, kind, values, final=False):
+    def _send(self, kind, values, final=False, time_ns=None):
         self.sequence += 1
-        self.sock.sendto(pack_target(kind, values, self.sequence, final=final), self.controller)
+        self.sock.sendto(pack_target(kind, values, self.sequence, time_ns, final), self.controller)
 
-    def send_joints(self, q, final=False):
-        self._send(JOINT, q, final)
+    def send_joints(self, q, final=False, time_ns=None):
+        """time_ns: the (monotonic) time the target is for; default now. The controller
+        estimates the target's velocity from it, so a sender that computes targets on a schedule
+        passes the scheduled time, not the moment it got round to sending."""
+        self._send(JOINT, q, final, time_ns)
 
-    def send_pose(self, xyz, rpy, final=False):
-        self._send(CARTESIAN, list(xyz) + list(rpy), final)
+    def send_pose(self, xyz, rpy, final=False, time_ns=None):
+        self._send(CARTESIAN, list(xyz) + list(rpy), final, time_ns)
 
     def receive(self):
         """The next state reply, or None on timeout."""

@@ -103,7 +103,7 @@ def main():
             break
         tc = max(0.0, t - args.settle)
         xyz = on_circle(tc)
-        client.send_pose(xyz, rpy)
+        client.send_pose(xyz, rpy, time_ns=int(next_send * 1e9))  # the time it is for
         sent[client.sequence] = xyz
         n += 1
         state = client.drain()
