@@ -35,11 +35,16 @@ config::RobotConfig kr210() {
   return r;
 }
 
+config::ControllerConfig stepped() {
+  config::ControllerConfig c;
+  c.backend = "loopback";
+  c.rate_hz = 1000.0;
+  c.telemetry.enabled = false;  // the Controller copies its config: set before it is built
+  return c;
+}
+
 struct Rig {
   explicit Rig(StreamConfig stream = {}) : hook(robot.model, stream) {
-    config.backend = "loopback";
-    config.rate_hz = 1000.0;
-    config.telemetry.enabled = false;
     controller.set_cycle_hook(&hook);
     controller.configure();
     controller.activate();
@@ -65,7 +70,7 @@ struct Rig {
     return out;
   }
   config::RobotConfig robot = kr210();
-  config::ControllerConfig config{};
+  config::ControllerConfig config = stepped();
   StreamHook hook;
   hal::LoopbackHardware hw{home()};
   control::Controller controller{robot, config, hw};
