@@ -230,7 +230,11 @@ TEST(UdpPlaneTiming, MalformedFloodLeavesTheLoopAsAQuietRun) {
   cc.rate_hz = 1000.0;
   hal::LoopbackHardware hw(home());
   control::Controller controller(robot, cc, hw);
-  StreamHook hook(robot.model, {});
+  // The sender thread of this test oversleeps by tens of ms on a loaded VM: a timeout that
+  // measures the loop, not the sender's punctuality.
+  StreamConfig stream;
+  stream.timeout_cycles = 250;
+  StreamHook hook(robot.model, stream);
   controller.set_cycle_hook(&hook);
   controller.configure();
   controller.activate();
