@@ -22,12 +22,12 @@ import urllib.request
 TIMEOUT_CYCLES = 100
 # Facing -y, away from the shelf (+x) and the bin (+y): the circle touches nothing.
 START_Q = [-1.5, 0.2, -0.2, 0.0, 0.5, 0.0]
-# Quiet runs: contour error p50 0.04 mm, p99 0.9 mm, max 3.1 mm (a start transient). Under load
-# (a build beside it: loop stalls up to 10 ms, 26 skipped periods) the p99 reached 11-19 mm, not
-# yet explained (the command itself is off the circle then, not the simulator's servo). The
-# bounds: the typical error stays sub-millimetre, the worst bounded.
+# Measured: contour error p50 0.04 mm, p99 0.9 mm, max 2.6-3.1 mm (the start transient), also with
+# a build beside it (76 skipped periods). Before the example stamped each target with the time it
+# is for (it stamped the moment of sending), the sender's jitter spoiled the velocity feed-forward
+# and the p99 reached 11-19 mm under load.
 CONTOUR_P50_MAX_MM = 1.0
-CONTOUR_MAX_MM = 25.0
+CONTOUR_MAX_MM = 10.0
 
 
 def free_udp_port():
