@@ -232,9 +232,9 @@ TEST(UdpPlaneTiming, MalformedFloodLeavesTheLoopAsAQuietRun) {
   control::Controller controller(robot, cc, hw);
   // The sender thread of this test oversleeps by tens of ms on a loaded VM: a timeout that
   // measures the loop, not the sender's punctuality.
-  StreamConfig stream;
-  stream.timeout_cycles = 250;
-  StreamHook hook(robot.model, stream);
+  StreamConfig patient;
+  patient.timeout_cycles = 250;
+  StreamHook hook(robot.model, patient);
   controller.set_cycle_hook(&hook);
   controller.configure();
   controller.activate();
