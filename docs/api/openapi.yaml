@@ -75,7 +75,7 @@ components:
         enabled: {type: boolean}
         safety: {type: string, enum: [ok, stopping, fault]}
         phase: {type: string}
-        motion: {type: string, enum: [idle, sequence, trajectory, stopping, holding]}
+        motion: {type: string, enum: [idle, sequence, trajectory, stopping, holding, streaming]}
         joints:
           type: object
           properties:
@@ -112,6 +112,32 @@ components:
                 xyz: {$ref: '#/components/schemas/Vec3'}
                 quat_xyzw: {type: array, items: {type: number}}
             in_bin: {type: boolean}
+        realtime:
+          type: object
+          nullable: true
+          description: >-
+            the real-time plane (serve --rt-listen; null without it): UDP datagram layout v1 in
+            README "The real-time plane"
+          properties:
+            listen: {type: string, description: "the bound ADDR:PORT"}
+            peer: {type: string, description: "the one accepted sender, ADDR or ADDR:PORT"}
+            mode: {type: string, enum: [waiting, streaming, released, fault]}
+            received: {type: integer, description: targets handed to the loop}
+            dropped: {type: integer, description: "foreign + oversized + malformed + ring_full"}
+            late: {type: integer, description: sequence not newer than the last accepted}
+            dropped_foreign: {type: integer}
+            dropped_oversized: {type: integer}
+            dropped_malformed: {type: integer}
+            ring_full: {type: integer}
+            queries: {type: integer}
+            replies: {type: integer}
+            taken: {type: integer, description: targets the loop took}
+            rejected: {type: integer, description: "unreachable, out of limits or a joint jump"}
+            timeouts: {type: integer, description: stream_timeout faults}
+            streams: {type: integer}
+            last_sequence: {type: integer}
+            timeout_cycles: {type: integer}
+            speed: {type: number, description: percent of the joint limits}
         rate_hz: {type: number}
         cycle: {type: integer}
         t_s: {type: number}

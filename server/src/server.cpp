@@ -2,6 +2,7 @@
 // pump and the state stream. See server.hpp for the threads.
 #include "kr210/server/server.hpp"
 
+#include "kr210/control/hook_chain.hpp"
 #include "kr210/control/pick_place.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -144,7 +145,10 @@ class Server::Impl {
         options_(std::move(options)),
         jog_(robot.model, options_.jog, controller.period_s()),
         start_(Clock::now()) {
-    jog_.set_next(options_.extra_hook);
+    // The extra hook (the real-time plane) first: while it drives the arm the jog sees
+    // MotionMode::streaming and stands aside (control::CycleHookChain).
+    hooks_.add(options_.extra_hook);
+    hooks_.add(&jog_);
   }
 
   ~Impl() {
@@ -225,7 +229,7 @@ class Server::Impl {
     }
     jog_.reset();
     auto controller = std::make_unique<control::Controller>(robot_, cfg, backend_);
-    controller->set_cycle_hook(&jog_);
+    controller->set_cycle_hook(&hooks_);
     controller->configure();
     controller->activate();
     controller->start_realtime();
@@ -370,6 +374,7 @@ class Server::Impl {
         {"fault", fault},
         {"job", job == 0 ? Json(nullptr) : Json(job)},
         {"jog", {{"active", jog_.active()}}},
+        {"realtime", options_.realtime_status ? options_.realtime_status() : Json(nullptr)},
         {"ground_truth", truth_json},
         {"rate_hz", controller_config_.rate_hz},
         {"loop", loop},
@@ -1138,6 +1143,7 @@ class Server::Impl {
   SessionBackend& backend_;
   const ServerOptions options_;
   JogHook jog_;
+  control::CycleHookChain hooks_;
   const Clock::time_point start_;
   std::string token_;
   std::string token_path_;

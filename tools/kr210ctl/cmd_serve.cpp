@@ -2,6 +2,8 @@
 //                [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
 //                [--debug-api] [--port-file FILE] [--controller FILE] [--config FILE]
 //                [--scene FILE] [--can-config FILE]
+//                [--rt-listen ADDR:PORT --rt-peer ADDR[:PORT] [--rt-timeout-cycles N] [--rt-speed
+//                P]]
 //
 // A long-running controller with the control plane of API v1 (docs/api/openapi.yaml, README
 // "Drive it from outside"): brings the backend up (configure), serves HTTP + WebSocket on
@@ -20,6 +22,7 @@
 #include "kr210/config/scene.hpp"
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/server/server.hpp"
+#include "serve_realtime.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -51,6 +54,7 @@ struct ServeOptions {
   bool enable = false;
   bool debug_api = false;
   std::size_t max_body = 64 * 1024;
+  RealtimeOptions realtime;  // the real-time plane (serve_realtime.hpp)
 };
 
 std::string default_token_file() {
@@ -112,6 +116,23 @@ int run_serve(const ServeOptions& opt) {
   options.telemetry = opt.telemetry;
   options.debug_api = opt.debug_api;
   options.max_body_bytes = opt.max_body;
+
+  // The real-time plane, bound before the backend comes up (a taken port is a usage error
+  // before anything moves). Its hook goes into every Controller the server enables.
+  std::unique_ptr<RealtimePlane> realtime;
+  if (!opt.realtime.listen.empty()) {
+    try {
+      realtime = std::make_unique<RealtimePlane>(robot, opt.realtime);
+    } catch (const std::runtime_error& e) {
+      if (dynamic_cast<const UsageError*>(&e) != nullptr) {
+        throw;
+      }
+      spdlog::error("serve: {}", e.what());
+      return kExitFailure;
+    }
+    options.extra_hook = &realtime->hook();
+    options.realtime_status = [plane = realtime.get()] { return plane->status_json(); };
+  }
 
   FailSafe fail_safe;  // SIGINT/SIGTERM: a stop request; a crash: the drives are stopped
   auto hw = make_backend(cfg.backend, context);
@@ -208,6 +229,7 @@ const Registrar cmd_serve_registrar(
       app.add_option("--max-body", opt->max_body, "largest request body [bytes]")
           ->check(CLI::Range(256, 16 * 1024 * 1024))
           ->capture_default_str();
+      add_realtime_options(app, opt->realtime);
       return [opt] { return run_serve(*opt); };
     });
 

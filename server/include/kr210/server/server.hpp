@@ -31,6 +31,7 @@
 #include "kr210/server/request.hpp"
 #include "kr210/server/session_backend.hpp"
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -48,7 +49,12 @@ struct ServerOptions {
   /// Telemetry of each enable: this path for the first, PATH.N for the N-th after it (empty:
   /// none).
   std::string telemetry;
-  control::CycleHook* extra_hook = nullptr;  ///< runs after the jog hook (must outlive stop())
+  /// Runs before the jog hook (must outlive stop()); while it drives the arm
+  /// (CycleHook::drives_motion(), the real-time plane) the jog stands aside.
+  control::CycleHook* extra_hook = nullptr;
+  /// The "realtime" object of GET /api/v1/status (the real-time plane's peer and counters);
+  /// null when empty. Called on request threads.
+  std::function<Json()> realtime_status;
 };
 
 class Server {
