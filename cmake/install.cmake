@@ -39,6 +39,14 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/LICENSE)
   install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
 endif()
 
+# The browser pendant that `kr210ctl serve` serves: tools/viewer/build (node, outside the CMake
+# build) writes it to build/viewer/pendant/ of the checkout. Installed to P/share/kr210/pendant when
+# it is built (OPTIONAL: a tree without node still installs), and found at run time from the
+# executable's location like the config (tools/kr210ctl/pendant_page.hpp).
+set(KR210_INSTALL_PENDANTDIR ${CMAKE_INSTALL_DATADIR}/kr210/pendant)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/build/viewer/pendant/ DESTINATION ${KR210_INSTALL_PENDANTDIR}
+        COMPONENT runtime OPTIONAL)
+
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/kr210Config.cmake.in
                               ${PROJECT_BINARY_DIR}/kr210Config.cmake
                               INSTALL_DESTINATION ${KR210_INSTALL_CMAKEDIR}
@@ -52,6 +60,10 @@ install(FILES ${PROJECT_BINARY_DIR}/kr210Config.cmake ${PROJECT_BINARY_DIR}/kr21
 # is the source tree's config folder (executables and tests find it among their ancestors).
 file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/kr210)
 file(CREATE_LINK ${PROJECT_SOURCE_DIR}/config ${PROJECT_BINARY_DIR}/${KR210_INSTALL_CONFIGDIR}
+     SYMBOLIC)
+# Likewise BUILD/share/kr210/pendant: a link to the checkout's build/viewer/pendant (dangling until
+# tools/viewer/build has run).
+file(CREATE_LINK ${PROJECT_SOURCE_DIR}/build/viewer/pendant ${PROJECT_BINARY_DIR}/${KR210_INSTALL_PENDANTDIR}
      SYMBOLIC)
 
 # cpack -G DEB: one package with the tools, the configuration, the libraries and headers.
