@@ -7,7 +7,7 @@
 //
 // Run by tools/browser-test. Environment:
 //   KR210CTL  the kr210ctl executable (with the `serve` subcommand; skipped without it)
-//   KR210_PENDANT_DIR  the built pendant folder (build/viewer/pendant), passed as --pendant
+//   KR210_PENDANT_DIR  the built pendant folder (build/viewer/pendant), passed as --www
 //   KR210_TEST_DIR  where screenshots and serve's log go
 //   CHROMIUM  the browser (default /usr/bin/chromium)
 import { test, before, after } from 'node:test';
@@ -88,7 +88,7 @@ before(async () => {
   base = `http://127.0.0.1:${port}`;
   const log = createWriteStream(join(dir, 'pendant-serve.log'));
   const child = spawn(kr210ctl, ['serve', '--backend', 'sim', '--listen', `127.0.0.1:${port}`,
-    '--pendant', pendantDir], { stdio: ['ignore', 'pipe', 'pipe'] });
+    '--www', pendantDir], { stdio: ['ignore', 'pipe', 'pipe'] });
   child.stdout.pipe(log);
   child.stderr.pipe(log);
   const exited = new Promise((resolve) => child.on('exit', (code, signal) => resolve({ code, signal })));

@@ -56,7 +56,7 @@ std::string pendant_missing_hint() {
   return "the pendant page is not built (no index.html in " + where +
          " or another share/kr210/pendant above the executable): run tools/viewer/build (needs "
          "node "
-         "and npm), or pass --pendant DIR";
+         "and npm), or pass --www DIR";
 }
 
 nlohmann::json pendant_model(const config::RobotConfig& robot, const config::SceneConfig& scene) {

@@ -14,7 +14,7 @@
 
 namespace kr210::cli {
 
-/// The folder holding the pendant's index.html: `option` (serve's --pendant DIR) when not empty,
+/// The folder holding the pendant's index.html: `option` (serve's --www DIR) when not empty,
 /// else $KR210_PENDANT_DIR, else the first ANCESTOR/share/kr210/pendant that holds index.html,
 /// ANCESTOR being the running executable's folder and its parents: an installed PREFIX/bin/kr210ctl
 /// finds PREFIX/share/kr210/pendant, the build tree carries BUILD/share/kr210/pendant (a link to
