@@ -87,8 +87,9 @@ before(async () => {
   const port = await freePort();
   base = `http://127.0.0.1:${port}`;
   const log = createWriteStream(join(dir, 'pendant-serve.log'));
+  // --debug-api: POST /api/v1/debug/fault latches a real command fault, for the fault test.
   const child = spawn(kr210ctl, ['serve', '--backend', 'sim', '--listen', `127.0.0.1:${port}`,
-    '--www', pendantDir], { stdio: ['ignore', 'pipe', 'pipe'] });
+    '--www', pendantDir, '--debug-api'], { stdio: ['ignore', 'pipe', 'pipe'] });
   child.stdout.pipe(log);
   child.stderr.pipe(log);
   const exited = new Promise((resolve) => child.on('exit', (code, signal) => resolve({ code, signal })));
@@ -224,4 +225,44 @@ test('without renewal the server stops the jog by itself (the dead-man behind th
   await sleep(800);
   const b = (await status()).joints.position[5];
   assert.ok(Math.abs(b - a) < 2e-3, `A6 still moving 1.2 s after the only jog: ${a} -> ${b}`);
+});
+
+test('a fault shows on the page with its reason, and Acknowledge on the page clears it', { skip }, async () => {
+  const { page, errors } = await open();
+  await until('enabled', async () => (await status()).enabled || (await api('POST', 'enable')).status === 200);
+  await until('the arm at rest', async () => {
+    const s = await status();
+    return s.joints.velocity.every((v) => Math.abs(v) < 1e-6) && !s.jog?.active;
+  });
+  const injected = await api('POST', 'debug/fault');
+  assert.equal(injected.status, 200, JSON.stringify(injected.json));
+  const fault = await until('the fault in /status', async () => (await status()).fault);
+  await page.waitForSelector('#fault-box:not([hidden])', { timeout: 10000 });
+  const text = await page.locator('#fault').textContent();
+  assert.ok(text.startsWith(fault.reason), `the page shows "${text}" for ${JSON.stringify(fault)}`);
+  if (fault.message) assert.ok(text.includes(fault.message), `the page shows "${text}"`);
+  assert.equal(await page.locator('#safety').textContent(), 'fault');
+  await page.screenshot({ path: join(dir, 'pendant-fault-real.png') });
+  // A jog is refused while the fault is latched, and the page says so.
+  const box = await page.locator('#jog-1-plus').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.waitForFunction(() => /409/.test(window.pendant.state().error), null, { timeout: 10000 });
+  await page.mouse.up();
+  await page.click('#acknowledge');
+  await until('the fault cleared in /status', async () => (await status()).fault === null, 10000);
+  await page.waitForSelector('#fault-box', { state: 'hidden', timeout: 10000 });
+  errors.splice(0, errors.length, ...errors.filter((e) => !/409/.test(e)));  // the refused jog's console line
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test('serve stops cleanly on SIGINT with the pendant connected', { skip }, async () => {
+  const { page } = await open();
+  serve.child.kill('SIGINT');
+  const e = await Promise.race([serve.exited, sleep(20000).then(() => null)]);
+  assert.ok(e, 'serve did not exit within 20 s of SIGINT');
+  assert.equal(e.code, 0, JSON.stringify(e));
+  await page.waitForFunction(() => window.pendant.state().connection !== 'live', null, { timeout: 10000 });
+  await page.close();
 });

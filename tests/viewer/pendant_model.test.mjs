@@ -142,6 +142,8 @@ test('stream address, fault text, state check and typed targets', () => {
   assert.equal(describeFault(null), null);
   assert.equal(describeFault({ reason: 'joint_limit', joint: 2, value: 2.5, limit: 2.4436, message: 'beyond the limit' }),
     'joint_limit, joint 3, value 2.500, limit 2.444: beyond the limit');
+  assert.equal(describeFault({ reason: 'command_fault', joint: -1, value: 0, limit: 0, message: 'injected', part: '', obstacle: '' }),
+    'command_fault: injected');
   assert.equal(stateProblem({ joints: { position: [0, 0, 0, 0, 0, 0] } }), null);
   assert.match(stateProblem({ joints: { position: [0, 0] } }), /position\[6\]/);
   assert.match(stateProblem({ joints: { position: [0, 0, 0, 0, 0, null] } }), /not a number/);

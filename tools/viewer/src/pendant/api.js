@@ -67,8 +67,10 @@ export function streamUrl(location, rate, token = '') {
 export function describeFault(fault) {
   if (!fault) return null;
   const parts = [fault.reason || 'fault'];
-  if (Number.isInteger(fault.joint) && fault.joint >= 0) parts.push(`joint ${fault.joint + 1}`);
-  if (Number.isFinite(fault.value) && Number.isFinite(fault.limit)) {
+  const joint = Number.isInteger(fault.joint) && fault.joint >= 0;
+  if (joint) parts.push(`joint ${fault.joint + 1}`);
+  // value and limit mean something for a joint's fault, or when the server filled them in.
+  if (Number.isFinite(fault.value) && Number.isFinite(fault.limit) && (joint || fault.value !== 0 || fault.limit !== 0)) {
     parts.push(`value ${fmt(fault.value)}, limit ${fmt(fault.limit)}`);
   }
   if (fault.part) parts.push(`part ${fault.part}`);

@@ -273,16 +273,17 @@ let posedKey = '';
 function applyState(s) {
   if (!robot) return;
   // Unchanged joints, gripper and object: nothing to draw again.
-  const key = JSON.stringify([s.joints.position, s.gripper?.width, s.object]);
+  const key = JSON.stringify([s.joints.position, s.gripper?.width, s.ground_truth?.object]);
   if (key === posedKey) return;
   posedKey = key;
   poseRobot(robot, model.robot, s.joints.position, s.gripper?.width ?? model.robot.gripper.gap_at_zero);
-  // An optional object pose (serve may add it): {"xyz":[3],"quat":[x,y,z,w]}.
-  const obj = s.object;
-  if (obj && Array.isArray(obj.xyz) && Array.isArray(obj.quat)) {
-    world.cylinder.visible = true;
+  // The simulator's cylinder, when the backend knows it: ground_truth.object {xyz, quat_xyzw}.
+  const obj = s.ground_truth?.object;
+  const known = Boolean(obj && Array.isArray(obj.xyz) && Array.isArray(obj.quat_xyzw));
+  world.cylinder.visible = known;
+  if (known) {
     world.cylinder.position.fromArray(obj.xyz);
-    world.cylinder.quaternion.fromArray(obj.quat);
+    world.cylinder.quaternion.fromArray(obj.quat_xyzw);
   }
   scene.updateMatrixWorld(true);
   dirty = true;
