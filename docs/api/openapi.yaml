@@ -157,6 +157,24 @@ paths:
             application/json:
               schema: {$ref: '#/components/schemas/Status'}
         "401": {$ref: '#/components/responses/Error'}
+  /api/v1/model:
+    get:
+      summary: robot and scene geometry, for drawing (the pendant)
+      description: |
+        {"api":1,"robot":{...},"scene":{...},"phases":[names]}: the layout kr210ctl view embeds
+        in the replay page. robot.joints[6] {name, origin [m], axis, lower, upper [rad]},
+        robot.gripper_joint.origin, robot.gripper {base_box, finger_box, right_finger_origin,
+        left_finger_origin, gap_at_zero [m]}; scene.shelf.boxes [{center, size}], scene.bin
+        {center, outer_radius, inner_radius, z_min, height, floor}, scene.cylinder {radius,
+        length} (tools/kr210ctl/pendant_page.hpp).
+      responses:
+        "200":
+          description: the geometry
+          content:
+            application/json:
+              schema: {type: object, required: [api, robot, scene]}
+        "401": {$ref: '#/components/responses/Error'}
+        "404": {$ref: '#/components/responses/Error'}
   /api/v1/enable:
     post:
       summary: bring the loop up (backend activated, drives enabled); idempotent

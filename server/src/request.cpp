@@ -80,6 +80,7 @@ std::string string_at(const Json& body, const char* key) {
 const std::vector<Route>& routes() {
   static const std::vector<Route> table = {
       {"GET", "/api/v1/status", "controller state"},
+      {"GET", "/api/v1/model", "robot and scene geometry, for drawing (the pendant)"},
       {"POST", "/api/v1/enable", "bring the loop up, drives enabled"},
       {"POST", "/api/v1/disable", "controlled stop, drives disabled"},
       {"POST", "/api/v1/acknowledge", "clear the latched fault"},

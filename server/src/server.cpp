@@ -460,6 +460,12 @@ class Server::Impl {
     if (route == "/api/v1/status") {
       return send_json(conn, 200, status_json());
     }
+    if (route == "/api/v1/model") {
+      if (options_.model.is_null()) {
+        return send_error(conn, 404, "no model: the server was started without one");
+      }
+      return send_json(conn, 200, options_.model);
+    }
     if (route == "/api/v1/stream") {
       return send_error(conn, 400, "/api/v1/stream is a WebSocket: send an Upgrade request");
     }

@@ -20,6 +20,7 @@
 #include "kr210/config/scene.hpp"
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/server/server.hpp"
+#include "pendant_page.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -63,19 +64,6 @@ std::string default_token_file() {
   return base + "/kr210ctl/serve.token";
 }
 
-std::string default_www() {
-  if (const char* env = std::getenv("KR210_PENDANT_DIR"); env != nullptr && *env != '\0') {
-    return env;
-  }
-  for (const char* candidate : {"/build/pendant", "/tools/pendant/dist"}) {
-    const std::filesystem::path p = std::filesystem::path(KR210_SOURCE_DIR) / (candidate + 1);
-    if (std::filesystem::is_regular_file(p / "index.html")) {
-      return p.string();
-    }
-  }
-  return {};
-}
-
 int run_serve(const ServeOptions& opt) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("serve"));
   const config::RobotConfig robot = config::load_robot(opt.robot_path);
@@ -109,7 +97,16 @@ int run_serve(const ServeOptions& opt) {
   server::ServerOptions options;
   options.listen = opt.listen;
   options.token_file = opt.token_file.empty() ? default_token_file() : opt.token_file;
-  options.www_dir = opt.www.empty() ? default_www() : opt.www;
+  // The pendant: found from the executable (installed or build tree), never a source path.
+  if (const auto www = find_pendant_dir(opt.www)) {
+    options.www_dir = www->string();
+  } else if (!opt.www.empty()) {
+    spdlog::error("serve: --www {}: no index.html there", opt.www);
+    return kExitUsage;
+  } else {
+    spdlog::warn("serve: {}", pendant_missing_hint());
+  }
+  options.model = pendant_model(robot, scene);
   options.tls_cert = opt.tls_cert;
   options.telemetry = opt.telemetry;
   options.debug_api = opt.debug_api;
@@ -192,8 +189,10 @@ const Registrar cmd_serve_registrar(
       app.add_option("--token-file", opt->token_file,
                      "bearer token file of a non-loopback listener (default: "
                      "$XDG_CONFIG_HOME or ~/.config, kr210ctl/serve.token; created 0600)");
-      app.add_option("--www", opt->www,
-                     "pendant page directory (default: $KR210_PENDANT_DIR, else build/pendant)");
+      app.add_option(
+          "--www", opt->www,
+          "pendant page directory (default: $KR210_PENDANT_DIR, else share/kr210/pendant above the "
+          "executable)");
       app.add_option("--tls-cert", opt->tls_cert,
                      "PEM file with certificate and private key: serve HTTPS and WSS");
       app.add_option("--telemetry", opt->telemetry,

@@ -45,6 +45,9 @@ struct ServerOptions {
   std::size_t max_body_bytes = 64 * 1024;
   int threads = 8;         ///< civetweb worker threads (each WebSocket holds one)
   bool debug_api = false;  ///< POST /api/v1/debug/fault (tests only)
+  /// GET /api/v1/model: the robot and scene geometry the pendant draws (kr210ctl fills it; null:
+  /// 404).
+  Json model;
   JogLimits jog;
   /// Telemetry of each enable: this path for the first, PATH.N for the N-th after it (empty:
   /// none).
