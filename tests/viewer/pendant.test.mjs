@@ -7,13 +7,14 @@
 //
 // Run by tools/browser-test. Environment:
 //   KR210CTL  the kr210ctl executable (with the `serve` subcommand; skipped without it)
-//   KR210_PENDANT_DIR  the built pendant folder (build/viewer/pendant), passed as --www
+//   KR210_PENDANT_DIR  the built pendant folder (build/viewer/pendant): serve must find and serve
+//                      that same page by itself (not told where it is)
 //   KR210_TEST_DIR  where screenshots and serve's log go
 //   CHROMIUM  the browser (default /usr/bin/chromium)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, spawnSync } from 'node:child_process';
-import { createWriteStream, mkdtempSync, rmSync } from 'node:fs';
+import { createWriteStream, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -32,6 +33,7 @@ assert.ok(kr210ctl && pendantDir && dir, 'set KR210CTL, KR210_PENDANT_DIR and KR
 const help = spawnSync(kr210ctl, ['--help'], { encoding: 'utf8' });
 const hasServe = /^\s*serve\b/m.test(help.stdout);
 const skip = hasServe ? false : 'kr210ctl has no serve subcommand';
+const builtPage = readFileSync(join(pendantDir, 'index.html'), 'utf8');
 
 let browser;
 let serve;
@@ -87,9 +89,13 @@ before(async () => {
   const port = await freePort();
   base = `http://127.0.0.1:${port}`;
   const log = createWriteStream(join(dir, 'pendant-serve.log'));
+  // No --www and no $KR210_PENDANT_DIR: serve finds the page as an installed tree would, in
+  // share/kr210/pendant above the executable (the build tree links it to build/viewer/pendant).
   // --debug-api: POST /api/v1/debug/fault latches a real command fault, for the fault test.
+  const env = { ...process.env };
+  delete env.KR210_PENDANT_DIR;
   const child = spawn(kr210ctl, ['serve', '--backend', 'sim', '--listen', `127.0.0.1:${port}`,
-    '--www', pendantDir, '--debug-api'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    '--debug-api'], { stdio: ['ignore', 'pipe', 'pipe'], env });
   child.stdout.pipe(log);
   child.stderr.pipe(log);
   const exited = new Promise((resolve) => child.on('exit', (code, signal) => resolve({ code, signal })));
@@ -138,8 +144,13 @@ test('serve serves the pendant at / and /pendant/, and it goes live on the simul
     const res = await fetch(`${base}${path}`);
     assert.equal(res.status, 200, path);
     assert.match(res.headers.get('content-type') || '', /text\/html/, path);
-    assert.match(await res.text(), /kr210ctl pendant/, path);
+    const text = await res.text();
+    assert.match(text, /kr210ctl pendant/, path);
+    assert.ok(text === builtPage, `${path} is not the page built in ${pendantDir}`);
   }
+  const model = await api('GET', 'model');
+  assert.equal(model.status, 200);
+  assert.equal(model.json.robot.joints.length, 6);
   const { page, errors } = await open('/');
   const s = await pageState(page);
   assert.equal(s.connection, 'live');
