@@ -268,6 +268,33 @@ test('a fault shows on the page with its reason, and Acknowledge on the page cle
   await page.close();
 });
 
+test('a typed position and the Pick-place button place the cylinder (simulator ground truth)', { skip }, async () => {
+  const { page } = await open();
+  await until('enabled', async () => (await status()).enabled || (await api('POST', 'enable')).status === 200);
+  const truth = (await status()).ground_truth;
+  assert.ok(truth && truth.object, 'the simulator reports the cylinder');
+  const xyz = truth.object.xyz;
+  await page.fill('#pick-x', xyz[0].toFixed(4));
+  await page.fill('#pick-y', xyz[1].toFixed(4));
+  await page.fill('#pick-z', xyz[2].toFixed(4));
+  await page.click('#pick');
+  const id = await until('the page to start a job', () => page.evaluate(() => window.pendant.state().job), 10000);
+  const job = await until('the pick-place job to end', async () => {
+    const j = (await api('GET', `jobs/${id}`)).json;
+    return ['done', 'failed', 'cancelled'].includes(j.state) ? j : null;
+  }, 180000);
+  assert.equal(job.kind, 'pick-place');
+  assert.equal(job.state, 'done', JSON.stringify(job));
+  assert.equal(job.result.placed, true, JSON.stringify(job.result));
+  assert.deepEqual(job.result.target.map((v) => +v.toFixed(4)), xyz.map((v) => +v.toFixed(4)));
+  assert.equal((await status()).ground_truth.in_bin, true);
+  // The page reports the job's end in its event log.
+  await page.waitForFunction((n) => window.pendant.state().log.some((t) => t.includes(`job ${n} (pick-place) done`)),
+    id, { timeout: 10000 });
+  await page.screenshot({ path: join(dir, 'pendant-placed.png') });
+  await page.close();
+});
+
 test('serve stops cleanly on SIGINT with the pendant connected', { skip }, async () => {
   const { page } = await open();
   serve.child.kill('SIGINT');

@@ -444,6 +444,8 @@ window.pendant = {
     fault: el('fault-box').hidden ? null : el('fault').textContent,
     error: el('error').textContent,
     pickTarget: ['pick-x', 'pick-y', 'pick-z'].map((id) => el(id).value),
+    job: watchedJob,
+    log: [...el('log').children].map((li) => li.textContent),
   }),
   project: stage.project,
 };
