@@ -209,6 +209,13 @@ const view = el('view');
 // the page's timers (the dead-man's renewals) wait while a frame is drawn.
 const stage = createStage(view, params.get('view') || 'front', { antialias: false, maxPixelRatio: 1 });
 const { renderer, scene, camera } = stage;
+// Drawn only when something changed (see frame()).
+let dirty = true;
+let lastSize = '';
+const MIN_FRAME_MS = 40;
+let lastDraw = 0;
+let drawn = 0;
+let renderMs = 0;  // a decaying maximum of the time one frame takes on this thread
 let model = null;
 let robot = null;
 let world = null;
@@ -383,10 +390,6 @@ setInterval(() => {
 
 // Drawing only when something changed: software GL in a loaded machine takes tens of ms per
 // frame, and the page's timers (the dead-man's renewals) share the thread with it.
-let dirty = true;
-let lastSize = '';
-const MIN_FRAME_MS = 40;
-let lastDraw = 0;
 stage.controls.addEventListener('change', () => {
   dirty = true;
 });
@@ -408,8 +411,6 @@ function frame(now) {
   }
   requestAnimationFrame(frame);
 }
-let drawn = 0;
-let renderMs = 0;  // a decaying maximum of the time one frame takes on this thread
 
 function worldPosition(obj) {
   const v = new THREE.Vector3();
