@@ -1,5 +1,5 @@
 // kr210ctl serve [--backend B] [--listen ADDR:PORT] [--enable] [--www DIR] [--token-file FILE]
-//                [--tls-cert PEM] [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
+//                [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
 //                [--debug-api] [--port-file FILE] [--controller FILE] [--config FILE]
 //                [--scene FILE] [--can-config FILE]
 //
@@ -44,7 +44,6 @@ struct ServeOptions {
   std::string can_path;
   std::string token_file;
   std::string www;
-  std::string tls_cert;
   std::string telemetry;
   std::string port_file;
   double rate_hz = 0.0;  // 0: the controller file's
@@ -107,7 +106,6 @@ int run_serve(const ServeOptions& opt) {
     spdlog::warn("serve: {}", pendant_missing_hint());
   }
   options.model = pendant_model(robot, scene);
-  options.tls_cert = opt.tls_cert;
   options.telemetry = opt.telemetry;
   options.debug_api = opt.debug_api;
   options.max_body_bytes = opt.max_body;
@@ -193,8 +191,6 @@ const Registrar cmd_serve_registrar(
           "--www", opt->www,
           "pendant page directory (default: $KR210_PENDANT_DIR, else share/kr210/pendant above the "
           "executable)");
-      app.add_option("--tls-cert", opt->tls_cert,
-                     "PEM file with certificate and private key: serve HTTPS and WSS");
       app.add_option("--telemetry", opt->telemetry,
                      "telemetry CSV of the first enable (FILE.N for later ones)");
       app.add_option("--rate", opt->rate_hz, "loop rate [Hz] (default: the controller file's)")
