@@ -83,12 +83,15 @@ namespace {
 
 // 0x6502 bits by name (CiA 402): what a drive says it supports, for the refusal message.
 std::string mode_names(std::uint32_t modes) {
-  static constexpr std::pair<int, const char*> kModes[] = {
-      {0, "profile position (pp)"},  {1, "velocity (vl)"},
-      {2, "profile velocity (pv)"},  {3, "profile torque (tq)"},
-      {5, "homing (hm)"},            {6, "interpolated position (ip)"},
-      {7, "cyclic synchronous position (csp)"}, {8, "cyclic synchronous velocity (csv)"},
-      {9, "cyclic synchronous torque (cst)"}};
+  static constexpr std::pair<int, const char*> kModes[] = {{0, "profile position (pp)"},
+                                                           {1, "velocity (vl)"},
+                                                           {2, "profile velocity (pv)"},
+                                                           {3, "profile torque (tq)"},
+                                                           {5, "homing (hm)"},
+                                                           {6, "interpolated position (ip)"},
+                                                           {7, "cyclic synchronous position (csp)"},
+                                                           {8, "cyclic synchronous velocity (csv)"},
+                                                           {9, "cyclic synchronous torque (cst)"}};
   std::string out;
   for (const auto& [bit, name] : kModes) {
     if ((modes & (1u << bit)) != 0) {
@@ -121,8 +124,7 @@ std::pair<std::int64_t, std::int64_t> limit_counts(const JointScale& scale, doub
 void CanHardware::check_identity(Node& node) {
   // The first request tells a missing drive from a misconfigured one.
   (void)sdo_read(node, kObjDeviceType, 0);
-  const config::CanIdentity& want =
-      config_.nodes[static_cast<std::size_t>(node.joint)].identity;
+  const config::CanIdentity& want = config_.nodes[static_cast<std::size_t>(node.joint)].identity;
   if (!want.any()) {
     return;
   }
@@ -140,8 +142,8 @@ void CanHardware::check_identity(Node& node) {
     ok = ok && node.stats.vendor_id == *want.vendor_id;
   }
   if (want.product_code) {
-    expected += (expected.empty() ? "" : ", ") + std::string("product code ") +
-                hex(*want.product_code, 8);
+    expected +=
+        (expected.empty() ? "" : ", ") + std::string("product code ") + hex(*want.product_code, 8);
     ok = ok && node.stats.product_code == *want.product_code;
   }
   if (want.revision_min || want.revision_max) {
@@ -170,8 +172,7 @@ void CanHardware::check_modes(Node& node) {
   }
 }
 
-void CanHardware::write_setup_list(const Node& node,
-                                   const std::vector<config::CanSdoWrite>& list) {
+void CanHardware::write_setup_list(const Node& node, const std::vector<config::CanSdoWrite>& list) {
   for (const config::CanSdoWrite& w : list) {
     try {
       sdo_write(node, w.index, w.sub, config::sdo_size(w.type), w.raw());
@@ -188,8 +189,8 @@ void CanHardware::write_safety_layer(Node& node) {
   const auto j = static_cast<std::size_t>(node.joint);
   if (config_.software_position_limits && options_.have_joint_limits) {
     const double m = config_.software_limit_margin_rad;
-    const auto [lo, hi] = limit_counts(node.scale, options_.joint_lower_rad[j] - m,
-                                       options_.joint_upper_rad[j] + m);
+    const auto [lo, hi] =
+        limit_counts(node.scale, options_.joint_lower_rad[j] - m, options_.joint_upper_rad[j] + m);
     sdo_write(node, kObjSoftwareLimit, 1, 4, static_cast<std::uint32_t>(lo));
     sdo_write(node, kObjSoftwareLimit, 2, 4, static_cast<std::uint32_t>(hi));
   }
@@ -394,12 +395,12 @@ std::string CanHardware::drive_all_to(cia402::Target target) {
           const auto j = static_cast<std::size_t>(node.joint);
           if (!node.have_status || !node.have_position) {
             if (now > first_tpdo) {
-              failure =
-                  "can: " + node_name(node) + " sent no TPDO within " +
-                  std::to_string(options_.first_tpdo_timeout.count()) + " ms after NMT start (" +
-                  (node.stats.nmt_seen ? std::string("NMT state ") + nmt_text(node.stats.nmt)
-                                       : std::string("no heartbeat seen")) +
-                  "): check its PDO mapping and transmission type";
+              failure = "can: " + node_name(node) + " sent no TPDO within " +
+                        std::to_string(options_.first_tpdo_timeout.count()) +
+                        " ms after NMT start (" +
+                        (node.stats.nmt_seen ? std::string("NMT state ") + nmt_text(node.stats.nmt)
+                                             : std::string("no heartbeat seen")) +
+                        "): check its PDO mapping and transmission type";
               return true;
             }
             continue;
@@ -448,10 +449,10 @@ std::string CanHardware::drive_all_to(cia402::Target target) {
             failure = "can: " + node_name(node) +
                       // "refuses to enable" also while switching on (the wording logs and
                       // tests look for), the state says how far it got.
-                      " refuses to enable: CiA 402 transition timed out in state '" + cia402::to_string(stuck) +
-                      "' (statusword " + hex(node.stats.statusword, 4) + ", controlword sent " +
-                      hex(node.machine.last_controlword(), 4) + ", timeout " +
-                      std::to_string(config_.transition_timeout_ms) + " ms)";
+                      " refuses to enable: CiA 402 transition timed out in state '" +
+                      cia402::to_string(stuck) + "' (statusword " + hex(node.stats.statusword, 4) +
+                      ", controlword sent " + hex(node.machine.last_controlword(), 4) +
+                      ", timeout " + std::to_string(config_.transition_timeout_ms) + " ms)";
             if (stuck == cia402::State::switched_on && target == cia402::Target::enabled) {
               failure +=
                   ": a drive that switches on but does not enable often has Safe Torque Off "
@@ -467,8 +468,8 @@ std::string CanHardware::drive_all_to(cia402::Target target) {
       },
       limit);
   if (!ok && failure.empty()) {
-    failure = std::string("can: the drives did not all reach ") +
-              cia402::to_string(reached_state) + " in time";
+    failure = std::string("can: the drives did not all reach ") + cia402::to_string(reached_state) +
+              " in time";
   }
   return failure;
 }
@@ -685,17 +686,20 @@ hal::Status CanHardware::home(int joint, const config::CanHoming& homing) {
           homing_start_ = ++cycles > 2;
           sw = node.stats.statusword;
           if (node.machine.state() != cia402::State::operation_enabled) {
-            failure = std::string("can: ") + what + " failed: the drive left Operation enabled "
-                      "(state '" + cia402::to_string(node.machine.state()) + "', statusword " +
-                      hex(sw, 4) + ")";
+            failure = std::string("can: ") + what +
+                      " failed: the drive left Operation enabled "
+                      "(state '" +
+                      cia402::to_string(node.machine.state()) + "', statusword " + hex(sw, 4) + ")";
             return true;
           }
           if (!homing_start_ || cycles < 5) {
             return false;
           }
           if ((sw & kSwHomingError) != 0) {
-            failure = std::string("can: ") + what + " failed: the drive reports a homing error "
-                      "(statusword " + hex(sw, 4) + ", bit 13)";
+            failure = std::string("can: ") + what +
+                      " failed: the drive reports a homing error "
+                      "(statusword " +
+                      hex(sw, 4) + ", bit 13)";
             return true;
           }
           return (sw & kSwHomingAttained) != 0 && (sw & cia402::sw::kTargetReached) != 0;
@@ -705,8 +709,8 @@ hal::Status CanHardware::home(int joint, const config::CanHoming& homing) {
     if (!done && failure.empty()) {
       failure = std::string("can: ") + what + " timed out after " +
                 std::to_string(homing.timeout_ms) + " ms (statusword " + hex(sw, 4) +
-                ": homing attained (bit 12) " + ((sw & kSwHomingAttained) != 0 ? "set" : "not set") +
-                ", target reached (bit 10) " +
+                ": homing attained (bit 12) " +
+                ((sw & kSwHomingAttained) != 0 ? "set" : "not set") + ", target reached (bit 10) " +
                 ((sw & cia402::sw::kTargetReached) != 0 ? "set" : "not set") + ")";
     }
     // Bit 4 low again for a few cycles, then CSP.
@@ -868,8 +872,8 @@ std::uint32_t CanHardware::read_object(int joint, std::uint16_t index, std::uint
   return sdo_read(nodes_.at(static_cast<std::size_t>(joint)), index, sub);
 }
 
-void CanHardware::write_object(int joint, std::uint16_t index, std::uint8_t sub,
-                               std::uint8_t size, std::uint32_t value, bool check_readback) {
+void CanHardware::write_object(int joint, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
+                               std::uint32_t value, bool check_readback) {
   open();
   sdo_write(nodes_.at(static_cast<std::size_t>(joint)), index, sub, size, value, check_readback);
 }

@@ -107,8 +107,8 @@ std::uint16_t DriveEmulator::commissioning_statusword(std::uint16_t sw) const no
       static_cast<std::int8_t>(od_.get(cia402::kObjModesOfOperation, 0)) == kModeHoming;
   if (homing_mode) {
     // Mode 6: bit 10 target reached (stopped), 12 homing attained, 13 homing error.
-    sw = static_cast<std::uint16_t>(sw & ~(cia402::sw::kTargetReached | kSwHomingAttained |
-                                           kSwHomingError));
+    sw = static_cast<std::uint16_t>(
+        sw & ~(cia402::sw::kTargetReached | kSwHomingAttained | kSwHomingError));
     if (!homing_.active || homing_.attained || homing_.error) {
       sw |= cia402::sw::kTargetReached;
     }

@@ -140,9 +140,9 @@ struct SdoTypeInfo {
   std::int64_t max;
 };
 constexpr SdoTypeInfo kSdoTypes[] = {
-    {"u8", CanSdoType::u8, 0, 0xFF},          {"u16", CanSdoType::u16, 0, 0xFFFF},
+    {"u8", CanSdoType::u8, 0, 0xFF},           {"u16", CanSdoType::u16, 0, 0xFFFF},
     {"u32", CanSdoType::u32, 0, 0xFFFFFFFFLL}, {"i8", CanSdoType::i8, -128, 127},
-    {"i16", CanSdoType::i16, -32768, 32767},  {"i32", CanSdoType::i32, kInt32Min, kInt32Max},
+    {"i16", CanSdoType::i16, -32768, 32767},   {"i32", CanSdoType::i32, kInt32Min, kInt32Max},
 };
 
 // Objects the master writes itself: a set-up list entry for one of them would be overwritten or
@@ -186,10 +186,9 @@ std::vector<CanSdoWrite> read_sdo_list(const YamlNode& node) {
     w.type = info->type;
     w.value = item["value"].as_int(info->min, info->max);
     w.line = item.line();
-    const bool pdo = (w.index >= 0x1400 && w.index <= 0x1403) ||
-                     (w.index >= 0x1600 && w.index <= 0x1603) ||
-                     (w.index >= 0x1800 && w.index <= 0x1803) ||
-                     (w.index >= 0x1A00 && w.index <= 0x1A03);
+    const bool pdo =
+        (w.index >= 0x1400 && w.index <= 0x1403) || (w.index >= 0x1600 && w.index <= 0x1603) ||
+        (w.index >= 0x1800 && w.index <= 0x1803) || (w.index >= 0x1A00 && w.index <= 0x1A03);
     if (pdo) {
       item["index"].fail(hex4(w.index) + " (a PDO object)",
                          "an object the PDO mapping under `pdo:` does not set");
@@ -229,8 +228,9 @@ CanIdentity read_identity(const YamlNode& node) {
     }
   }
   if (!id.any()) {
-    node.fail("an empty identity", "at least one of vendor_id, product_code, revision_min, "
-                                   "revision_max (or no identity key)");
+    node.fail("an empty identity",
+              "at least one of vendor_id, product_code, revision_min, "
+              "revision_max (or no identity key)");
   }
   return id;
 }
@@ -254,8 +254,9 @@ CanHoming read_homing(const YamlNode& node) {
   const YamlNode m = node["method"];
   const std::int64_t method = m.as_int(-128, 127);
   if (!known_homing_method(method)) {
-    m.fail(m.text(), "a CiA 402 homing method: 1..14, 17..30, 33, 34, 35 or 37 (35/37: the "
-                     "current position is home)");
+    m.fail(m.text(),
+           "a CiA 402 homing method: 1..14, 17..30, 33, 34, 35 or 37 (35/37: the "
+           "current position is home)");
   }
   h.method = static_cast<int>(method);
   const bool moves = method != 35 && method != 37;
@@ -476,8 +477,8 @@ CanConfig read_can(const YamlNode& root) {
     }
   }
   for (std::size_t i = 0; i < items.size(); ++i) {
-    const CanNodeConfig& n = c.nodes[static_cast<std::size_t>(
-        items[i]["joint"].as_int(1, kCanJoints) - 1)];
+    const CanNodeConfig& n =
+        c.nodes[static_cast<std::size_t>(items[i]["joint"].as_int(1, kCanJoints) - 1)];
     if (n.brake.mode == CanBrakeMode::master) {
       // Refused rather than accepted and ignored: the master does not drive 0x60FE yet.
       items[i]["brake"]["mode"].fail(
@@ -485,8 +486,9 @@ CanConfig read_can(const YamlNode& root) {
     }
     if (n.brake.mode == CanBrakeMode::master && !brake_output_mapped) {
       items[i]["brake"]["mode"].fail(
-          "master", "drive or none, or map 0x60FE sub 1 (32 bits, physical outputs) in an RPDO: "
-                    "the master sets the brake output from the cycle");
+          "master",
+          "drive or none, or map 0x60FE sub 1 (32 bits, physical outputs) in an RPDO: "
+          "the master sets the brake output from the cycle");
     }
   }
   if (c.hold_with_brake) {

@@ -344,12 +344,11 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
       const double r =
           std::max(1.0, std::fabs((*aligned)[5] - start_q[5]) / std::max(std::fabs(d4), 1e-12));
       const double sf = speed_fraction;
-      const AxisLimits tl{std::min(lim.velocity_rad_s[3], lim.velocity_rad_s[5]) * sf / r,
-                          std::min(lim.acceleration_rad_s2[3], lim.acceleration_rad_s2[5]) * sf *
-                              sf / r,
-                          std::min(lim.jerk_rad_s3[3], lim.jerk_rad_s3[5]) * sf * sf * sf / r};
-      if (plan_axis_fastest(tl, {0.0, 0.0, 0.0}, d4, turn) !=
-          ScurveStatus::ok) {
+      const AxisLimits tl{
+          std::min(lim.velocity_rad_s[3], lim.velocity_rad_s[5]) * sf / r,
+          std::min(lim.acceleration_rad_s2[3], lim.acceleration_rad_s2[5]) * sf * sf / r,
+          std::min(lim.jerk_rad_s3[3], lim.jerk_rad_s3[5]) * sf * sf * sf / r};
+      if (plan_axis_fastest(tl, {0.0, 0.0, 0.0}, d4, turn) != ScurveStatus::ok) {
         return refuse(PlanStatus::invalid_input, "joint limits of joints 4 and 6 must be positive",
                       0.0);
       }

@@ -583,7 +583,6 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   return std::fabs(out.duration_s() - T) <= 1e-9 * T + 1e-12;
 }
 
-
 /// The first no-cruise root on the side `side` of zero, scanning outward from zero (between 0
 /// and that root the cruise covers what remains at the sign of vp); +-vmax when none is found.
 double first_root(const AxisLimits& limits, const AxisState& start, double distance,
@@ -600,8 +599,8 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
   double prev = side * vmax * 1e-9;
   double r_prev = candidate(limits, start, distance, prev).residual;
   for (int k = 1; k <= kInner + kOuter; ++k) {
-    const double m = k <= kInner ? inner * k / kInner
-                                 : inner + (vmax - inner) * (k - kInner) / double(kOuter);
+    const double m =
+        k <= kInner ? inner * k / kInner : inner + (vmax - inner) * (k - kInner) / double(kOuter);
     if (!(m > std::fabs(prev))) {
       continue;
     }
@@ -838,8 +837,8 @@ bool timed_brake_first(const AxisMove& move, double T, AxisProfile& out) noexcep
     return false;
   }
   AxisProfile rest;
-  if (!timed_family(move.limits, resume, move.target, T - brake_s,
-                    brake_first_peak(move, resume), rest)) {
+  if (!timed_family(move.limits, resume, move.target, T - brake_s, brake_first_peak(move, resume),
+                    rest)) {
     return false;
   }
   for (int i = 0; i < rest.segment_count(); ++i) {
@@ -851,8 +850,7 @@ bool timed_brake_first(const AxisMove& move, double T, AxisProfile& out) noexcep
 
 }  // namespace
 
-ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s,
-                             AxisProfile& out) noexcept {
+ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s, AxisProfile& out) noexcept {
   if (!std::isfinite(duration_s)) {
     return ScurveStatus::invalid_input;
   }
@@ -928,8 +926,7 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
     bool found = false;
     const double vp = fastest_peak(move.limits, resume, d, c, cruise, found);
     const double times[2] = {
-        found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0,
-        [&] {
+        found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
           const double e = other_branch_edge(move.limits, resume, d);
           Candidate ce;
           const double te = e != 0.0 ? candidate_time(move.limits, resume, d, e, ce) : -1.0;

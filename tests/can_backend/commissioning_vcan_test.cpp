@@ -196,7 +196,8 @@ class CommissioningVcan : public ::testing::Test {
 
   void start_drives(const std::string& config, std::vector<std::string> extra = {}) {
     std::vector<std::string> argv = {KR210_DRIVES_EXE, "--interface", commissioning_vcan(),
-                                     "--config", config, "--log", dir_ + "/bus.log"};
+                                     "--config",       config,        "--log",
+                                     dir_ + "/bus.log"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     drives_ = std::make_unique<Child>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
     std::this_thread::sleep_for(1500ms);  // boot-up heartbeats out, SDO server listening
@@ -270,8 +271,8 @@ TEST_F(CommissioningVcan, WrongProductCodeIsRefusedBeforeAnyWrite) {
   expect_every_drive_disabled(stop_drives());
   int reads_of_node3 = 0;
   for (const LoggedFrame& f : log_) {
-    EXPECT_FALSE(is_sdo_download(f, 3)) << "an SDO write of 0x" << std::hex << sdo_index(f)
-                                        << " went to the wrong drive";
+    EXPECT_FALSE(is_sdo_download(f, 3))
+        << "an SDO write of 0x" << std::hex << sdo_index(f) << " went to the wrong drive";
     reads_of_node3 += f.id == 0x603 && !f.data.empty() && f.data[0] == 0x40 ? 1 : 0;
   }
   EXPECT_GE(reads_of_node3, 3);  // 0x1000 and 0x1018 subs 1..3 were read
@@ -328,8 +329,7 @@ TEST_F(CommissioningVcan, HomingRunsOnlyWhereConfiguredOrAskedFor) {
     const std::string config = bus_file({});
     start_drives(config);
     EXPECT_EQ(ctl(config, {"home", "--joint", "3"}), 2);
-    EXPECT_NE(ctl_json().value("error", "").find("homing: none"), std::string::npos)
-        << ctl_->out();
+    EXPECT_NE(ctl_json().value("error", "").find("homing: none"), std::string::npos) << ctl_->out();
     EXPECT_EQ(ctl(config, {"enable"}), 0) << ctl_->err();
     expect_every_drive_disabled(stop_drives());
     for (const LoggedFrame& f : log_) {
@@ -340,10 +340,11 @@ TEST_F(CommissioningVcan, HomingRunsOnlyWhereConfiguredOrAskedFor) {
     }
   }
   // Configured on joints 1 (method 17: limit switch 200000 counts away) and 2 (37: here).
-  const std::string config = bus_file(
-      {node_keys(1, "homing: {method: 17, speed_switch: 400000, speed_zero: 10000, "
-                    "acceleration: 1000000, offset_counts: -500, timeout_ms: 10000}"),
-       node_keys(2, "homing: {method: 37, offset_counts: 1000}")});
+  const std::string config =
+      bus_file({node_keys(1,
+                          "homing: {method: 17, speed_switch: 400000, speed_zero: 10000, "
+                          "acceleration: 1000000, offset_counts: -500, timeout_ms: 10000}"),
+                node_keys(2, "homing: {method: 37, offset_counts: 1000}")});
   start_drives(config, {"--position", "2=500000"});
   EXPECT_EQ(ctl(config, {"home"}), 0) << ctl_->err();
   const nlohmann::json out = ctl_json();
@@ -365,8 +366,8 @@ TEST_F(CommissioningVcan, HomingRunsOnlyWhereConfiguredOrAskedFor) {
 }
 
 TEST_F(CommissioningVcan, VendorObjectWriteIsVerifiedAndARefusalNamed) {
-  const std::string ok_config = bus_file(
-      {{"\npdo:", "\nsdo:\n  - {index: 0x2100, sub: 0, type: u16, value: 150}\npdo:"}});
+  const std::string ok_config =
+      bus_file({{"\npdo:", "\nsdo:\n  - {index: 0x2100, sub: 0, type: u16, value: 150}\npdo:"}});
   start_drives(ok_config);
   EXPECT_EQ(ctl(ok_config, {"enable"}), 0) << ctl_->err();
   expect_every_drive_disabled(stop_drives());
@@ -377,9 +378,9 @@ TEST_F(CommissioningVcan, VendorObjectWriteIsVerifiedAndARefusalNamed) {
       written = written || (is_sdo_download(f, node) && sdo_index(f) == 0x2100 &&
                             (sdo_value(f) & 0xFFFF) == 150);
       // The drive's upload response (0x4B: 2 bytes) of 0x2100 with 150, after the write.
-      read_back = read_back || (written && f.id == static_cast<unsigned>(0x580 + node) &&
-                                f.data.size() == 8 && f.data[0] == 0x4B &&
-                                sdo_index(f) == 0x2100 && (sdo_value(f) & 0xFFFF) == 150);
+      read_back = read_back ||
+                  (written && f.id == static_cast<unsigned>(0x580 + node) && f.data.size() == 8 &&
+                   f.data[0] == 0x4B && sdo_index(f) == 0x2100 && (sdo_value(f) & 0xFFFF) == 150);
     }
     EXPECT_TRUE(written) << "node " << node;
     EXPECT_TRUE(read_back) << "node " << node;

@@ -656,8 +656,7 @@ TEST(DriveEmulator, HomingOnALimitSwitchMovesAtTheSearchSpeed) {
   operational(h);
   ASSERT_EQ(h.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
   ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6098, 0, 1, 17))->kind, co::SdoKind::download_response);
-  ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6099, 1, 4, 1'000'000))->kind,
-            co::SdoKind::download_response);
+  ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6099, 1, 4, 1'000'000))->kind, co::SdoKind::download_response);
   ASSERT_EQ(h.sdo(co::sdo_write(1, 0x6060, 0, 1, 6))->kind, co::SdoKind::download_response);
   std::optional<Feedback> fb;
   int cycles = 0;
@@ -702,8 +701,8 @@ TEST(DriveEmulator, SoftwareLimitsBoundTheTargetAndFollowingErrorFaults) {
     fb = h.cycle(cia402::cw::kEnableOperation, 1'000'000);
   }
   ASSERT_TRUE(fb);
-  EXPECT_EQ(fb->position, 20000);                  // stopped at the limit
-  EXPECT_NE(fb->statusword & (1u << 11), 0u);      // internal limit active
+  EXPECT_EQ(fb->position, 20000);              // stopped at the limit
+  EXPECT_NE(fb->statusword & (1u << 11), 0u);  // internal limit active
   // A window of 1000 counts for 20 ms: a target 50000 counts away at 1e5 counts/s is a fault.
   ASSERT_EQ(h.sdo(co::sdo_write(3, 0x6065, 0, 4, 1000))->kind, co::SdoKind::download_response);
   ASSERT_EQ(h.sdo(co::sdo_write(3, 0x6066, 0, 2, 20))->kind, co::SdoKind::download_response);

@@ -35,19 +35,20 @@ TEST(Kr210ctlDrivesActions, AnswerHelpWithTheirOptions) {
 TEST(Kr210ctlDrivesActions, HomingNobodyConfiguredIsExit2BeforeTheBus) {
   // config/can.yaml has homing: none everywhere; the interface does not exist, and is never
   // opened: the refusal comes first.
-  for (const std::string args : {"drives home --json --interface kr210nosuch0",
-                                 "drives home --json --joint 3 --interface kr210nosuch0",
-                                 "drives home --json --joint 3 --method 17 --interface kr210nosuch0",
-                                 "drives home --json --joint 7", "drives enable --json --hold -1"}) {
+  for (const std::string args :
+       {"drives home --json --interface kr210nosuch0",
+        "drives home --json --joint 3 --interface kr210nosuch0",
+        "drives home --json --joint 3 --method 17 --interface kr210nosuch0",
+        "drives home --json --joint 7", "drives enable --json --hold -1"}) {
     const Output r = run_split(args);
     EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
     const auto j = parse_json(r);
     EXPECT_EQ(j["exit_status"], 2) << args;
     EXPECT_FALSE(contains(j["error"].get<std::string>(), "kr210nosuch0")) << j.dump();
   }
-  EXPECT_TRUE(contains(parse_json(run_split("drives home --json --joint 3"))["error"]
-                           .get<std::string>(),
-                       "homing: none"));
+  EXPECT_TRUE(
+      contains(parse_json(run_split("drives home --json --joint 3"))["error"].get<std::string>(),
+               "homing: none"));
 }
 
 TEST(Kr210ctlDrivesActions, NoBusIsExit1WithJsonNamingTheInterface) {

@@ -136,11 +136,12 @@ TEST(CanConfig, ShippedFileHasTheSafetyLayer) {
 namespace {
 // Joint 2's entry of the shipped file, with extra keys.
 std::string node2_with(const std::string& keys) {
-  return with("{joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, "
-              "direction: 1, zero_offset_counts: 0}",
-              "{joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, "
-              "direction: 1, zero_offset_counts: 0, " +
-                  keys + "}");
+  return with(
+      "{joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, "
+      "direction: 1, zero_offset_counts: 0}",
+      "{joint: 2, node_id: 2, counts_per_motor_turn: 1048576, gear_ratio: 160.0, "
+      "direction: 1, zero_offset_counts: 0, " +
+          keys + "}");
 }
 }  // namespace
 
@@ -205,7 +206,8 @@ TEST(CanConfig, RefusesBadCommissioningValues) {
   // Homing: unknown method, a moving method without speeds, a word other than none.
   EXPECT_NE(error_of(node2_with("homing: {method: 36}")).expected().find("35 or 37"),
             std::string::npos);
-  EXPECT_EQ(error_of(node2_with("homing: {method: 17}")).key_path(), "nodes[1].homing.speed_switch");
+  EXPECT_EQ(error_of(node2_with("homing: {method: 17}")).key_path(),
+            "nodes[1].homing.speed_switch");
   (void)error_of(node2_with("homing: absolute"));
   // Master-managed brakes and hold_with_brake are refused (not implemented), not ignored.
   EXPECT_NE(error_of(node2_with("brake: {mode: master}")).expected().find("not implemented"),

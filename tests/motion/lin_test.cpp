@@ -165,8 +165,8 @@ TEST(Lin, FromTheWristSingularityTheWristTurnsFirstWithTheGripperStill) {
   const Pose start = kinematics::forward(model, zero);
   Pose target = start;
   target.translation() += Eigen::Vector3d(0.0, 0.3, -0.2);
-  target.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                    start.linear();
+  target.linear() =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix() * start.linear();
   const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
   ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
   const auto& table = plan.trajectory.table();

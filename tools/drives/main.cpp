@@ -213,8 +213,8 @@ struct Options {
   std::vector<std::string> silences;
   std::vector<int> refuse_enable;
   std::vector<std::string> faults_after_enable;
-  std::vector<int> sto;                      // --sto NODE
-  std::vector<std::string> positions;        // --position NODE=COUNTS (at power-on)
+  std::vector<int> sto;                // --sto NODE
+  std::vector<std::string> positions;  // --position NODE=COUNTS (at power-on)
   std::string log;
   double duration_s = 0.0;
   std::uint64_t seed = 1;

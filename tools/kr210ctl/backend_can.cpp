@@ -43,8 +43,10 @@ const BackendRegistrar backend_can_registrar("can", [](const BackendContext& con
     // The drive-side software limits (0x607D) and the start-up check of absolute encoders.
     options.have_joint_limits = true;
     for (int j = 0; j < hal::kNumJoints; ++j) {
-      options.joint_lower_rad[static_cast<std::size_t>(j)] = context.robot->model.limits.lower_rad[j];
-      options.joint_upper_rad[static_cast<std::size_t>(j)] = context.robot->model.limits.upper_rad[j];
+      options.joint_lower_rad[static_cast<std::size_t>(j)] =
+          context.robot->model.limits.lower_rad[j];
+      options.joint_upper_rad[static_cast<std::size_t>(j)] =
+          context.robot->model.limits.upper_rad[j];
     }
   }
   if (const auto it = context.options.find("can_gripper"); it != context.options.end()) {

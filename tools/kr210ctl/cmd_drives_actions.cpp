@@ -32,8 +32,8 @@ using nlohmann::json;
 namespace cb = kr210::can_backend;
 
 struct DrivesActionOptions {
-  int joint = 0;       // 1..6, 0 = every joint
-  int method = 0;      // home --method (0: the configured one)
+  int joint = 0;        // 1..6, 0 = every joint
+  int method = 0;       // home --method (0: the configured one)
   double hold_s = 0.0;  // enable --hold
 };
 
@@ -94,8 +94,7 @@ int finish_drives_action(const DrivesOptions& options, json out, const std::stri
     for (const json& n : out["nodes"]) {
       std::printf("node %d (A%d): %s, statusword %s, position %lld counts%s\n",
                   n["node"].get<int>(), n["joint"].get<int>(),
-                  n["state"].get<std::string>().c_str(),
-                  n["statusword"].get<std::string>().c_str(),
+                  n["state"].get<std::string>().c_str(), n["statusword"].get<std::string>().c_str(),
                   static_cast<long long>(n["position_counts"].get<std::int64_t>()),
                   n["sto_active"].get<bool>() ? ", STO active" : "");
     }
@@ -142,10 +141,10 @@ int run_drives_enable(const DrivesOptions& options, const DrivesActionOptions& a
     const auto t0 = std::chrono::steady_clock::now();
     auto next = t0;
     while (std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(a.hold_s)) {
-      const auto t = std::chrono::duration_cast<hal::Duration>(std::chrono::steady_clock::now() -
-                                                               t0);
-      if (hw->read(t, period) != hal::ReturnType::ok || hw->write(t, period) !=
-                                                            hal::ReturnType::ok) {
+      const auto t =
+          std::chrono::duration_cast<hal::Duration>(std::chrono::steady_clock::now() - t0);
+      if (hw->read(t, period) != hal::ReturnType::ok ||
+          hw->write(t, period) != hal::ReturnType::ok) {
         error = std::string("while holding: ") + hw->error_message();
         break;
       }
@@ -203,8 +202,8 @@ int run_drives_reset_fault(const DrivesOptions& options, const DrivesActionOptio
       auto sw = static_cast<std::uint16_t>(hw->read_object(j, cb::cia402::kObjStatusword, 0));
       const cb::cia402::State before = cb::cia402::decode_statusword(sw);
       n["state_before"] = cb::cia402::to_string(before);
-      const bool faulted = before == cb::cia402::State::fault ||
-                           before == cb::cia402::State::fault_reaction_active;
+      const bool faulted =
+          before == cb::cia402::State::fault || before == cb::cia402::State::fault_reaction_active;
       n["was_in_fault"] = faulted;
       if (faulted) {
         const std::uint32_t code = hw->read_object(j, cb::cia402::kObjErrorCode, 0) & 0xFFFFu;
@@ -212,8 +211,7 @@ int run_drives_reset_fault(const DrivesOptions& options, const DrivesActionOptio
         // The reset acts on the 0 -> 1 edge of bit 7; it ends in Switch on disabled.
         hw->write_object(j, cb::cia402::kObjControlword, 0, 2, cb::cia402::cw::kDisableVoltage,
                          false);
-        hw->write_object(j, cb::cia402::kObjControlword, 0, 2, cb::cia402::cw::kFaultReset,
-                         false);
+        hw->write_object(j, cb::cia402::kObjControlword, 0, 2, cb::cia402::cw::kFaultReset, false);
         const auto t0 = std::chrono::steady_clock::now();
         do {
           std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -224,8 +222,10 @@ int run_drives_reset_fault(const DrivesOptions& options, const DrivesActionOptio
                          false);
         if ((sw & cb::cia402::sw::kFault) != 0) {
           error += (error.empty() ? "" : "; ") + std::string("node ") + std::to_string(id) +
-                   " (joint A" + std::to_string(j + 1) + ") stays in fault after a fault reset "
-                   "(error code " + drives_actions_hex(code, 4) + "): the cause is still there";
+                   " (joint A" + std::to_string(j + 1) +
+                   ") stays in fault after a fault reset "
+                   "(error code " +
+                   drives_actions_hex(code, 4) + "): the cause is still there";
         }
       }
       n["state"] = cb::cia402::to_string(cb::cia402::decode_statusword(sw));
@@ -254,7 +254,8 @@ int run_drives_home(const DrivesOptions& options, const DrivesActionOptions& a) 
       if (h.kind == config::CanHomingKind::none && a.method != 35 && a.method != 37) {
         throw UsageError("drives home: --method " + std::to_string(a.method) +
                          " moves the axis and needs speed_switch, speed_zero and acceleration "
-                         "from a `homing:` entry of joint " + std::to_string(j + 1) +
+                         "from a `homing:` entry of joint " +
+                         std::to_string(j + 1) +
                          " in the bus file; without one only 35 or 37 (home on the current "
                          "position) can be asked for");
       }
@@ -338,8 +339,7 @@ const DrivesRegistrar drives_reset_fault_registrar{
     }};
 
 const DrivesRegistrar drives_home_registrar{
-    "home",
-    "CiA 402 homing of the joints with `homing:` in the bus file (or --joint N --method M)",
+    "home", "CiA 402 homing of the joints with `homing:` in the bus file (or --joint N --method M)",
     [](CLI::App& app, const std::shared_ptr<DrivesOptions>& opt) -> Runner {
       auto a = std::make_shared<DrivesActionOptions>();
       add_drives_joint_option(app, *a);

@@ -283,7 +283,7 @@ class CanHardware final : public hal::HardwareInterface {
   std::string drive_all_to(cia402::Target target);
   void finish_activation();
   bool switched_on_ = false;
-  int homing_joint_ = -1;        // joint whose controlword carries bit 4 (homing operation start)
+  int homing_joint_ = -1;  // joint whose controlword carries bit 4 (homing operation start)
   bool homing_start_ = false;
   void sdo_write(const Node& node, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
                  std::uint32_t value, bool check_readback = true);

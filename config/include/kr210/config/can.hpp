@@ -68,13 +68,13 @@ enum class CanHomingKind : std::uint8_t {
 };
 struct CanHoming {
   CanHomingKind kind = CanHomingKind::none;
-  int method = 37;                  ///< 0x6098 (INTEGER8); 35/37 = current position is home
-  std::uint32_t speed_switch = 0;   ///< 0x6099 sub 1 [counts/s], search for the switch
-  std::uint32_t speed_zero = 0;     ///< 0x6099 sub 2 [counts/s], search for zero
-  std::uint32_t acceleration = 0;   ///< 0x609A [counts/s^2]
-  std::int32_t offset_counts = 0;   ///< 0x607C home offset
-  int timeout_ms = 30000;           ///< homing not attained by then is a failure
-  bool on_start_up = false;         ///< also home at every activation (run, pick-place)
+  int method = 37;                 ///< 0x6098 (INTEGER8); 35/37 = current position is home
+  std::uint32_t speed_switch = 0;  ///< 0x6099 sub 1 [counts/s], search for the switch
+  std::uint32_t speed_zero = 0;    ///< 0x6099 sub 2 [counts/s], search for zero
+  std::uint32_t acceleration = 0;  ///< 0x609A [counts/s^2]
+  std::int32_t offset_counts = 0;  ///< 0x607C home offset
+  int timeout_ms = 30000;          ///< homing not attained by then is a failure
+  bool on_start_up = false;        ///< also home at every activation (run, pick-place)
 };
 
 /// Who works a joint's holding brake.
@@ -149,9 +149,9 @@ struct CanConfig {
   /// release before the next motion.
   bool hold_with_brake = false;
   double hold_after_s = 2.0;
-  std::vector<CanSdoWrite> sdo;  ///< set-up list written to every drive (before its own)
-  std::vector<CanPdoConfig> rpdo;                 ///< master -> drive (same mapping on every drive)
-  std::vector<CanPdoConfig> tpdo;                 ///< drive -> master
+  std::vector<CanSdoWrite> sdo;    ///< set-up list written to every drive (before its own)
+  std::vector<CanPdoConfig> rpdo;  ///< master -> drive (same mapping on every drive)
+  std::vector<CanPdoConfig> tpdo;  ///< drive -> master
   std::array<CanNodeConfig, kCanJoints> nodes{};  ///< indexed by joint - 1
 };
 
