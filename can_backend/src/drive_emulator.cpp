@@ -193,6 +193,7 @@ void DriveEmulator::reset_communication() noexcept {
   }
   now_box_.clear();
   delayed_box_.clear();
+  delayed_sdo_box_.clear();
   reload_pdos();
 }
 
@@ -234,6 +235,7 @@ void DriveEmulator::handle_nmt(const Frame& frame, Duration now) noexcept {
       od_ = initial_od_;
       now_box_.clear();
       delayed_box_.clear();
+      delayed_sdo_box_.clear();
       reload_pdos();
       last_controlword_ = 0;
       state_ = State::not_ready_to_switch_on;
@@ -349,8 +351,8 @@ void DriveEmulator::send_sdo_response(const Frame& f, Duration now) noexcept {
   const auto delay = std::chrono::duration_cast<Duration>(
       std::chrono::duration<double>(period_s * static_cast<double>(config_.faults.delay_cycles)));
   const Duration at = config_.faults.delay_cycles == 0 ? Duration{0} : now + delay;
-  if (!delayed_box_.push(f, counters_.syncs + config_.faults.delay_cycles,
-                         at.count() == 0 ? Duration{0} : at)) {
+  if (!delayed_sdo_box_.push(f, counters_.syncs + config_.faults.delay_cycles,
+                             at.count() == 0 ? Duration{0} : at)) {
     ++counters_.outbox_overflow;
   }
 }
@@ -524,6 +526,7 @@ std::size_t DriveEmulator::poll(Duration now, std::span<Frame> out) noexcept {
   };
   emit(now_box_);
   emit(delayed_box_);
+  emit(delayed_sdo_box_);
   return n;
 }
 

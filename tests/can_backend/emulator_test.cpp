@@ -582,6 +582,25 @@ TEST(DriveEmulator, DelayedSdoResponsesComeWithoutSync) {
   EXPECT_EQ(h.count(0x581), 1);
 }
 
+// The master asks SDOs between SYNCs (switching on reads 0x60FD after NMT start): an SDO answer
+// queued behind a TPDO that waits for a SYNC must still come after its delay.
+TEST(DriveEmulator, DelayedSdoResponsesAreNotHeldBehindAWaitingTpdo) {
+  DriveEmulatorConfig cfg = shipped(1);
+  cfg.faults.delay_cycles = 3;
+  Harness h(cfg);
+  (void)h.advance(0ms);
+  h.nmt(co::NmtCommand::start);
+  (void)h.cycle(0, 0);  // a TPDO now waits for SYNC 4, which never comes in this test
+  Frame req;
+  ASSERT_EQ(co::encode_sdo_request(co::sdo_read(1, 0x1000, 0), req), co::Status::ok);
+  h.send(req);
+  (void)h.advance(11ms);
+  EXPECT_EQ(h.count(0x581), 0);
+  (void)h.advance(1ms);  // 3 interpolation periods of 4 ms
+  EXPECT_EQ(h.count(0x581), 1);
+  EXPECT_EQ(h.count(co::cob_tpdo(1, 1)), 0);  // the TPDO still waits for its SYNC
+}
+
 TEST(DriveEmulator, FaultAfterEnableFiresDuringMotion) {
   DriveEmulatorConfig cfg = shipped(2);
   cfg.faults.fault_after_enabled = 100ms;

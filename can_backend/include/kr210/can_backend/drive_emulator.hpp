@@ -283,7 +283,10 @@ class DriveEmulator {
   };
   SdoServerTransfer sdo_server_;
   Outbox now_box_;
-  Outbox delayed_box_;
+  Outbox delayed_box_;  ///< PDOs late by delay_cycles SYNCs
+  /// SDO answers late by delay_cycles periods or SYNCs: a box of their own, so that a PDO waiting
+  /// for a SYNC that does not come (the master asks SDOs between SYNCs) never holds them back.
+  Outbox delayed_sdo_box_;
   EmulatorCounters counters_;
 };
 
