@@ -13,7 +13,6 @@ using cia402::State;
 using od::Access;
 using namespace emulator_detail;  // NOLINT: the emulator's shared helpers
 
-constexpr std::uint16_t kObjIdentity = 0x1018;
 constexpr std::uint16_t kObjSoftwareLimit = 0x607D;
 constexpr std::uint16_t kObjFollowingWindow = 0x6065;
 constexpr std::uint16_t kObjFollowingTimeout = 0x6066;
