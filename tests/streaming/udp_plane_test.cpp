@@ -190,8 +190,8 @@ TEST(UdpPlane, StreamOverTheSocketMovesTheSteppedLoop) {
   cc.backend = "loopback";
   cc.telemetry.enabled = false;
   hal::LoopbackHardware hw(home());
+  StreamHook hook(robot.model, {});  // outlives the controller, whose shutdown still runs it
   control::Controller controller(robot, cc, hw);
-  StreamHook hook(robot.model, {});
   controller.set_cycle_hook(&hook);
   controller.configure();
   controller.activate();
@@ -229,12 +229,12 @@ TEST(UdpPlaneTiming, MalformedFloodLeavesTheLoopAsAQuietRun) {
   cc.telemetry.enabled = false;
   cc.rate_hz = 1000.0;
   hal::LoopbackHardware hw(home());
-  control::Controller controller(robot, cc, hw);
   // The sender thread of this test oversleeps by tens of ms on a loaded VM: a timeout that
   // measures the loop, not the sender's punctuality.
   StreamConfig patient;
   patient.timeout_cycles = 250;
-  StreamHook hook(robot.model, patient);
+  StreamHook hook(robot.model, patient);  // outlives the controller, whose shutdown runs it
+  control::Controller controller(robot, cc, hw);
   controller.set_cycle_hook(&hook);
   controller.configure();
   controller.activate();
