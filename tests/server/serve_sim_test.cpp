@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <utility>
 
 namespace kr210::server::test {
 namespace {
@@ -486,9 +488,14 @@ TEST(ServeSim, EveryDocumentedRouteAnswers) {
   Serve serve("routes", with(kSim, {"--debug-api"}));
   ASSERT_GT(serve.port(), 0) << serve.err();
   for (const Route& route : routes()) {
+    // Built by appends, not replace(): GCC 12 at -O3 reports a false -Wrestrict (PR 105329) for
+    // replace() here, the one warning of a plain Release build.
     std::string path = route.path;
     if (const auto p = path.find("{id}"); p != std::string::npos) {
-      path.replace(p, 4, "1");
+      std::string filled = path.substr(0, p);
+      filled.append("1");
+      filled.append(path, p + 4);
+      path = std::move(filled);
     }
     const Response r = http("127.0.0.1", serve.port(), route.method, path,
                             std::string(route.method) == "POST" ? "{}" : "");

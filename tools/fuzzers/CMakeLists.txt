@@ -15,7 +15,12 @@ add_library(kr210_fuzz_canopen STATIC
   ${PROJECT_SOURCE_DIR}/can_backend/src/canopen.cpp
   ${PROJECT_SOURCE_DIR}/can_backend/src/cia402.cpp
   ${PROJECT_SOURCE_DIR}/can_backend/src/od.cpp
-  ${PROJECT_SOURCE_DIR}/can_backend/src/drive_emulator.cpp)
+  ${PROJECT_SOURCE_DIR}/can_backend/src/sdo.cpp
+  ${PROJECT_SOURCE_DIR}/can_backend/src/error_names.cpp
+  ${PROJECT_SOURCE_DIR}/can_backend/src/drive_emulator.cpp
+  ${PROJECT_SOURCE_DIR}/can_backend/src/emulator_cia402.cpp
+  ${PROJECT_SOURCE_DIR}/can_backend/src/emulator_sdo.cpp
+  ${PROJECT_SOURCE_DIR}/can_backend/src/emulator_commissioning.cpp)
 target_include_directories(kr210_fuzz_canopen PUBLIC ${PROJECT_SOURCE_DIR}/can_backend/include
                                                      ${PROJECT_SOURCE_DIR}/config/include)
 target_compile_options(kr210_fuzz_canopen PRIVATE -fsanitize=fuzzer-no-link,address,undefined
