@@ -3,6 +3,7 @@
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/control/spsc_ring.hpp"
 #include "kr210/control/telemetry.hpp"
+#include "standstill_hold.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -62,6 +63,14 @@ const char* to_string(EventKind kind) noexcept {
       return "fault_latched";
     case EventKind::fault_acknowledged:
       return "fault_acknowledged";
+    case EventKind::brakes_engaging:
+      return "brakes_engaging";
+    case EventKind::brakes_held:
+      return "brakes_held";
+    case EventKind::brakes_releasing:
+      return "brakes_releasing";
+    case EventKind::brakes_released:
+      return "brakes_released";
   }
   return "unknown";
 }
@@ -162,6 +171,17 @@ class Controller::Impl {
     if (!status.ok) {
       throw HardwareError(std::string("configure ") + hw_.name() + ": " + status.message);
     }
+    const double hold_after_s = config_.hold_after_s > 0.0 ? config_.hold_after_s
+                                                           : hw_.hold_after_s();
+    if (hold_after_s > 0.0 && !hw_.supports_hold()) {
+      throw std::invalid_argument(
+          std::string("configure ") + hw_.name() +
+          ": holding on the brakes after standing still (hold_with_brake, hold_after_s " +
+          std::to_string(hold_after_s) + " s) is asked for, but the " + hw_.name() +
+          " backend cannot engage brakes and disable its drives; turn hold_with_brake off or "
+          "use a backend with brakes (can, with `brake:` on the joints)");
+    }
+    standstill_.configure(hold_after_s);
     configured_ = true;
     publish_status();
   }
@@ -184,6 +204,9 @@ class Controller::Impl {
     hold_ = last_;
     measured_q_ = hw_.state().position_rad;
     gripper_cmd_ = hw_.gripper_command();
+    standstill_.reset();
+    waiting_ = false;
+    hold_seen_ = hal::HoldState::released;
     if (config_.telemetry.enabled) {
       writer_ = std::make_unique<TelemetryWriter>(config_.telemetry.path, telemetry_ring_);
     }
@@ -437,8 +460,10 @@ class Controller::Impl {
       }
     }
 
-    // 4. Motion.
-    JointState setpoint = sample_motion(read_ok ? &state : nullptr);
+    // 4. Brakes, then motion.
+    update_hold(read_ok);
+    const bool released = hold_seen_ == hal::HoldState::released;
+    JointState setpoint = released ? sample_motion(read_ok ? &state : nullptr) : held_setpoint();
     if (hook_ != nullptr) {
       CycleContext ctx;
       ctx.t_s = t_s_;
@@ -452,6 +477,9 @@ class Controller::Impl {
       if (!verdict.fault.ok() && !fault_.latched()) {
         latch(verdict.fault, verdict.message);
         setpoint = sample_motion(nullptr);  // the stop replaces the hook's command
+      }
+      if (!released) {
+        setpoint = held_setpoint();  // never a command against a closed brake, not even a hook's
       }
     }
 
@@ -526,9 +554,15 @@ class Controller::Impl {
     switch (c.kind) {
       case CommandKind::sequence:
       case CommandKind::trajectory:
-        start_motion(c);
+        if (standstill_.enabled() &&
+            (waiting_ || standstill_.hold_requested() || hw_.hold_state() != hal::HoldState::released)) {
+          wait_for_release(c);
+        } else {
+          start_motion(c);
+        }
         break;
       case CommandKind::stop:
+        drop_waiting("stopped before the brakes had released");
         if (motion_ == MotionMode::sequence || motion_ == MotionMode::trajectory ||
             hook_streaming()) {
           begin_stop(false);
@@ -587,6 +621,79 @@ class Controller::Impl {
     Event e = make_event(EventKind::motion_accepted);
     e.motion_id = c.id;
     push_event(e);
+  }
+
+  // ---- Holding on the brakes (hold_with_brake) ----
+
+  // A motion submitted while the brakes hold (or are closing) waits for the release; one at a
+  // time, as a running motion would refuse a second one.
+  void wait_for_release(const Command& c) noexcept {
+    if (waiting_ || fault_.latched()) {
+      consumed_id_.store(c.id, std::memory_order_release);
+      Event e = make_event(EventKind::motion_rejected);
+      e.motion_id = c.id;
+      copy_text(e.message, fault_.latched()
+                               ? "fault latched: acknowledge_fault() first"
+                               : "busy: a motion is waiting for the brakes to release");
+      push_event(e);
+      return;
+    }
+    waiting_ = true;
+    waiting_command_ = c;
+  }
+
+  void drop_waiting(const char* why) noexcept {
+    if (!waiting_) {
+      return;
+    }
+    waiting_ = false;
+    consumed_id_.store(waiting_command_.id, std::memory_order_release);
+    Event e = make_event(EventKind::motion_rejected);
+    e.motion_id = waiting_command_.id;
+    copy_text(e.message, why);
+    push_event(e);
+  }
+
+  // The standstill timer, the requests to the backend, and the waiting motion's start.
+  void update_hold(bool read_ok) noexcept {
+    if (!standstill_.enabled()) {
+      return;
+    }
+    const bool still = motion_ == MotionMode::idle && !fault_.latched() && read_ok &&
+                       last_.qd.isZero() && last_.qdd.isZero();
+    const bool streaming = hook_ != nullptr && motion_ == MotionMode::idle && hook_->drives_motion();
+    const auto request = standstill_.update(t_s_, still && !streaming, waiting_ || streaming,
+                                            hw_.hold_state());
+    if (request != detail::StandstillHold::Request::none) {
+      if (!hw_.request_hold(request == detail::StandstillHold::Request::hold)) {
+        latch({FaultReason::backend_write_error, -1, 0.0, 0.0},
+              "the backend refused to hold on or release its brakes");
+      }
+    }
+    const hal::HoldState now = hw_.hold_state();
+    if (now != hold_seen_) {
+      static constexpr EventKind kEvents[] = {EventKind::brakes_released,
+                                              EventKind::brakes_engaging, EventKind::brakes_held,
+                                              EventKind::brakes_releasing};
+      push_event(make_event(kEvents[static_cast<std::size_t>(now)]));
+      if (now == hal::HoldState::released && measured_q_.allFinite()) {
+        // Released where the brakes held the arm: the command starts there, nothing jumps.
+        last_ = JointState{};
+        last_.q = measured_q_;
+      }
+      hold_seen_ = now;
+    }
+    if (now == hal::HoldState::released && waiting_ && !standstill_.hold_requested()) {
+      waiting_ = false;
+      start_motion(waiting_command_);
+    }
+  }
+
+  // While the brakes are not released the command is the measured position, at rest.
+  JointState held_setpoint() const noexcept {
+    JointState s;
+    s.q = measured_q_.allFinite() ? measured_q_ : last_.q;
+    return s;
   }
 
   // The stop (or the hold) from the last command. The stop trajectory's time 0 is the previous
@@ -710,6 +817,7 @@ class Controller::Impl {
     if (fault_.latched()) {
       return;  // the first fault is the one that counts
     }
+    drop_waiting("fault latched while waiting for the brakes to release");
     fault_.reason = v.reason;
     fault_.cycle = cycle_;
     fault_.t_s = t_s_;
@@ -851,6 +959,7 @@ class Controller::Impl {
     s.fault = fault_;
     s.configured = configured_;
     s.active = active_;
+    s.hold = hold_seen_;
     status_buffer_.publish(s);
   }
 
@@ -914,6 +1023,10 @@ class Controller::Impl {
   std::uint64_t consecutive_overruns_ = 0;
   TelemetryRecord record_{};
   ControllerStatus status_local_{};
+  detail::StandstillHold standstill_;
+  hal::HoldState hold_seen_ = hal::HoldState::released;  // the backend's, as of this cycle
+  bool waiting_ = false;                                  // waiting_command_ waits for release
+  Command waiting_command_{};
 };
 
 Controller::Controller(const config::RobotConfig& robot, const config::ControllerConfig& config,

@@ -8,6 +8,20 @@
 
 namespace kr210::hal {
 
+const char* to_string(HoldState s) noexcept {
+  switch (s) {
+    case HoldState::released:
+      return "released";
+    case HoldState::engaging:
+      return "engaging";
+    case HoldState::held:
+      return "held";
+    case HoldState::releasing:
+      return "releasing";
+  }
+  return "unknown";
+}
+
 namespace {
 std::int64_t monotonic_ns() noexcept {
   timespec ts{};
@@ -36,6 +50,9 @@ Status LoopbackHardware::configure() {
   gripper_state_ = {gripper_open_m_.load(), 0.0, true, false};
   latched_gripper_ = GripperCommand{};
   gripper_busy_cycles_ = 0;
+  hold_state_ = HoldState::released;
+  hold_wanted_ = false;
+  hold_cycles_ = 0;
   configured_ = true;
   spdlog::info("loopback: configured (ideal machine, state follows command)");
   return Status::success();
@@ -79,8 +96,18 @@ ReturnType LoopbackHardware::read(Duration time, Duration /*period*/) noexcept {
     set_error("%s", reason);
     return ReturnType::error;
   }
-  state_.position_rad = latched_.position_rad;
-  state_.velocity_rad_s = latched_.velocity_ff_rad_s;
+  if (hold_state_ == HoldState::released) {
+    state_.position_rad = latched_.position_rad;
+    state_.velocity_rad_s = latched_.velocity_ff_rad_s;
+  } else {
+    // The brakes hold (or the drives hold while they close and open): nothing moves.
+    state_.position_rad = held_position_rad_;
+    state_.velocity_rad_s.setZero();
+  }
+  if (hold_supported_) {
+    state_.drive.fill(hold_state_ == HoldState::held ? DriveStatus::disabled
+                                                     : DriveStatus::enabled);
+  }
   for (int j = 0; j < kNumJoints; ++j) {
     state_.position_rad[j] +=
         offset_rad_[static_cast<std::size_t>(j)].load(std::memory_order_relaxed);
@@ -114,7 +141,22 @@ ReturnType LoopbackHardware::write(Duration /*time*/, Duration /*period*/) noexc
     set_error("%s", reason);
     return ReturnType::error;
   }
-  latched_ = command_;
+  if (hold_state_ != HoldState::released) {
+    if ((command_.position_rad - held_position_rad_).cwiseAbs().maxCoeff() > 1e-9) {
+      moves_against_brake_.fetch_add(1, std::memory_order_relaxed);
+    }
+    ++hold_cycles_;
+    if (hold_state_ == HoldState::engaging && hold_cycles_ >= engage_cycles_) {
+      hold_state_ = HoldState::held;
+    } else if (hold_state_ == HoldState::releasing && hold_cycles_ >= release_cycles_) {
+      hold_state_ = HoldState::released;
+      releases_.fetch_add(1, std::memory_order_relaxed);
+      latched_.position_rad = held_position_rad_;  // the next read measures where it was held
+      latched_.velocity_ff_rad_s.setZero();
+    }
+  } else {
+    latched_ = command_;
+  }
   const GripperAction action = gripper_command_.action;
   if (action != GripperAction::hold && action != latched_gripper_.action) {
     gripper_busy_cycles_ = 1;
@@ -129,6 +171,35 @@ void LoopbackHardware::set_position_offset(int joint, double offset_rad) noexcep
   if (joint >= 0 && joint < kNumJoints) {
     offset_rad_[static_cast<std::size_t>(joint)].store(offset_rad);
   }
+}
+
+void LoopbackHardware::enable_hold(int engage_cycles, int release_cycles,
+                                   double hold_after_s) noexcept {
+  hold_supported_ = true;
+  engage_cycles_ = engage_cycles;
+  release_cycles_ = release_cycles;
+  hold_after_s_ = hold_after_s;
+}
+
+bool LoopbackHardware::request_hold(bool hold) noexcept {
+  if (!hold_supported_ || !active_.load(std::memory_order_relaxed)) {
+    return false;
+  }
+  if (hold == hold_wanted_) {
+    return true;
+  }
+  hold_wanted_ = hold;
+  hold_cycles_ = 0;
+  if (hold) {
+    if (hold_state_ == HoldState::released) {
+      held_position_rad_ = latched_.position_rad;
+    }
+    holds_.fetch_add(1, std::memory_order_relaxed);
+    hold_state_ = HoldState::engaging;
+  } else {
+    hold_state_ = HoldState::releasing;
+  }
+  return true;
 }
 
 void LoopbackHardware::set_gripper_range(double open_m, double closed_m) noexcept {

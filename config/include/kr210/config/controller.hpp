@@ -51,6 +51,10 @@ struct ControllerConfig {
   SafetyConfig safety;
   TelemetryConfig telemetry;
   StatsConfig stats;
+  /// Hold on the brakes (engage, then disable the drives) after this standstill [s]; 0 = as the
+  /// backend asks (can.yaml hold_with_brake / hold_after_s reach the controller through
+  /// hal::HardwareInterface::hold_after_s()). Set in code, not read from controller.yaml.
+  double hold_after_s = 0.0;
 
   [[nodiscard]] double period_s() const noexcept { return 1.0 / rate_hz; }
   [[nodiscard]] std::int64_t period_ns() const noexcept {

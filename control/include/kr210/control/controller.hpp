@@ -40,6 +40,14 @@
 /// simulator's contacts) latches the fault `collision` with the part and the obstacle, and makes
 /// the same controlled stop as every other command-side fault.
 ///
+/// Holding on the brakes: where the backend asks for it (hal::HardwareInterface::hold_after_s(),
+/// can.yaml hold_with_brake) or config.hold_after_s does, the controller asks the backend to
+/// engage the brakes and disable the drives once the command has stood still that long with no
+/// motion queued (no fault latched, no stream). A motion submitted meanwhile is not refused: it
+/// waits until the backend has enabled and released again, and starts from the measured, held
+/// position. While not released the command is the measured position: nothing is ever commanded
+/// against a closed brake. configure() refuses holding on a backend that cannot hold.
+///
 /// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
 /// starts the jerk-limited stop from the last command (or holds position when the backend itself
 /// failed) and refuses new motion until acknowledge_fault() (effective once the stop has ended;
@@ -113,6 +121,9 @@ struct ControllerStatus {
   FaultInfo fault{};  ///< reason none unless a fault is latched
   bool configured = false;
   bool active = false;
+  /// Holding on the brakes (hold_with_brake): anything but released means the drives are, or
+  /// are going, disabled on closed brakes and a submitted motion waits for the release.
+  hal::HoldState hold = hal::HoldState::released;
 
   /// No motion running or stopping (idle or holding). A motion submitted but not yet taken by
   /// the control thread does not count: compare motion_id / last_finished_id with submit's id.
@@ -132,6 +143,10 @@ enum class EventKind : std::uint8_t {
   stopped,          ///< the stop ended: at rest
   fault_latched,    ///< fault (reason, joint, value, limit, message)
   fault_acknowledged,
+  brakes_engaging,  ///< standstill for hold_after_s: the backend engages brakes, then disables
+  brakes_held,      ///< brakes closed, drives disabled
+  brakes_releasing,  ///< a motion waits: the backend enables, then releases the brakes
+  brakes_released,   ///< enabled on open brakes again; the waiting motion starts now
 };
 [[nodiscard]] const char* to_string(EventKind kind) noexcept;
 
@@ -234,6 +249,8 @@ class Controller {
   ~Controller();
 
   // ---- Lifecycle (set-up thread; throw std::runtime_error with the backend's message) ----
+  /// hw.configure; throws std::invalid_argument when holding on the brakes is asked for and the
+  /// backend cannot hold (hal::HardwareInterface::supports_hold()).
   void configure();
   /// hw.activate; the first command is the measured position. Opens the telemetry file
   /// (config.telemetry) and starts its writer thread. After this, either start_realtime() or

@@ -28,6 +28,14 @@ enum class ReturnType : std::uint8_t { ok, error, deactivate };
 
 enum class DriveStatus : std::uint8_t { unknown, disabled, enabled, fault };
 
+/// Holding the arm on its brakes with the drives disabled (can.yaml `hold_with_brake`):
+/// released (drives enabled, brakes open, commands followed), engaging (brakes closing while the
+/// drives still hold position), held (brakes closed, drives disabled), releasing (drives enabled
+/// again and holding, brakes opening). Anything but released: the backend holds the arm itself
+/// and does not follow command().position.
+enum class HoldState : std::uint8_t { released, engaging, held, releasing };
+[[nodiscard]] const char* to_string(HoldState s) noexcept;
+
 struct JointState {
   JointVector position_rad = JointVector::Zero();
   JointVector velocity_rad_s = JointVector::Zero();
@@ -109,6 +117,24 @@ class HardwareInterface {
   [[nodiscard]] virtual bool object_pose(Eigen::Isometry3d& /*pose*/) const noexcept {
     return false;
   }
+
+  // Holding on the brakes (control thread unless said otherwise). A backend without brakes it
+  // can work keeps these defaults: supports_hold() false, and request_hold() refuses.
+
+  /// Whether request_hold() works (the backend can engage brakes and disable its drives, and
+  /// bring them back). Any thread, after configure().
+  [[nodiscard]] virtual bool supports_hold() const noexcept { return false; }
+  /// The standstill time [s] after which the backend's own configuration asks the controller to
+  /// hold (can.yaml hold_with_brake / hold_after_s); 0 when it does not ask. Any thread.
+  [[nodiscard]] virtual double hold_after_s() const noexcept { return 0.0; }
+  /// true: engage the brakes, then disable the drives (engaging -> held); false: enable the
+  /// drives, then release the brakes (releasing -> released). Progresses over the next
+  /// read/write cycles; a drive that does not follow is an error of read(). Returns false when
+  /// unsupported or not active. Between read and write.
+  [[nodiscard]] virtual bool request_hold(bool /*hold*/) noexcept { return false; }
+  /// Where the hold is (updated by read/write). After it returns to released, state() holds the
+  /// measured position and the backend holds there until the next command.
+  [[nodiscard]] virtual HoldState hold_state() const noexcept { return HoldState::released; }
 
   /// Collision detection of the backend, updated by read(); inactive where the backend has
   /// none (loopback). Control thread.

@@ -55,11 +55,30 @@ class LoopbackHardware final : public HardwareInterface {
   void set_holds_on_close(bool holds) noexcept { holds_on_close_.store(holds); }
   /// Gripper opening reported for open and close [m].
   void set_gripper_range(double open_m, double closed_m) noexcept;
+  /// Gives the ideal machine brakes (before configure; set-up thread): request_hold() then works,
+  /// engaging takes `engage_cycles` writes, releasing `release_cycles`; while not released the
+  /// position stays where it was held (velocity 0, drives reported disabled while held), and a
+  /// command that differs from it is counted (moves_against_brake()). `hold_after_s` > 0 makes
+  /// hold_after_s() ask the controller to hold after that standstill, as can.yaml would.
+  void enable_hold(int engage_cycles, int release_cycles, double hold_after_s = 0.0) noexcept;
+
+  [[nodiscard]] bool supports_hold() const noexcept override { return hold_supported_; }
+  [[nodiscard]] double hold_after_s() const noexcept override { return hold_after_s_; }
+  [[nodiscard]] bool request_hold(bool hold) noexcept override;
+  [[nodiscard]] HoldState hold_state() const noexcept override { return hold_state_; }
 
   // ---- Observation (any thread; counters are relaxed atomics) ----
   [[nodiscard]] std::uint64_t reads() const noexcept { return reads_.load(); }
   [[nodiscard]] std::uint64_t writes() const noexcept { return writes_.load(); }
   [[nodiscard]] bool active() const noexcept { return active_.load(); }
+  /// Writes whose command differed (> 1e-9 rad) from the held position while the brakes were not
+  /// released: a controller that moves against a closed brake.
+  [[nodiscard]] std::uint64_t moves_against_brake() const noexcept {
+    return moves_against_brake_.load();
+  }
+  /// Holds entered (engaging started) and releases completed since configure.
+  [[nodiscard]] std::uint64_t holds() const noexcept { return holds_.load(); }
+  [[nodiscard]] std::uint64_t releases() const noexcept { return releases_.load(); }
 
  private:
   JointVector initial_position_rad_;
@@ -79,6 +98,18 @@ class LoopbackHardware final : public HardwareInterface {
   std::atomic<std::uint64_t> writes_{0};
   std::atomic<bool> active_{false};
   bool configured_ = false;
+  // Brakes (enable_hold); the state is the control thread's.
+  bool hold_supported_ = false;
+  int engage_cycles_ = 0;
+  int release_cycles_ = 0;
+  double hold_after_s_ = 0.0;
+  HoldState hold_state_ = HoldState::released;
+  bool hold_wanted_ = false;
+  int hold_cycles_ = 0;  // writes spent in engaging / releasing
+  JointVector held_position_rad_ = JointVector::Zero();
+  std::atomic<std::uint64_t> moves_against_brake_{0};
+  std::atomic<std::uint64_t> holds_{0};
+  std::atomic<std::uint64_t> releases_{0};
 };
 
 }  // namespace kr210::hal
