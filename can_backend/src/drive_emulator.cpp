@@ -79,6 +79,8 @@ DriveEmulatorConfig emulator_config(const config::CanConfig& config, int joint) 
   };
   out.commissioning.drive_brake = node.brake.mode == config::CanBrakeMode::drive;
   out.commissioning.brake_release_ms = node.brake.release_ms;
+  out.commissioning.master_brake = node.brake.mode == config::CanBrakeMode::master;
+  out.commissioning.brake_engage_ms = node.brake.engage_ms;
   convert(config.rpdo, out.rpdo, out.rpdo_count);
   convert(config.tpdo, out.tpdo, out.tpdo_count);
   return out;
@@ -481,6 +483,7 @@ std::size_t DriveEmulator::poll(Duration now, std::span<Frame> out) noexcept {
     inject_fault(now);
   }
   check_watchdog(now);
+  update_master_brake();
   const auto period = std::chrono::milliseconds(od_.get(0x1017, 0));
   const bool silenced = config_.faults.silence_at && now >= *config_.faults.silence_at;
   if (period.count() > 0 && !silenced && now >= next_heartbeat_) {

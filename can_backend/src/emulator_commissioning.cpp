@@ -66,6 +66,41 @@ void DriveEmulator::add_commissioning_objects() {
   add(0x2101, 0, 4, Access::ro, false, 0, kU32, 0x20261217u);
   // Digital inputs: bit 3 (interlock) shows the STO input.
   add(kObjDigitalInputs, 0, 4, Access::ro, false, 0, kU32, c.sto ? kStoInputBit : 0u, true);
+  // Digital outputs (bit 0 the brake, 1 = engage) and the brake's state as the drive sees it.
+  add(kObjDigitalOutputs, 0, 1, Access::const_, false, 0, 0xFF, 2);
+  add(kObjDigitalOutputs, 1, 4, Access::rw, false, 0, kU32, c.master_brake ? kBrakeOutputBit : 0u,
+      true);
+  add(kObjDigitalOutputs, 2, 4, Access::rw, false, 0, kU32, kBrakeOutputBit);
+  add(kObjBrakeOpen, 0, 1, Access::ro, false, 0, 1, c.master_brake || c.drive_brake ? 0u : 1u,
+      true);
+}
+
+bool DriveEmulator::brake_open() const noexcept {
+  const CommissioningModel& c = config_.commissioning;
+  if (c.master_brake) {
+    return !master_brake_closed_;
+  }
+  return !c.drive_brake || brake_open_;
+}
+
+void DriveEmulator::update_master_brake() noexcept {
+  if (!config_.commissioning.master_brake) {
+    return;
+  }
+  // The output engages the brake; so does a power stage that is not enabled (its wiring).
+  const bool engage = (od_.get(kObjDigitalOutputs, 1) & kBrakeOutputBit) != 0 ||
+                      state_ != State::operation_enabled;
+  if (engage != master_brake_closing_) {
+    master_brake_closing_ = engage;
+    master_brake_at_ =
+        now_ + std::chrono::milliseconds(engage ? config_.commissioning.brake_engage_ms
+                                                : config_.commissioning.brake_release_ms);
+  }
+  if (master_brake_closed_ != master_brake_closing_ && now_ >= master_brake_at_) {
+    master_brake_closed_ = master_brake_closing_;
+    ++(master_brake_closed_ ? counters_.brake_engagements : counters_.brake_releases);
+  }
+  (void)od_.set(kObjBrakeOpen, 0, master_brake_closed_ ? 0u : 1u);
 }
 
 bool DriveEmulator::sto_blocks(State from, State next) const noexcept {
@@ -125,6 +160,7 @@ std::uint16_t DriveEmulator::commissioning_statusword(std::uint16_t sw) const no
 }
 
 bool DriveEmulator::step_commissioning(double dt_s) noexcept {
+  update_master_brake();
   const bool homing_mode =
       static_cast<std::int8_t>(od_.get(cia402::kObjModesOfOperation, 0)) == kModeHoming;
   if (state_ != State::operation_enabled) {
@@ -132,6 +168,9 @@ bool DriveEmulator::step_commissioning(double dt_s) noexcept {
     following_error_since_.reset();
     brake_open_ = false;  // a drive-managed brake closes on leaving Operation enabled
     brake_opens_at_.reset();
+    if (config_.commissioning.drive_brake) {
+      (void)od_.set(kObjBrakeOpen, 0, 0u);
+    }
     return false;
   }
   const CommissioningModel& c = config_.commissioning;
@@ -145,6 +184,7 @@ bool DriveEmulator::step_commissioning(double dt_s) noexcept {
       return true;
     }
     brake_open_ = true;
+    (void)od_.set(kObjBrakeOpen, 0, 1u);
   }
   if (homing_mode) {
     velocity_ = 0.0;
@@ -206,6 +246,14 @@ bool DriveEmulator::step_commissioning(double dt_s) noexcept {
     following_error_since_.reset();
   }
   (void)dt_s;
+  if (c.master_brake && master_brake_closed_) {
+    // The closed brake holds the axis where it is, whatever the target says.
+    velocity_ = 0.0;
+    if (std::abs(target_ - position_) > static_cast<double>(config_.axis.target_window_counts)) {
+      ++counters_.setpoints_against_brake;
+    }
+    return true;
+  }
   return false;
 }
 

@@ -479,11 +479,6 @@ CanConfig read_can(const YamlNode& root) {
   for (std::size_t i = 0; i < items.size(); ++i) {
     const CanNodeConfig& n =
         c.nodes[static_cast<std::size_t>(items[i]["joint"].as_int(1, kCanJoints) - 1)];
-    if (n.brake.mode == CanBrakeMode::master) {
-      // Refused rather than accepted and ignored: the master does not drive 0x60FE yet.
-      items[i]["brake"]["mode"].fail(
-          "master", "none or drive (master-managed brakes are not implemented yet)");
-    }
     if (n.brake.mode == CanBrakeMode::master && !brake_output_mapped) {
       items[i]["brake"]["mode"].fail(
           "master",
@@ -492,10 +487,12 @@ CanConfig read_can(const YamlNode& root) {
     }
   }
   if (c.hold_with_brake) {
-    // Refused rather than accepted and ignored: holding with the brake is not implemented yet.
-    root["hold_with_brake"].fail("true", "false (hold_with_brake is not implemented yet)");
-  }
-  if (c.hold_with_brake) {
+    // The standstill time is the whole point of holding: it must be given, not defaulted.
+    if (!root.get("hold_after_s")) {
+      root["hold_with_brake"].fail(
+          "true without hold_after_s",
+          "hold_after_s: the standstill [s, 0.1..3600] after which the brakes engage");
+    }
     bool any_brake = false;
     for (const CanNodeConfig& n : c.nodes) {
       any_brake = any_brake || n.brake.mode != CanBrakeMode::none;

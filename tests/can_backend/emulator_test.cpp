@@ -751,3 +751,82 @@ TEST(DriveEmulator, DriveManagedBrakeIgnoresSetpointsUntilItHasOpened) {
   }
   EXPECT_EQ(fb->position, 50000);
 }
+
+TEST(DriveEmulator, MasterManagedBrakeOpensAndClosesWithItsDelaysAndHoldsTheAxis) {
+  DriveEmulatorConfig cfg = shipped(2);
+  cfg.commissioning.master_brake = true;
+  cfg.commissioning.brake_release_ms = 100;
+  cfg.commissioning.brake_engage_ms = 60;
+  Harness h(cfg);
+  operational(h);
+  auto brake_object = [&h] {
+    const auto m = h.sdo(co::sdo_read(2, kObjBrakeOpen, 0));
+    return m && m->kind == co::SdoKind::upload_response ? static_cast<int>(m->value) : -1;
+  };
+  auto set_output = [&h](std::uint32_t value) {
+    ASSERT_EQ(h.sdo(co::sdo_write(2, kObjDigitalOutputs, 1, 4, value))->kind,
+              co::SdoKind::download_response);
+  };
+  ASSERT_EQ(h.drive_to(cia402::Target::enabled, 200, 0), cia402::Progress::reached);
+  EXPECT_FALSE(h.drive.brake_open());  // the output is set at power-on: engaged
+  EXPECT_EQ(brake_object(), 0);
+  // Enabled against the closed brake: the axis stays, the setpoint is counted as against it.
+  std::optional<Feedback> fb;
+  for (int i = 0; i < 10; ++i) {
+    fb = h.cycle(cia402::cw::kEnableOperation, 50000);
+  }
+  ASSERT_TRUE(fb);
+  EXPECT_EQ(fb->position, 0);
+  EXPECT_GE(h.drive.counters().setpoints_against_brake, 8u);
+  (void)h.cycle(cia402::cw::kEnableOperation, 0);  // the master holds where the brake is
+  (void)h.cycle(cia402::cw::kEnableOperation, 0);
+  const auto against = h.drive.counters().setpoints_against_brake;
+
+  // Output cleared: open release_ms later (one 4 ms cycle of resolution), not before.
+  set_output(0);
+  const Duration cleared = h.now;
+  while (!h.drive.brake_open() && h.now - cleared < 1s) {
+    (void)h.cycle(cia402::cw::kEnableOperation, 0);
+  }
+  EXPECT_GE(h.now - cleared, 100ms);
+  EXPECT_LE(h.now - cleared, 100ms + 2 * kCycle);
+  EXPECT_EQ(brake_object(), 1);
+  for (int i = 0; i < 100; ++i) {
+    fb = h.cycle(cia402::cw::kEnableOperation, 50000);
+  }
+  EXPECT_EQ(fb->position, 50000);  // open: the axis follows
+  EXPECT_EQ(h.drive.counters().setpoints_against_brake, against);
+
+  // Output set: still open for engage_ms (the drive holds), then closed and the axis stays.
+  set_output(kBrakeOutputBit);
+  const Duration set = h.now;
+  while (h.drive.brake_open() && h.now - set < 1s) {
+    (void)h.cycle(cia402::cw::kEnableOperation, 50000);
+  }
+  EXPECT_GE(h.now - set, 60ms);
+  EXPECT_LE(h.now - set, 60ms + 2 * kCycle);
+  for (int i = 0; i < 20; ++i) {
+    fb = h.cycle(cia402::cw::kEnableOperation, 80000);
+  }
+  EXPECT_EQ(fb->position, 50000);
+  EXPECT_GT(h.drive.counters().setpoints_against_brake, against);
+
+  // Released again, then the drive disabled with the output still cleared: the brake drops by
+  // itself (the output is wired through the power stage's enable), engage_ms after the disable.
+  set_output(0);
+  for (int i = 0; i < 40; ++i) {
+    (void)h.cycle(cia402::cw::kEnableOperation, 50000);
+  }
+  ASSERT_TRUE(h.drive.brake_open());
+  (void)h.cycle(cia402::cw::kDisableVoltage, 50000);
+  (void)h.cycle(cia402::cw::kDisableVoltage, 50000);
+  const Duration disabled = h.now;
+  EXPECT_EQ(h.drive.state(), cia402::State::switch_on_disabled);
+  while (h.drive.brake_open() && h.now - disabled < 1s) {
+    (void)h.cycle(cia402::cw::kDisableVoltage, 50000);
+  }
+  EXPECT_FALSE(h.drive.brake_open());
+  EXPECT_LE(h.now - disabled, 60ms + 2 * kCycle);
+  EXPECT_EQ(h.drive.counters().brake_engagements, 2u);
+  EXPECT_EQ(h.drive.counters().brake_releases, 2u);
+}

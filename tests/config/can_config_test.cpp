@@ -209,14 +209,7 @@ TEST(CanConfig, RefusesBadCommissioningValues) {
   EXPECT_EQ(error_of(node2_with("homing: {method: 17}")).key_path(),
             "nodes[1].homing.speed_switch");
   (void)error_of(node2_with("homing: absolute"));
-  // Master-managed brakes and hold_with_brake are refused (not implemented), not ignored.
-  EXPECT_NE(error_of(node2_with("brake: {mode: master}")).expected().find("not implemented"),
-            std::string::npos);
   EXPECT_EQ(error_of(node2_with("brake: {mode: on}")).key_path(), "nodes[1].brake.mode");
-  EXPECT_NE(error_of(with("hold_with_brake: false", "hold_with_brake: true"))
-                .expected()
-                .find("not implemented"),
-            std::string::npos);
   const ConfigError e = error_of(with("sto_input_mask: 0x00000008", "sto_input_mask: -1"));
   EXPECT_GT(e.line(), 20);
 }
@@ -224,4 +217,69 @@ TEST(CanConfig, RefusesBadCommissioningValues) {
 TEST(CanConfig, HomingNoneIsTheDefaultAndCanBeSaid) {
   const CanConfig c = parse_can_config(node2_with("homing: none"), "can.yaml");
   EXPECT_EQ(c.nodes[1].homing.kind, kr210::config::CanHomingKind::none);
+}
+
+namespace {
+// The shipped file with RPDO2 carrying 0x60FE sub 1 (the master's brake output).
+std::string with_brake_output(std::string text) {
+  const std::string rpdo1_end = "        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n";
+  const auto at = text.find(rpdo1_end);
+  EXPECT_NE(at, std::string::npos);
+  text.insert(at + rpdo1_end.size(),
+              "    - number: 2\n      transmission_type: 1\n      entries:\n"
+              "        - {index: 0x60FE, sub: 1, bits: 32}\n");
+  return text;
+}
+std::string hold(const std::string& text, const std::string& hold_after) {
+  std::string t = text;
+  const std::string from = "hold_with_brake: false";
+  t.replace(t.find(from), from.size(), "hold_with_brake: true");
+  const std::string after = "hold_after_s: 2.0";
+  t.replace(t.find(after), after.size(), hold_after);
+  return t;
+}
+}  // namespace
+
+TEST(CanConfig, MasterManagedBrakesNeedTheirOutputMappedAndAreRead) {
+  // Without 0x60FE sub 1 in an RPDO the master cannot work the brake from the cycle.
+  const ConfigError unmapped = error_of(node2_with("brake: {mode: master, release_ms: 150}"));
+  EXPECT_EQ(unmapped.key_path(), "nodes[1].brake.mode");
+  EXPECT_NE(unmapped.expected().find("0x60FE sub 1"), std::string::npos) << unmapped.what();
+  const CanConfig c = parse_can_config(
+      with_brake_output(node2_with("brake: {mode: master, release_ms: 150, engage_ms: 90}")),
+      "can.yaml");
+  EXPECT_EQ(c.nodes[1].brake.mode, kr210::config::CanBrakeMode::master);
+  EXPECT_EQ(c.nodes[1].brake.release_ms, 150);
+  EXPECT_EQ(c.nodes[1].brake.engage_ms, 90);
+  ASSERT_EQ(c.rpdo.size(), 2u);
+  EXPECT_EQ(c.rpdo[1].entries[0].index, 0x60FE);
+  EXPECT_EQ(error_of(with_brake_output(node2_with("brake: {mode: master, engage_ms: 10001}")))
+                .key_path(),
+            "nodes[1].brake.engage_ms");
+}
+
+TEST(CanConfig, HoldWithBrakeNeedsABrakeAndAStandstillTimeInRange) {
+  const std::string braked =
+      with_brake_output(node2_with("brake: {mode: master, release_ms: 100, engage_ms: 100}"));
+  const CanConfig c = parse_can_config(hold(braked, "hold_after_s: 0.5"), "can.yaml");
+  EXPECT_TRUE(c.hold_with_brake);
+  EXPECT_DOUBLE_EQ(c.hold_after_s, 0.5);
+  // The standstill time: in range, and given (not silently defaulted).
+  const ConfigError low = error_of(hold(braked, "hold_after_s: 0.05"));
+  EXPECT_EQ(low.key_path(), "hold_after_s");
+  EXPECT_NE(std::string(low.what()).find("0.05"), std::string::npos) << low.what();
+  EXPECT_EQ(error_of(hold(braked, "hold_after_s: 4000")).key_path(), "hold_after_s");
+  EXPECT_EQ(error_of(hold(braked, "hold_after_s: soon")).key_path(), "hold_after_s");
+  const ConfigError missing = error_of(hold(braked, ""));
+  EXPECT_EQ(missing.key_path(), "hold_with_brake");
+  EXPECT_NE(missing.expected().find("hold_after_s"), std::string::npos) << missing.what();
+  // No joint with a brake: nothing could hold the arm.
+  const ConfigError none = error_of(hold(shipped_text(), "hold_after_s: 1.0"));
+  EXPECT_EQ(none.key_path(), "hold_with_brake");
+  EXPECT_NE(none.expected().find("brake"), std::string::npos);
+  // A drive-managed brake is enough.
+  EXPECT_TRUE(parse_can_config(hold(node2_with("brake: {mode: drive, release_ms: 80}"),
+                                    "hold_after_s: 3"),
+                               "can.yaml")
+                  .hold_with_brake);
 }

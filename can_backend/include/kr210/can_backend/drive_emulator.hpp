@@ -91,7 +91,23 @@ struct CommissioningModel {
   /// real drive. It closes on leaving Operation enabled.
   bool drive_brake = false;
   int brake_release_ms = 0;
+  /// A master-managed holding brake (brake: {mode: master}): 0x60FE sub 1 bit 0 (physical
+  /// outputs, mapped in an RPDO) set engages it, cleared releases it; the brake is open
+  /// brake_release_ms after the output was cleared and closed brake_engage_ms after it was set.
+  /// The output drops (the brake engages) whenever the drive leaves Operation enabled, a fault
+  /// or the master's heartbeat watchdog included: real drives wire the brake output through the
+  /// power stage's enable, so a master that dies cannot leave a brake open. While closed the
+  /// axis does not move; a target away from it shows as a following error (0x6065 / 0x6066,
+  /// EMCY 0x8611) and is counted (EmulatorCounters::setpoints_against_brake).
+  bool master_brake = false;
+  int brake_engage_ms = 0;
 };
+/// Vendor object of the emulated drive: 0x2102 sub 0, UNSIGNED8, read-only, mappable: 1 while
+/// the holding brake is open (or there is none), 0 while it is closed or moving.
+inline constexpr std::uint16_t kObjBrakeOpen = 0x2102;
+/// 0x60FE digital outputs: sub 1 physical outputs, bit 0 = brake (1 = engage), CiA 402.
+inline constexpr std::uint16_t kObjDigitalOutputs = 0x60FE;
+inline constexpr std::uint32_t kBrakeOutputBit = 1u << 0;
 /// The 0x60FD bit the emulated drive shows its STO input in (can.yaml sto_input_mask).
 inline constexpr std::uint32_t kStoInputBit = 1u << 3;
 
@@ -139,6 +155,11 @@ struct EmulatorCounters {
   std::uint64_t rpdo_errors = 0;  ///< RPDOs of the wrong length (EMCY 0x8210 sent)
   std::uint64_t syncs = 0;
   std::uint64_t watchdog_trips = 0;  ///< the master's heartbeat missed (0x1016): EMCY 0x8130
+  /// SYNC cycles in which the drive was enabled with its master-managed brake closed and a
+  /// target more than target_window_counts away: a master commanding motion against the brake.
+  std::uint64_t setpoints_against_brake = 0;
+  std::uint64_t brake_engagements = 0;  ///< master-managed brake: closings completed
+  std::uint64_t brake_releases = 0;     ///< master-managed brake: openings completed
 };
 
 class DriveEmulator {
@@ -166,6 +187,8 @@ class DriveEmulator {
   [[nodiscard]] std::int32_t target_counts() const noexcept;
   [[nodiscard]] const od::ObjectDictionary& dictionary() const noexcept { return od_; }
   [[nodiscard]] const EmulatorCounters& counters() const noexcept { return counters_; }
+  /// The holding brake is open (true also without a brake); 0x2102 reads the same.
+  [[nodiscard]] bool brake_open() const noexcept;
 
   /// Enters fault now (as FaultPlan::fault_at does at its time).
   void inject_fault(Duration now) noexcept;
@@ -235,6 +258,11 @@ class DriveEmulator {
   HomingRun homing_;
   bool brake_open_ = false;
   std::optional<Duration> brake_opens_at_;
+  // Master-managed brake: where it is, where the output wants it, and when it gets there.
+  bool master_brake_closed_ = true;
+  bool master_brake_closing_ = true;
+  Duration master_brake_at_{0};
+  void update_master_brake() noexcept;
   bool limit_active_ = false;
   std::optional<Duration> following_error_since_;
 
