@@ -372,6 +372,28 @@ bool CanHardware::run_setup_cycles(Done&& done, std::chrono::nanoseconds timeout
   }
 }
 
+void CanHardware::engage_brakes_before_disable() {
+  const int engage_ms = brake_delay_ms(false, true);
+  const bool any_enabled = std::any_of(nodes_.begin(), nodes_.end(), [](const Node& n) {
+    return n.stats.state == cia402::State::operation_enabled;
+  });
+  const bool was_released = brakes_released_;
+  brakes_released_ = false;
+  if (!was_released || !any_enabled || engage_ms <= 0) {
+    return;
+  }
+  // The drives keep holding their position until the brakes have closed.
+  for (Node& node : nodes_) {
+    if (node.stats.state == cia402::State::operation_enabled) {
+      node.machine.request(cia402::Target::enabled, hal::Duration{0});
+    }
+  }
+  const auto t0 = Clock::now();
+  (void)run_setup_cycles(
+      [&](hal::Duration) { return Clock::now() - t0 >= std::chrono::milliseconds(engage_ms); },
+      std::chrono::milliseconds(engage_ms + 1000));
+}
+
 std::string CanHardware::drive_all_to(cia402::Target target) {
   std::array<bool, hal::kNumJoints> reset_tried{};
   std::string failure;
@@ -483,6 +505,7 @@ hal::Status CanHardware::switch_on() {
   fault_joint_ = -1;
   monitoring_ = false;
   switched_on_ = false;
+  brakes_released_ = false;
   start_up_notes_.clear();
   next_master_heartbeat_ = Clock::now();
   std::string failure;
@@ -565,14 +588,11 @@ hal::Status CanHardware::enable_operation() {
   } else {
     try {
       failure = drive_all_to(cia402::Target::enabled);
-      // Drive-managed brakes open release_ms after the enable; a setpoint before that would be
+      // Brakes open release_ms after the enable (drive-managed: by the drive itself;
+      // master-managed: once the master clears 0x60FE, now); a setpoint before that would be
       // ignored or become a following error, so the first command waits (holding position).
-      int release_ms = 0;
-      for (const config::CanNodeConfig& n : config_.nodes) {
-        if (n.brake.mode == config::CanBrakeMode::drive) {
-          release_ms = std::max(release_ms, n.brake.release_ms);
-        }
-      }
+      brakes_released_ = failure.empty();
+      const int release_ms = brake_delay_ms(true, false);
       if (failure.empty() && release_ms > 0) {
         const auto t0 = Clock::now();
         (void)run_setup_cycles(
@@ -641,6 +661,9 @@ void CanHardware::finish_activation() {
   syncs_at_last_read_ = syncs_sent_;
   writes_in_cycle_ = 0;
   gripper_action_ = hal::GripperAction::hold;
+  hold_state_ = hal::HoldState::released;
+  hold_phase_ = HoldPhase::none;
+  hold_wanted_ = false;
   first_read_ = true;
   monitoring_ = true;
   if (!start_up_notes_.empty()) {
@@ -783,6 +806,8 @@ hal::Status CanHardware::deactivate() {
   auto silent = [&](const Node& node) { return Clock::now() - node.last_rx > silent_after; };
   std::string failure;
   try {
+    // Master-managed brakes close first, while the drives still hold position.
+    engage_brakes_before_disable();
     for (Node& node : nodes_) {
       node.machine.request(cia402::Target::disabled, hal::Duration{0});
     }
@@ -826,6 +851,7 @@ void CanHardware::disable_all_best_effort(int cycles) noexcept {
     return;
   }
   monitoring_ = false;
+  brakes_released_ = false;  // the brake outputs go engaged with the disable
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / config_.rate_hz));
   auto next = Clock::now();

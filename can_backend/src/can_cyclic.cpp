@@ -156,6 +156,9 @@ void CanHardware::send_rpdos(Node& node, std::uint16_t controlword, std::int32_t
         case Field::target_velocity:
           values[e] = static_cast<std::uint32_t>(velocity);
           break;
+        case Field::digital_outputs:
+          values[e] = brake_outputs(node, controlword);
+          break;
         default:
           values[e] = 0;
           break;
@@ -254,7 +257,8 @@ hal::ReturnType CanHardware::read(hal::Duration time, hal::Duration /*period*/) 
               "(%s))",
               int{node.id}, j + 1, unsigned{sw}, cia402::to_string(node.stats.state),
               unsigned{node.stats.last_emcy_code}, names::emcy_name(node.stats.last_emcy_code));
-      } else if (node.stats.state != cia402::State::operation_enabled) {
+      } else if (node.stats.state != cia402::State::operation_enabled &&
+                 !hold_allows(node.stats.state)) {
         latch(CanFault::drive_disabled, j,
               "node %d (joint A%d): left Operation enabled, now %s (statusword 0x%04X)",
               int{node.id}, j + 1, cia402::to_string(node.stats.state), unsigned{sw});
@@ -340,6 +344,9 @@ hal::ReturnType CanHardware::write(hal::Duration /*time*/, hal::Duration /*perio
   if (!bus_cycle) {
     return fault_ == CanFault::none ? hal::ReturnType::ok : hal::ReturnType::error;
   }
+  if (hold_phase_ != HoldPhase::none && fault_ == CanFault::none) {
+    step_hold(steady_now());
+  }
   const bool faulted = fault_ != CanFault::none;
   const bool all_quick_stop = faulted && stop_reaction(fault_) == StopReaction::drive_quick_stop;
   for (Node& node : nodes_) {
@@ -349,6 +356,11 @@ hal::ReturnType CanHardware::write(hal::Duration /*time*/, hal::Duration /*perio
     if (all_quick_stop || (faulted && j == fault_joint_)) {
       // The drive brakes on its own quick-stop ramp (0x605A); the target is not followed.
       send_rpdos(node, cia402::cw::kQuickStop, target, 0);
+      continue;
+    }
+    if (hold_phase_ != HoldPhase::none) {
+      // Holding on the brakes: the drive holds where it was held, the command is not followed.
+      send_rpdos(node, node.machine.last_controlword(), node.hold_target_counts, 0);
       continue;
     }
     std::int32_t counts = 0;

@@ -60,6 +60,13 @@ void CanHardware::emergency_send(std::uint16_t controlword) noexcept {
             case Field::target_position:
               values[e] = static_cast<std::uint32_t>(node.stats.target_counts);
               break;
+            case Field::digital_outputs:
+              // Whatever the cycle sent: a dying master engages every master-managed brake.
+              values[e] = config_.nodes[static_cast<std::size_t>(node.joint)].brake.mode ==
+                                  config::CanBrakeMode::master
+                              ? detail::kBrakeEngage
+                              : 0u;
+              break;
             default:
               values[e] = 0;
               break;

@@ -171,6 +171,9 @@ CanHardware::CanHardware(config::CanConfig config, CanHardwareOptions options)
             case 0x60FF:
               f = Field::target_velocity;
               break;
+            case detail::kObjDigitalOutputs:
+              f = entry.sub == 1 ? Field::digital_outputs : Field::other;
+              break;
             default:
               break;
           }

@@ -20,6 +20,12 @@ inline constexpr std::uint16_t kObjHeartbeatConsumer = 0x1016;
 inline constexpr std::uint8_t kModeCsp = 8;
 inline constexpr std::uint32_t kSupportsCsp = 1u << 7;  // 0x6502 bit 7
 inline constexpr int kMaxFramesPerDrain = 512;          // bounds the time one read spends draining
+inline constexpr std::uint16_t kObjDigitalOutputs = 0x60FE;  // sub 1 physical outputs
+inline constexpr std::uint32_t kBrakeEngage = 1u << 0;       // 0x60FE sub 1 bit 0 (CiA 402)
+/// The loop-independent clock the cycle's brake timing and state machines run on.
+[[nodiscard]] inline hal::Duration steady_now() noexcept {
+  return std::chrono::duration_cast<hal::Duration>(Clock::now().time_since_epoch());
+}
 
 [[nodiscard]] std::string hex(std::uint32_t value, int digits);
 [[nodiscard]] std::string object_name(std::uint16_t index, std::uint8_t sub);

@@ -27,8 +27,8 @@ following_error_timeout_ms: 100         # 0x6066 [ms]
 software_position_limits: true          # 0x607D from the joint limits of kr210.yaml ...
 software_limit_margin_rad: 0.02         # ... widened by this, so the controller's own check comes first
 sto_input_mask: 0x00000008   # 0x60FD bits that read 1 while Safe Torque Off is active (vendor specific; 0: not shown)
-hold_with_brake: false       # true (not implemented yet, refused): brakes on, drives off after hold_after_s still
-hold_after_s: 2.0
+hold_with_brake: false       # true: brakes on, then drives off (Switched on) after hold_after_s standing still;
+hold_after_s: 2.0            # the next motion enables and releases first [s, 0.1..3600; needs a `brake:`]
 # sdo: set-up writes for every drive after the PDO mapping, each read back (vendor objects):
 #   - {index: 0x2000, sub: 0, type: u16, value: 500}     # types u8 u16 u32 i8 i16 i32
 # Per node (in its entry under `nodes:`), all optional:
@@ -37,9 +37,12 @@ hold_after_s: 2.0
 #   homing: none (default: absolute encoder, position checked against the joint limits at start-up)
 #   homing: {method: 37, offset_counts: 0, timeout_ms: 30000, on_start_up: false}
 #           (methods that move also need speed_switch, speed_zero [counts/s], acceleration)
-#   brake: {mode: drive|none, release_ms: 100, engage_ms: 100}
-#          (drive: the master waits release_ms after enabling before any setpoint moves;
-#           master-managed brakes, 0x60FE, are not implemented yet and refused)
+#   brake: {mode: none|drive|master, release_ms: 100, engage_ms: 100}
+#          (drive: the drive works its brake; the master waits release_ms after enabling before
+#           any setpoint moves. master: the master works 0x60FE sub 1 bit 0 (1 = engage), which
+#           must be mapped in an RPDO, e.g. rpdo number 2 with {index: 0x60FE, sub: 1, bits: 32};
+#           released after the enable (release_ms before motion), engaged engage_ms before any
+#           disable. Wire the output to drop with the power stage: a dead master sends nothing)
 #   sdo: [...] as above, after the common list
 
 pdo:                         # the same mapping on every drive; transmission type 1 = every SYNC

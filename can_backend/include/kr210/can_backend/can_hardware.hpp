@@ -35,6 +35,22 @@
 ///              where the master cannot rely on the bus any more (heartbeat or feedback lost, bus
 ///              off, send/receive failure, a command out of range) every drive gets quick stop
 ///              (controlword 0x0002: it brakes on its own ramp, 0x605A). write returns error.
+///   brakes    per joint (can.yaml brake:): drive-managed ones the drive works itself (the master
+///              waits release_ms after enabling before a setpoint moves); master-managed ones
+///              through 0x60FE sub 1 bit 0 in an RPDO (1 = engage): engaged whenever the master
+///              sends anything but "enable operation", a brake is not released or the drive is
+///              not in Operation enabled; released after the enable, release_ms before the
+///              first setpoint moves. Every way down engages them first: deactivate holds
+///              position engage_ms with the drives enabled, then disables; the fault reactions,
+///              emergency_stop() and the set-up failure paths send the output engaged; a master
+///              that dies stops sending, and the drive drops its brake output with its power
+///              stage (the emulator models that wiring, see drive_emulator.hpp).
+///   hold       request_hold(true) (hold_with_brake, from the controller's standstill): brakes
+///              engaged, engage_ms holding position with the drives enabled, then each drive to
+///              Switched on (and drive-managed engage_ms); request_hold(false): to Operation
+///              enabled, brakes released, release_ms holding the measured position; then
+///              released and the commands are followed again. A drive that does not follow
+///              within transition_timeout_ms, or leaves for any other state, is latched.
 ///   deactivate every drive that still answers to Switch on disabled, then NMT pre-operational.
 ///              A drive silent for heartbeat_consumer_ms is not waited for (its own watchdog has
 ///              stopped it; the latched fault names it).            shutdown: also closes.
@@ -209,6 +225,15 @@ class CanHardware final : public hal::HardwareInterface {
   [[nodiscard]] hal::ReturnType read(hal::Duration time, hal::Duration period) noexcept override;
   [[nodiscard]] hal::ReturnType write(hal::Duration time, hal::Duration period) noexcept override;
 
+  /// True when a joint has a brake (drive- or master-managed).
+  [[nodiscard]] bool supports_hold() const noexcept override;
+  /// can.yaml hold_after_s with hold_with_brake: true, else 0.
+  [[nodiscard]] double hold_after_s() const noexcept override;
+  [[nodiscard]] bool request_hold(bool hold) noexcept override;
+  [[nodiscard]] hal::HoldState hold_state() const noexcept override { return hold_state_; }
+  /// Whether the master currently sends the master-managed brakes released (control thread).
+  [[nodiscard]] bool brakes_released() const noexcept { return brakes_released_; }
+
   [[nodiscard]] CanFault fault() const noexcept { return fault_; }
   /// Joint index 0..5 of the latched fault, -1 when it concerns the bus.
   [[nodiscard]] int fault_joint() const noexcept { return fault_joint_; }
@@ -245,7 +270,8 @@ class CanHardware final : public hal::HardwareInterface {
     velocity_actual,
     controlword,
     target_position,
-    target_velocity
+    target_velocity,
+    digital_outputs,  ///< 0x60FE sub 1: bit 0 the master-managed brake (1 = engage)
   };
   struct Pdo {
     int number = 1;
@@ -269,6 +295,7 @@ class CanHardware final : public hal::HardwareInterface {
     std::chrono::steady_clock::time_point last_rx{};  // any frame of this node (deactivate)
     cia402::DriveStateMachine machine{std::chrono::seconds(5)};
     CanNodeStats stats;
+    std::int32_t hold_target_counts = 0;  // the target while holding on the brakes
   };
 
   // Set-up helpers (throw std::runtime_error with the message for Status).
@@ -319,6 +346,17 @@ class CanHardware final : public hal::HardwareInterface {
                   std::int32_t velocity) noexcept;
   bool send_sync() noexcept;
   void update_gripper() noexcept;
+  // Brakes (can_brakes.cpp).
+  /// 0x60FE sub 1 for `node` with `controlword` about to be sent.
+  [[nodiscard]] std::uint32_t brake_outputs(const Node& node,
+                                            std::uint16_t controlword) const noexcept;
+  /// One bus cycle of the hold: phases, controlwords and targets; false when a drive failed.
+  void step_hold(hal::Duration now) noexcept;
+  [[nodiscard]] bool hold_allows(cia402::State s) const noexcept;
+  [[nodiscard]] int brake_delay_ms(bool release, bool master_only) const noexcept;
+  /// Set-up thread: master-managed brakes engaged, engage_ms of set-up cycles holding position
+  /// with the drives still enabled (before any disable).
+  void engage_brakes_before_disable();
   void send_master_heartbeat_if_due() noexcept;
   /// Set-up thread: disable voltage to every drive for `cycles` set-up cycles, then NMT
   /// pre-operational; never throws (the failure paths call it).
@@ -357,6 +395,14 @@ class CanHardware final : public hal::HardwareInterface {
   void stop_heartbeat_bridge() noexcept;
   std::chrono::steady_clock::time_point active_since_{};
   std::string start_up_notes_;
+  // Brakes: whether master-managed ones are sent released, and the hold (control thread).
+  bool brakes_released_ = false;
+  hal::HoldState hold_state_ = hal::HoldState::released;
+  bool hold_wanted_ = false;
+  enum class HoldPhase : std::uint8_t { none, closing, disabling, settling, held, enabling, opening };
+  HoldPhase hold_phase_ = HoldPhase::none;
+  hal::Duration hold_phase_until_{0};
+  bool hold_failed_ = false;
   int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw
   double test_crash_after_s_ = 0.0;
 };
