@@ -3,11 +3,9 @@
 // frame it received and sent (candump -L), which tells what the master wrote and when; its exit
 // summary gives each drive's final CiA 402 state, which must be disabled on every path.
 #include <gtest/gtest.h>
+#include "child_process.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -24,9 +22,10 @@
 
 #include <nlohmann/json.hpp>
 
-extern char** environ;
-
 namespace {
+
+using kr210::testing::ChildProcess;
+using kr210::testing::slurp;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
@@ -36,70 +35,6 @@ std::string commissioning_vcan() {
   return env != nullptr && *env != '\0' ? env : "vcan0";
 }
 
-std::string commissioning_slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-/// A child process with stdout and stderr in files; killed if still running at destruction.
-class Child {
- public:
-  Child(const std::vector<std::string>& argv, const std::string& out, const std::string& err)
-      : out_(out), err_(err) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    std::vector<char*> args;
-    for (const auto& a : argv) {
-      args.push_back(const_cast<char*>(a.c_str()));
-    }
-    args.push_back(nullptr);
-    const int error = posix_spawn(&pid_, argv[0].c_str(), &actions, nullptr, args.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (error != 0) {
-      throw std::runtime_error("cannot start " + argv[0]);
-    }
-  }
-  ~Child() {
-    if (pid_ > 0 && !status_) {
-      ::kill(pid_, SIGKILL);
-      (void)wait(5s);
-    }
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  void signal(int s) const { ::kill(pid_, s); }
-  std::optional<int> wait(std::chrono::milliseconds timeout) {
-    const auto end = Clock::now() + timeout;
-    while (!status_) {
-      int st = 0;
-      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-        break;
-      }
-      if (Clock::now() > end) {
-        return std::nullopt;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    return status_;
-  }
-  [[nodiscard]] std::string out() const { return commissioning_slurp(out_); }
-  [[nodiscard]] std::string err() const { return commissioning_slurp(err_); }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  std::string out_;
-  std::string err_;
-};
-
 /// One frame of a candump -L log line "(t) vcan0 603#2B406000...".
 struct LoggedFrame {
   unsigned id = 0;
@@ -108,7 +43,7 @@ struct LoggedFrame {
 
 std::vector<LoggedFrame> read_log(const std::string& path) {
   std::vector<LoggedFrame> frames;
-  std::istringstream lines(commissioning_slurp(path));
+  std::istringstream lines(slurp(path));
   std::string line;
   while (std::getline(lines, line)) {
     const auto space = line.rfind(' ');
@@ -168,8 +103,7 @@ class CommissioningVcan : public ::testing::Test {
   /// The guest's bus file with `from` replaced by `to` (each must exist), written to the test's
   /// folder; returns its path.
   std::string bus_file(const std::vector<std::pair<std::string, std::string>>& edits) {
-    std::string text =
-        commissioning_slurp(std::string(KR210_SOURCE_DIR) + "/tools/vm/can-vcan.yaml");
+    std::string text = slurp(std::string(KR210_SOURCE_DIR) + "/tools/vm/can-vcan.yaml");
     for (const auto& [from, to] : edits) {
       const auto pos = text.find(from);
       EXPECT_NE(pos, std::string::npos) << from;
@@ -199,7 +133,7 @@ class CommissioningVcan : public ::testing::Test {
                                      "--config",       config,        "--log",
                                      dir_ + "/bus.log"};
     argv.insert(argv.end(), extra.begin(), extra.end());
-    drives_ = std::make_unique<Child>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
+    drives_ = std::make_unique<ChildProcess>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
     std::this_thread::sleep_for(1500ms);  // boot-up heartbeats out, SDO server listening
   }
 
@@ -211,7 +145,7 @@ class CommissioningVcan : public ::testing::Test {
                                  commissioning_vcan(), std::string("--json")}) {
       argv.push_back(a);
     }
-    ctl_ = std::make_unique<Child>(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
+    ctl_ = std::make_unique<ChildProcess>(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
     const auto status = ctl_->wait(120s);
     EXPECT_TRUE(status.has_value()) << "kr210ctl drives did not end";
     return status.value_or(-1);
@@ -252,8 +186,8 @@ class CommissioningVcan : public ::testing::Test {
   }
 
   std::string dir_;
-  std::unique_ptr<Child> drives_;
-  std::unique_ptr<Child> ctl_;
+  std::unique_ptr<ChildProcess> drives_;
+  std::unique_ptr<ChildProcess> ctl_;
   std::vector<LoggedFrame> log_;
 };
 

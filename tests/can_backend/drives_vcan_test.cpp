@@ -5,11 +5,9 @@
 // an EMCY each show up by name beside their raw codes.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include "child_process.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -22,9 +20,10 @@
 #include <thread>
 #include <vector>
 
-extern char** environ;
-
 namespace {
+
+using kr210::testing::ChildProcess;
+using kr210::testing::slurp;
 
 using namespace std::chrono_literals;
 using Json = nlohmann::json;
@@ -35,74 +34,9 @@ std::string vcan_name() {
   return env != nullptr && *env != '\0' ? env : "vcan0";
 }
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 std::string bus_config() {
   return std::string(KR210_SOURCE_DIR) + "/tools/vm/can-vcan.yaml";
 }
-
-/// A child process with stdout and stderr in files.
-class Child {
- public:
-  Child(const std::vector<std::string>& argv, const std::string& out, const std::string& err)
-      : out_(out), err_(err) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    std::vector<char*> args;
-    for (const auto& a : argv) {
-      args.push_back(const_cast<char*>(a.c_str()));
-    }
-    args.push_back(nullptr);
-    const int e = posix_spawn(&pid_, argv[0].c_str(), &actions, nullptr, args.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (e != 0) {
-      throw std::runtime_error("cannot start " + argv[0]);
-    }
-  }
-  ~Child() {
-    if (!status_) {
-      ::kill(pid_, SIGKILL);
-      (void)wait(5s);
-    }
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-
-  void signal(int s) const { ::kill(pid_, s); }
-  std::optional<int> wait(std::chrono::milliseconds timeout) {
-    const auto end = Clock::now() + timeout;
-    while (!status_) {
-      int st = 0;
-      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-        break;
-      }
-      if (Clock::now() > end) {
-        return std::nullopt;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    return status_;
-  }
-  [[nodiscard]] std::string out() const { return slurp(out_); }
-  [[nodiscard]] std::string err() const { return slurp(err_); }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  std::string out_;
-  std::string err_;
-};
 
 class DrivesCommandsVcan : public ::testing::Test {
  protected:
@@ -127,7 +61,7 @@ class DrivesCommandsVcan : public ::testing::Test {
     std::vector<std::string> argv = {KR210_DRIVES_EXE, "--interface", vcan_name(), "--config",
                                      bus_config(),     "--log",       log_path()};
     argv.insert(argv.end(), extra.begin(), extra.end());
-    drives_ = std::make_unique<Child>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
+    drives_ = std::make_unique<ChildProcess>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
     // kr210-drives opens the bus before it logs; give it time to boot on the slow guest.
     const auto end = Clock::now() + 10s;
     while (slurp(dir_ + "/drives.err").find("node(s) on") == std::string::npos &&
@@ -142,7 +76,7 @@ class DrivesCommandsVcan : public ::testing::Test {
   int ctl(const std::vector<std::string>& args, std::string& out, std::string& err) {
     std::vector<std::string> argv = {KR210_CTL_EXE};
     argv.insert(argv.end(), args.begin(), args.end());
-    Child c(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
+    ChildProcess c(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
     const auto status = c.wait(120s);
     out = c.out();
     err = c.err();
@@ -166,7 +100,7 @@ class DrivesCommandsVcan : public ::testing::Test {
   std::string log_path() const { return dir_ + "/bus.log"; }
 
   std::string dir_;
-  std::unique_ptr<Child> drives_;
+  std::unique_ptr<ChildProcess> drives_;
 };
 
 std::vector<std::string> common() {
@@ -269,9 +203,24 @@ TEST_F(DrivesCommandsVcan, AnSdoAbortShowsUpByName) {
 }
 
 TEST_F(DrivesCommandsVcan, AnEmcyShowsUpByNameInStatus) {
-  // Node 2 reports a DC link over-voltage 4 s after start, while status is listening.
-  start_drives({"--nodes", "1-6", "--fault", "2@4", "--fault-code", "0x3210"});
-  const Json j = ctl_json(with({"drives", "status", "--listen-ms", "12000"}, common()), 0);
+  // status listens first; then the drives come up and node 2 reports a DC link over-voltage 1 s
+  // later, inside the window however slowly the guest starts either program (a fault timed from
+  // the drives' start alone could come before status listened).
+  std::vector<std::string> argv = {KR210_CTL_EXE};
+  for (const auto& a : with({"drives", "status", "--listen-ms", "15000"}, common())) {
+    argv.push_back(a);
+  }
+  ChildProcess status(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
+  const auto listening_by = Clock::now() + 60s;
+  while (status.err().find("drives status: listening") == std::string::npos && status.running() &&
+         Clock::now() < listening_by) {
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_NE(status.err().find("drives status: listening"), std::string::npos) << status.err();
+  start_drives({"--nodes", "1-6", "--fault", "2@1", "--fault-code", "0x3210"});
+  ASSERT_EQ(status.wait(120s), 0) << status.err();
+  Json j;
+  ASSERT_NO_THROW(j = Json::parse(status.out())) << status.out() << status.err();
   const Json* n = node_entry(j, 2);
   ASSERT_NE(n, nullptr) << j.dump();
   EXPECT_EQ((*n)["cia402_state"], "fault");

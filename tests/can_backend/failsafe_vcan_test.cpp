@@ -13,11 +13,9 @@
 #include "kr210/can_backend/socketcan.hpp"
 
 #include <gtest/gtest.h>
+#include "child_process.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -35,10 +33,11 @@
 #include <thread>
 #include <vector>
 
-extern char** environ;
-
 namespace kr210::can_backend {
 namespace {
+
+using kr210::testing::ChildProcess;
+using kr210::testing::slurp;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
@@ -52,13 +51,6 @@ std::string vcan_name() {
 
 std::string source(const std::string& relative) {
   return std::string(KR210_SOURCE_DIR) + "/" + relative;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 /// Every frame on the bus from construction on, with the kernel's receive time.
@@ -219,85 +211,6 @@ std::chrono::nanoseconds realtime_now() {
   return std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec);
 }
 
-/// A child process with stdout and stderr in files.
-class Process {
- public:
-  Process(const std::vector<std::string>& argv, const std::vector<std::string>& extra_env,
-          const std::string& out_path, const std::string& err_path)
-      : out_path_(out_path), err_path_(err_path) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    std::vector<char*> args;
-    for (const auto& a : argv) {
-      args.push_back(const_cast<char*>(a.c_str()));
-    }
-    args.push_back(nullptr);
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e != nullptr; ++e) {
-      if (std::string(*e).rfind("KR210_TEST_CRASH=", 0) != 0) {
-        env_strings.emplace_back(*e);
-      }
-    }
-    for (const auto& e : extra_env) {
-      env_strings.push_back(e);
-    }
-    std::vector<char*> env;
-    for (auto& e : env_strings) {
-      env.push_back(e.data());
-    }
-    env.push_back(nullptr);
-    const int error =
-        posix_spawn(&pid_, argv[0].c_str(), &actions, nullptr, args.data(), env.data());
-    posix_spawn_file_actions_destroy(&actions);
-    if (error != 0) {
-      throw std::runtime_error("cannot start " + argv[0]);
-    }
-  }
-  ~Process() {
-    if (pid_ > 0 && !status_) {
-      ::kill(pid_, SIGKILL);
-      (void)wait(5s);
-    }
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-
-  void signal(int s) const { ::kill(pid_, s); }
-  /// Exit status (128 + N for signal N), or nullopt if it did not end within `timeout`.
-  std::optional<int> wait(std::chrono::milliseconds timeout) {
-    const auto end = Clock::now() + timeout;
-    while (!status_) {
-      int st = 0;
-      const pid_t r = ::waitpid(pid_, &st, WNOHANG);
-      if (r == pid_) {
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-        ended_ = Clock::now();
-        break;
-      }
-      if (Clock::now() > end) {
-        return std::nullopt;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    return status_;
-  }
-  [[nodiscard]] Clock::time_point ended() const { return ended_; }
-  [[nodiscard]] std::string err() const { return slurp(err_path_); }
-  [[nodiscard]] std::string out() const { return slurp(out_path_); }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  Clock::time_point ended_{};
-  std::string out_path_;
-  std::string err_path_;
-};
-
 class FailSafeVcan : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -317,8 +230,7 @@ class FailSafeVcan : public ::testing::Test {
     std::vector<std::string> argv = {KR210_DRIVES_EXE, "--interface", vcan_name(), "--config",
                                      bus_config()};
     argv.insert(argv.end(), extra.begin(), extra.end());
-    drives_ = std::make_unique<Process>(argv, std::vector<std::string>{}, dir_ + "/drives.out",
-                                        dir_ + "/drives.err");
+    drives_ = std::make_unique<ChildProcess>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
     // The drives announce themselves with a boot-up heartbeat each.
     ASSERT_TRUE(recorder_->wait_for(
         [](const Records& r) {
@@ -355,11 +267,13 @@ class FailSafeVcan : public ::testing::Test {
     return states;
   }
 
-  std::unique_ptr<Process> start_ctl(const std::vector<std::string>& args,
-                                     const std::vector<std::string>& env = {}) {
+  std::unique_ptr<ChildProcess> start_ctl(const std::vector<std::string>& args,
+                                          const std::vector<std::string>& env = {}) {
     std::vector<std::string> argv = {KR210_CTL_EXE};
     argv.insert(argv.end(), args.begin(), args.end());
-    return std::make_unique<Process>(argv, env, dir_ + "/ctl.out", dir_ + "/ctl.err");
+    // A crash requested of an earlier child (KR210_TEST_CRASH) is never inherited.
+    return std::make_unique<ChildProcess>(argv, dir_ + "/ctl.out", dir_ + "/ctl.err", env,
+                                          std::vector<std::string>{"KR210_TEST_CRASH="});
   }
 
   std::vector<std::string> run_args(const std::string& repeat = "0") const {
@@ -409,7 +323,7 @@ class FailSafeVcan : public ::testing::Test {
 
   std::string dir_;
   std::unique_ptr<BusRecorder> recorder_;
-  std::unique_ptr<Process> drives_;
+  std::unique_ptr<ChildProcess> drives_;
 };
 
 // Node 4 refuses to enable: the drives that did enable get disable voltage, the run says why and
@@ -543,7 +457,7 @@ bool wait_for_rows(const std::string& path, std::size_t rows, std::chrono::secon
 
 /// SIGINT or SIGTERM to a moving run / pick-place: a controlled stop, every drive disabled, the
 /// telemetry complete. Returns the time from the signal to every drive stopped [ms].
-double signal_stops_every_drive(FailSafeVcan& t, Process& ctl, BusRecorder& recorder,
+double signal_stops_every_drive(FailSafeVcan& t, ChildProcess& ctl, BusRecorder& recorder,
                                 int signal_number) {
   const auto sent = realtime_now();
   ctl.signal(signal_number);
@@ -682,7 +596,8 @@ TEST_F(FailSafeVcan, SigkillOfTheControllerLeavesTheDrivesStoppedByTheirWatchdog
 
 /// A crash of the control thread (KR210_TEST_CRASH): the crash handler sends quick stop, then
 /// disable voltage; exit 1 naming the signal.
-void crash_test(FailSafeVcan& t, BusRecorder& recorder, Process& ctl, const char* signal_text) {
+void crash_test(FailSafeVcan& t, BusRecorder& recorder, ChildProcess& ctl,
+                const char* signal_text) {
   const auto status = ctl.wait(60s);
   ASSERT_TRUE(status.has_value());
   EXPECT_EQ(*status, 1) << ctl.err();

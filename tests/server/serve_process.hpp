@@ -2,17 +2,16 @@
 // Test support of tests/server: the real `kr210ctl serve` as a child process, and a minimal
 // HTTP/1.1 client over a raw socket (so a test can also send what no library would: garbage,
 // oversized headers, bodies beyond the limit).
+#include "child_process.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <ifaddrs.h>
 #include <netinet/in.h>
 #include <poll.h>
-#include <spawn.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -26,20 +25,13 @@
 #include <thread>
 #include <vector>
 
-extern char** environ;
-
 namespace kr210::server::test {
 
 using Json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-inline std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using kr210::testing::slurp;
 
 inline std::string temp_dir(const std::string& tag) {
   const char* tmp = std::getenv("TMPDIR");
@@ -153,75 +145,8 @@ inline std::optional<std::string> non_loopback_ipv4() {
   return found;
 }
 
-class Process {
- public:
-  Process(const std::vector<std::string>& argv, const std::string& out_path,
-          const std::string& err_path)
-      : out_path_(out_path), err_path_(err_path) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    std::vector<char*> args;
-    for (const auto& a : argv) {
-      args.push_back(const_cast<char*>(a.c_str()));
-    }
-    args.push_back(nullptr);
-    const int error = posix_spawn(&pid_, argv[0].c_str(), &actions, nullptr, args.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (error != 0) {
-      throw std::runtime_error("cannot start " + argv[0]);
-    }
-  }
-  ~Process() {
-    if (pid_ > 0 && !status_) {
-      ::kill(pid_, SIGKILL);
-      (void)wait(5s);
-    }
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-
-  void signal(int s) const { ::kill(pid_, s); }
-  /// Exit status (128 + N for signal N), or nullopt if it did not end within `timeout`.
-  std::optional<int> wait(std::chrono::milliseconds timeout) {
-    const auto end = Clock::now() + timeout;
-    while (!status_) {
-      int st = 0;
-      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-        break;
-      }
-      if (Clock::now() > end) {
-        return std::nullopt;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    return status_;
-  }
-  [[nodiscard]] bool running() {
-    if (status_) {
-      return false;
-    }
-    int st = 0;
-    if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-      status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-      return false;
-    }
-    return true;
-  }
-  [[nodiscard]] std::string err() const { return slurp(err_path_); }
-  [[nodiscard]] std::string out() const { return slurp(out_path_); }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  std::string out_path_;
-  std::string err_path_;
-};
+/// The real executables as child processes (tests/support/child_process.hpp).
+using Process = kr210::testing::ChildProcess;
 
 /// `kr210ctl serve ARGS --listen LISTEN --port-file F`, waited for until its port is known.
 class Serve {
