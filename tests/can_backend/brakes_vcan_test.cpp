@@ -276,5 +276,71 @@ TEST(CanBrakesVcan, BrakesEngageAfterStandingStillAndReleaseWithoutAPositionJump
               held_after_s, kHoldAfterS, samples.size());
 }
 
+/// `cycles` bus cycles of read + write at the bus rate, holding the command; false on an error.
+bool hold_cycles(CanHardware& hw, int cycles) {
+  const auto period = 4ms;
+  auto next = Clock::now();
+  bool ok = true;
+  for (int i = 0; i < cycles; ++i) {
+    const auto t = std::chrono::duration_cast<hal::Duration>(Clock::now().time_since_epoch());
+    ok = hw.read(t, period) == hal::ReturnType::ok && ok;
+    ok = hw.write(t, period) == hal::ReturnType::ok && ok;
+    next += period;
+    std::this_thread::sleep_until(next);
+  }
+  return ok;
+}
+
+template <typename Pred>
+bool within(Pred&& pred, std::chrono::milliseconds timeout) {
+  const auto end = Clock::now() + timeout;
+  while (!pred()) {
+    if (Clock::now() > end) {
+      return false;
+    }
+    std::this_thread::sleep_for(1ms);
+  }
+  return true;
+}
+
+TEST(CanBrakesVcan, AFaultReactionAndTheEmergencyStopEngageTheMasterManagedBrakes) {
+  const config::CanConfig c = brake_config();
+  EmulatedDrives drives(c);
+  CanHardware hw(c);
+  ASSERT_TRUE(hw.configure().ok);
+  const hal::Status a = hw.activate();
+  ASSERT_TRUE(a.ok) << a.message;
+  ASSERT_TRUE(hold_cycles(hw, 25)) << hw.error_message();
+  auto output = [&](int j) {
+    return drives.with_drive(j, [](const DriveEmulator& d) {
+      return d.dictionary().get(kObjDigitalOutputs, 1) & kBrakeOutputBit;
+    });
+  };
+  auto open = [&](int j) {
+    return drives.with_drive(j, [](const DriveEmulator& d) { return d.brake_open(); });
+  };
+  // Released after the activation (release_ms and the two cycles have passed).
+  for (const int j : {kMasterA, kMasterB}) {
+    EXPECT_EQ(output(j), 0u) << "joint " << j;
+    EXPECT_TRUE(open(j)) << "joint " << j;
+  }
+  // A fault of one braked drive: it gets quick stop with its brake engaged; the other keeps
+  // following the controller (released) while the bus still works.
+  drives.fault_request = 1u << kMasterA;
+  (void)hold_cycles(hw, 25);
+  EXPECT_EQ(hw.fault(), CanFault::emcy) << hw.error_message();
+  EXPECT_EQ(output(kMasterA), kBrakeOutputBit);
+  EXPECT_TRUE(within([&] { return !open(kMasterA); }, 1000ms));
+  EXPECT_EQ(output(kMasterB), 0u);
+  // The crash handler's emergency stop: every master-managed brake engaged with the quick stop.
+  EXPECT_TRUE(hw.emergency_stop());
+  EXPECT_TRUE(within([&] { return output(kMasterB) == kBrakeOutputBit && !open(kMasterB); },
+                     1000ms));
+  (void)hw.deactivate();
+  for (const int j : {kMasterA, kMasterB}) {
+    EXPECT_FALSE(open(j)) << "joint " << j;
+  }
+}
+
 }  // namespace
 }  // namespace kr210::can_backend

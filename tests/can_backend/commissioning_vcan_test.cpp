@@ -344,3 +344,91 @@ TEST_F(CommissioningVcan, AbsolutePositionOutsideTheLimitsIsRefused) {
 }
 
 }  // namespace
+
+namespace {
+/// A logged frame with its time [s] (candump -L "(sec.usec)").
+struct TimedFrame {
+  double t_s = 0.0;
+  LoggedFrame frame;
+};
+std::vector<TimedFrame> read_timed_log(const std::string& path) {
+  std::vector<TimedFrame> out;
+  std::istringstream lines(slurp(path));
+  std::string line;
+  const std::vector<LoggedFrame> frames = read_log(path);
+  std::size_t i = 0;
+  while (std::getline(lines, line) && i < frames.size()) {
+    const auto space = line.rfind(' ');
+    if (line.empty() || line[0] != '(' || space == std::string::npos ||
+        line.find('#', space) == std::string::npos) {
+      continue;  // read_log skipped it too
+    }
+    out.push_back({std::stod(line.substr(1)), frames[i++]});
+  }
+  return out;
+}
+}  // namespace
+
+// The real kr210-drives and `kr210ctl drives enable --hold` with a master-managed brake on node 1
+// (0x60FE sub 1 in RPDO2): the bus log shows the output released only while the drive reports
+// Operation enabled, engaged for at least engage_ms before the disable, and the drive's summary
+// ends with the brake closed and no setpoint ever sent against it.
+TEST_F(CommissioningVcan, MasterManagedBrakeIsReleasedOnlyWhileEnabledAndEngagedBeforeDisable) {
+  const std::string config = bus_file(
+      {{"        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n",
+        "        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n"
+        "    - number: 2\n      transmission_type: 1\n      entries:\n"
+        "        - {index: 0x60FE, sub: 1, bits: 32}\n"},
+       node_keys(1, "brake: {mode: master, release_ms: 80, engage_ms: 60}")});
+  start_drives(config);
+  EXPECT_EQ(ctl(config, {"enable", "--hold", "0.5"}), 0) << ctl_->err();
+  const std::map<int, std::string> states = stop_drives();
+  expect_every_drive_disabled(states);
+  // The summary line of node 1: the brake as the drive ends, and the setpoints against it.
+  std::istringstream lines(drives_->err());
+  std::string line;
+  std::string node1;
+  while (std::getline(lines, line)) {
+    if (line.rfind("node 1:", 0) == 0) {
+      node1 = line;
+    }
+  }
+  EXPECT_NE(node1.find("brake closed"), std::string::npos) << node1;
+  EXPECT_NE(node1.find("setpoints against the brake 0"), std::string::npos) << node1;
+
+  const std::vector<TimedFrame> log = read_timed_log(dir_ + "/bus.log");
+  unsigned statusword = 0;
+  int releases = 0;
+  int released_while_not_enabled = 0;
+  bool released = false;
+  double engaged_at = -1.0;  // the first engaged output after the last release
+  double disable_at = -1.0;  // the first controlword other than enable operation after that
+  for (const TimedFrame& tf : log) {
+    const LoggedFrame& f = tf.frame;
+    if (f.id == 0x181 && f.data.size() >= 2) {
+      statusword = f.data[0] | (f.data[1] << 8);
+    } else if (f.id == 0x301 && f.data.size() == 4) {
+      const bool engage = (f.data[0] & 1u) != 0;
+      if (!engage) {
+        released_while_not_enabled += (statusword & 0x6Fu) == 0x27u ? 0 : 1;
+        if (!released) {
+          ++releases;
+        }
+        engaged_at = -1.0;
+        disable_at = -1.0;
+      } else if (released) {
+        engaged_at = tf.t_s;
+      }
+      released = !engage;
+    } else if (f.id == 0x201 && f.data.size() >= 2 && engaged_at >= 0.0 && disable_at < 0.0 &&
+               (f.data[0] | (f.data[1] << 8)) != 0x000Fu) {
+      disable_at = tf.t_s;
+    }
+  }
+  EXPECT_EQ(releases, 1) << "released once, after the enable";
+  EXPECT_EQ(released_while_not_enabled, 0);
+  EXPECT_FALSE(released) << "the last output sent engages the brake";
+  ASSERT_GE(engaged_at, 0.0) << "no engaged output after the release";
+  ASSERT_GE(disable_at, 0.0) << "no disable after the brake was engaged";
+  EXPECT_GE(disable_at - engaged_at, 0.060) << "disabled before engage_ms had passed";
+}

@@ -446,14 +446,16 @@ int run(const Options& opt) {
     std::fprintf(
         stderr,
         "node %d: %s, nmt 0x%02X, position %d, rx %llu, tx %llu, dropped %llu, corrupted "
-        "%llu, sdo %llu (aborts %llu), syncs %llu, watchdog trips %llu\n",
+        "%llu, sdo %llu (aborts %llu), syncs %llu, watchdog trips %llu, brake %s, setpoints "
+        "against the brake %llu\n",
         d->node(), cb::cia402::to_string(d->state()), static_cast<unsigned>(d->nmt_state()),
         d->position_counts(), static_cast<unsigned long long>(c.received),
         static_cast<unsigned long long>(c.sent), static_cast<unsigned long long>(c.dropped),
         static_cast<unsigned long long>(c.corrupted),
         static_cast<unsigned long long>(c.sdo_requests),
         static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.syncs),
-        static_cast<unsigned long long>(c.watchdog_trips));
+        static_cast<unsigned long long>(c.watchdog_trips), d->brake_open() ? "open" : "closed",
+        static_cast<unsigned long long>(c.setpoints_against_brake));
   }
   if (tx_failures > 0) {
     std::fprintf(stderr, "kr210-drives: %llu frame(s) could not be sent\n",

@@ -20,6 +20,10 @@
 /// configuration), enter fault at time T or T after first enabling (EMCY 0x80 + id, 0x603F,
 /// 0x1001, statusword fault bit), stop the heartbeat at time T, refuse to leave switch on disabled.
 ///
+/// Holding brakes (CommissioningModel): drive-managed (opens release_ms after the enable, setpoints
+/// before that ignored) or master-managed through 0x60FE sub 1 with release and engage delays,
+/// dropping with the power stage; brake_open() and object 0x2102 tell where it is.
+///
 /// Watchdog of the master (CiA 301 heartbeat consumer, CiA 402 abort connection): with 0x1016
 /// sub 1 = (node << 16) | ms set, the consumer arms at the first heartbeat of that node; while NMT
 /// operational, a silence longer than ms sends EMCY 0x8130 once and reacts per 0x6007 (1 fault,
