@@ -205,6 +205,7 @@ class Controller::Impl {
     measured_q_ = hw_.state().position_rad;
     gripper_cmd_ = hw_.gripper_command();
     standstill_.reset();
+    still_q_ = q0;
     waiting_ = false;
     hold_seen_ = hal::HoldState::released;
     if (config_.telemetry.enabled) {
@@ -469,7 +470,9 @@ class Controller::Impl {
       ctx.t_s = t_s_;
       ctx.cycle = cycle_;
       ctx.period_s = motion_dt_s;
-      ctx.motion = motion_;
+      // While the brakes hold (or close, or open) a hook must not start driving: it sees the
+      // arm held, and its setpoint is replaced by the held one below anyway.
+      ctx.motion = released ? motion_ : MotionMode::holding;
       ctx.safety = safety_state();
       ctx.fault = fault_.reason;
       ctx.last_command = &last_;
@@ -659,7 +662,10 @@ class Controller::Impl {
     if (!standstill_.enabled()) {
       return;
     }
-    const bool still = motion_ == MotionMode::idle && !fault_.latched() && read_ok &&
+    // Still: nothing runs, and the command (whoever made it, a hook too) did not change.
+    const bool unchanged = last_.q == still_q_;
+    still_q_ = last_.q;
+    const bool still = motion_ == MotionMode::idle && !fault_.latched() && read_ok && unchanged &&
                        last_.qd.isZero() && last_.qdd.isZero();
     const bool streaming = hook_ != nullptr && motion_ == MotionMode::idle && hook_->drives_motion();
     const auto request = standstill_.update(t_s_, still && !streaming, waiting_ || streaming,
@@ -1026,6 +1032,7 @@ class Controller::Impl {
   detail::StandstillHold standstill_;
   hal::HoldState hold_seen_ = hal::HoldState::released;  // the backend's, as of this cycle
   bool waiting_ = false;                                  // waiting_command_ waits for release
+  JointVector still_q_ = JointVector::Zero();  // the command of the previous cycle
   Command waiting_command_{};
 };
 

@@ -214,6 +214,44 @@ TEST(ControllerBrakeHold, AStopWhileAMotionWaitsDropsItAndASecondOneIsBusy) {
   rig.controller.shutdown();
 }
 
+/// A hook that nudges joint 1 while the controller lets it drive (as a jog would), for a while.
+class NudgingHook final : public CycleHook {
+ public:
+  HookResult update(const CycleContext& ctx, const hal::JointState& /*measured*/,
+                    JointState& setpoint) noexcept override {
+    if (ctx.motion == MotionMode::idle && ctx.last_command != nullptr && nudges < 100) {
+      setpoint.q[0] = ctx.last_command->q[0] + 1e-5;
+      ++nudges;
+    } else if (ctx.motion == MotionMode::holding) {
+      ++held_cycles;
+      setpoint.q[0] += 0.01;  // tries to move against the brakes: must be overridden
+    }
+    return {};
+  }
+  int nudges = 0;
+  int held_cycles = 0;
+};
+
+TEST(ControllerBrakeHold, AHookMovingTheArmIsMotionAndCannotMoveItWhileHeld) {
+  HoldRig rig;
+  NudgingHook hook;
+  rig.controller.set_cycle_hook(&hook);
+  // 100 cycles of nudges keep it from standing still: the hold comes hold_after_s after them.
+  rig.step_until([](const ControllerStatus& s) { return s.hold != hal::HoldState::released; },
+                 2000);
+  EXPECT_EQ(hook.nudges, 100);
+  EXPECT_NEAR(rig.trace.back().t_s, (100 + kHoldAfterS * kRateHz) / kRateHz, 3.0 / kRateHz);
+  const JointVector held = rig.trace.back().q_cmd;
+  for (int i = 0; i < 300; ++i) {
+    (void)rig.step();
+  }
+  EXPECT_EQ(rig.trace.back().hold, hal::HoldState::held);
+  EXPECT_GT(hook.held_cycles, 250);
+  EXPECT_EQ(rig.trace.back().q_cmd, held);
+  EXPECT_EQ(rig.hw.moves_against_brake(), 0u);
+  rig.controller.shutdown();
+}
+
 TEST(ControllerBrakeHold, ABackendThatCannotHoldIsRefusedClearly) {
   const config::RobotConfig robot = kr210();
   const config::ControllerConfig config = loop_config(1.5);

@@ -45,7 +45,9 @@
 /// engage the brakes and disable the drives once the command has stood still that long with no
 /// motion queued (no fault latched, no stream). A motion submitted meanwhile is not refused: it
 /// waits until the backend has enabled and released again, and starts from the measured, held
-/// position. While not released the command is the measured position: nothing is ever commanded
+/// position. A cycle hook sees MotionMode::holding until then and cannot drive the arm: a jog or
+/// a real-time stream does not release the brakes by itself (submit a motion, or hold_with_brake
+/// off where jogs or streams are used). While not released the command is the measured position: nothing is ever commanded
 /// against a closed brake. configure() refuses holding on a backend that cannot hold.
 ///
 /// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
@@ -81,7 +83,8 @@ enum class MotionMode : std::uint8_t {
   sequence,    ///< a MotionSequence through the SequenceRunner
   trajectory,  ///< a single submitted Trajectory
   stopping,    ///< the jerk-limited stop (request_stop or a fault)
-  holding,     ///< a backend fault: the last commanded position, velocity zero
+  holding,     ///< a backend fault: the last commanded position, velocity zero (hooks also
+               ///< see it while the brakes hold the arm, hold_with_brake)
   /// A cycle hook drives the setpoint (CycleHook::drives_motion(), e.g. the real-time stream of
   /// kr210::streaming). Reported in ControllerStatus only: the cycle itself is idle under it.
   streaming,
