@@ -264,6 +264,14 @@ TEST(CanBrakesVcan, BrakesEngageAfterStandingStillAndReleaseWithoutAPositionJump
     }
   }
   EXPECT_LT(worst_hold_gap, 1e-4);
+  double worst_step_excess = -1.0;  // the largest command step beyond the planned motion's
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    for (const int j : {kMasterA, kMasterB, kDriveManaged}) {
+      worst_step_excess = std::max(
+          worst_step_excess, std::abs(samples[i].command[j] - samples[i - 1].command[j]) -
+                                 vmax[static_cast<std::size_t>(j)] * 0.004);
+    }
+  }
   ASSERT_GT(release_index, 0u) << "no release in the trace";
   ASSERT_LT(release_index + 1, samples.size());
   // The first command written after the release is where the brakes held the arm.
@@ -272,8 +280,13 @@ TEST(CanBrakesVcan, BrakesEngageAfterStandingStillAndReleaseWithoutAPositionJump
                 .maxCoeff(),
             1e-4);
   EXPECT_LT((samples[release_index].measured - held.q).cwiseAbs().maxCoeff(), 1e-4);
-  std::printf("  held %.3f s after the motion ended (hold_after_s %.1f), %zu samples\n",
-              held_after_s, kHoldAfterS, samples.size());
+  const double release_jump =
+      (samples[release_index + 1].command - samples[release_index].measured).cwiseAbs().maxCoeff();
+  std::printf(
+      "  held %.3f s after the motion ended (hold_after_s %.1f), %zu samples; |command - "
+      "measured| while held <= %.2e rad, at the release %.2e rad; largest command step beyond "
+      "the plan's %.2e rad\n",
+      held_after_s, kHoldAfterS, samples.size(), worst_hold_gap, release_jump, worst_step_excess);
 }
 
 /// `cycles` bus cycles of read + write at the bus rate, holding the command; false on an error.
