@@ -18,6 +18,7 @@ option(KR210_BUILD_BENCHMARKS "Build kr210_bench (Google Benchmark)" ON)
 option(KR210_BUILD_EMULATOR_TOOL "Build kr210-drives, the drive emulator executable" ON)
 option(KR210_FULL_TEST_DEBUG_INFO
        "Full debug info (-g) for the test executables of a RelWithDebInfo build (default: -g1)" OFF)
+option(KR210_UNITY_TESTS "Compile the test files of each test executable in batches (unity build)" ON)
 option(KR210_TARGET_CLONES
        "FK also as an x86-64-v3 (AVX2) copy chosen at load time (GCC, x86-64); OFF: portable code only"
        ON)

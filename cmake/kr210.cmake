@@ -62,6 +62,8 @@ function(kr210_add_test)
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
                                             Eigen3::Eigen kr210_warnings kr210_sanitizers)
+  # Header-only helpers shared by the tests (tests/support/*.hpp).
+  target_include_directories(${ARG_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(${ARG_NAME} PRIVATE KR210_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  KR210_BINARY_DIR="${PROJECT_BINARY_DIR}")
   kr210_test_debug_info(${ARG_NAME})
@@ -70,6 +72,12 @@ function(kr210_add_test)
   # in std::string (forming offset out of the bounds of an inlined temporary).
   if(KR210_SANITIZE)
     target_precompile_headers(${ARG_NAME} PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
+  endif()
+  # Test files are small and most of their compile time is GoogleTest, Eigen and nlohmann-json:
+  # compiled a few files per translation unit, each header is parsed and instantiated once per
+  # batch, not once per file (KR210_UNITY_TESTS=OFF: one file per unit, e.g. to bisect a clash).
+  if(KR210_UNITY_TESTS)
+    set_target_properties(${ARG_NAME} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
   endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)

@@ -11,6 +11,7 @@
 #include "kr210/control/pick_place.hpp"
 
 #include "alloc_guard.hpp"
+#include "vcan.hpp"
 
 #include <gtest/gtest.h>
 
@@ -30,13 +31,10 @@
 namespace kr210::can_backend {
 namespace {
 
+using kr210::can_backend::test::vcan_name;
+
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-std::string vcan_name() {
-  const char* env = std::getenv("KR210_VCAN");
-  return env != nullptr && *env != '\0' ? env : "vcan0";
-}
 
 /// config/can.yaml with timeouts a software-emulated guest can keep (see tools/vcan-vm).
 config::CanConfig test_config() {

@@ -4,6 +4,7 @@
 // summary gives each drive's final CiA 402 state, which must be disabled on every path.
 #include <gtest/gtest.h>
 #include "child_process.hpp"
+#include "vcan.hpp"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -24,16 +25,13 @@
 
 namespace {
 
+using kr210::can_backend::test::vcan_name;
+
 using kr210::testing::ChildProcess;
 using kr210::testing::slurp;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-std::string commissioning_vcan() {
-  const char* env = std::getenv("KR210_VCAN");
-  return env != nullptr && *env != '\0' ? env : "vcan0";
-}
 
 /// One frame of a candump -L log line "(t) vcan0 603#2B406000...".
 struct LoggedFrame {
@@ -129,9 +127,8 @@ class CommissioningVcan : public ::testing::Test {
   }
 
   void start_drives(const std::string& config, std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv = {KR210_DRIVES_EXE, "--interface", commissioning_vcan(),
-                                     "--config",       config,        "--log",
-                                     dir_ + "/bus.log"};
+    std::vector<std::string> argv = {KR210_DRIVES_EXE, "--interface", vcan_name(),      "--config",
+                                     config,           "--log",       dir_ + "/bus.log"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     drives_ = std::make_unique<ChildProcess>(argv, dir_ + "/drives.out", dir_ + "/drives.err");
     std::this_thread::sleep_for(1500ms);  // boot-up heartbeats out, SDO server listening
@@ -142,7 +139,7 @@ class CommissioningVcan : public ::testing::Test {
     std::vector<std::string> argv = {KR210_CTL_EXE, "drives"};
     argv.insert(argv.end(), args.begin(), args.end());
     for (const std::string& a : {std::string("--can-config"), config, std::string("--interface"),
-                                 commissioning_vcan(), std::string("--json")}) {
+                                 vcan_name(), std::string("--json")}) {
       argv.push_back(a);
     }
     ctl_ = std::make_unique<ChildProcess>(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include "child_process.hpp"
+#include "vcan.hpp"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -22,17 +23,14 @@
 
 namespace {
 
+using kr210::can_backend::test::vcan_name;
+
 using kr210::testing::ChildProcess;
 using kr210::testing::slurp;
 
 using namespace std::chrono_literals;
 using Json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-std::string vcan_name() {
-  const char* env = std::getenv("KR210_VCAN");
-  return env != nullptr && *env != '\0' ? env : "vcan0";
-}
 
 std::string bus_config() {
   return std::string(KR210_SOURCE_DIR) + "/tools/vm/can-vcan.yaml";

@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 #include "child_process.hpp"
+#include "vcan.hpp"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -36,6 +37,8 @@
 namespace kr210::can_backend {
 namespace {
 
+using kr210::can_backend::test::vcan_name;
+
 using kr210::testing::ChildProcess;
 using kr210::testing::slurp;
 
@@ -43,11 +46,6 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kNodes = 6;
-
-std::string vcan_name() {
-  const char* env = std::getenv("KR210_VCAN");
-  return env != nullptr && *env != '\0' ? env : "vcan0";
-}
 
 std::string source(const std::string& relative) {
   return std::string(KR210_SOURCE_DIR) + "/" + relative;

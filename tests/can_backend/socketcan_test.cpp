@@ -4,6 +4,7 @@
 #include "kr210/can_backend/socketcan.hpp"
 
 #include "alloc_guard.hpp"
+#include "vcan.hpp"
 
 #include <gtest/gtest.h>
 
@@ -17,12 +18,9 @@
 namespace kr210::can_backend {
 namespace {
 
-using namespace std::chrono_literals;
+using kr210::can_backend::test::vcan_name;
 
-std::string vcan_name() {
-  const char* env = std::getenv("KR210_VCAN");
-  return env != nullptr && *env != '\0' ? env : "vcan0";
-}
+using namespace std::chrono_literals;
 
 SocketCan open_or_fail(SocketCanOptions options) {
   auto opened = SocketCan::open(options);

@@ -90,4 +90,9 @@ inline long csv_rows(const std::filesystem::path& path) {
   return rows;
 }
 
+/// Whether `text` has `part` in it.
+inline bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
 }  // namespace kr210::cli_test

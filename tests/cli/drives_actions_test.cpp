@@ -10,13 +10,10 @@
 
 namespace {
 
+using kr210::cli_test::contains;
 using kr210::cli_test::Output;
 using kr210::cli_test::parse_json;
 using kr210::cli_test::run_split;
-
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
 
 TEST(Kr210ctlDrivesActions, AnswerHelpWithTheirOptions) {
   const Output top = run_split("drives --help");

@@ -11,12 +11,9 @@
 
 namespace {
 
+using kr210::cli_test::contains;
 using kr210::cli_test::Output;
 using kr210::cli_test::run_split;
-
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
 
 // Malformed numbers: before, "" read as 0, "010" as 8, "0x10" as 16, and NaN passed every
 // range check (jitter busy-looped at --rate nan; --duration nan, --gripper-force nan,

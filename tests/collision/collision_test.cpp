@@ -7,6 +7,7 @@
 #include "kr210/config/collision_model.hpp"
 #include "kr210/control/pick_place.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -18,6 +19,9 @@
 
 namespace {
 
+using kr210::testing::shipped::robot;
+using kr210::testing::shipped::scene;
+
 using kr210::collision::Checker;
 using kr210::collision::Contact;
 using kr210::collision::JointVector;
@@ -25,16 +29,6 @@ using kr210::collision::Pose;
 using kr210::collision::World;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
-
-const kr210::config::SceneConfig& scene() {
-  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
-  return config;
-}
 
 std::string obstacle_scene_path() {
   return std::string(KR210_SOURCE_DIR) + "/config/scene_obstacles.yaml";

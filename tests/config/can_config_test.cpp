@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "config_text.hpp"
+
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -15,16 +17,15 @@ using kr210::config::parse_can_config;
 
 namespace {
 
-std::string shipped_text() {
-  std::ifstream in(kr210::config::default_can_config_path());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+using kr210::config::test::read_text;
+
+std::string shipped_can_text() {
+  return read_text(kr210::config::default_can_config_path());
 }
 
 // The shipped file with one substring replaced (the substring must exist).
 std::string with(const std::string& from, const std::string& to) {
-  std::string text = shipped_text();
+  std::string text = shipped_can_text();
   const auto pos = text.find(from);
   EXPECT_NE(pos, std::string::npos) << from;
   if (pos != std::string::npos) {
@@ -113,7 +114,7 @@ TEST(CanConfig, FdAllowsLongerPdos) {
 }
 
 TEST(CanConfig, NeedsSixNodes) {
-  std::string text = shipped_text();
+  std::string text = shipped_can_text();
   text = text.substr(0, text.rfind("  - {joint: 6"));
   EXPECT_THROW((void)parse_can_config(text, "can.yaml"), ConfigError);
 }

@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "config_text.hpp"
+
 #include <algorithm>
 #include <fstream>
 #include <optional>
@@ -17,27 +19,9 @@
 namespace kr210::config {
 namespace {
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const std::size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) {
-    text.replace(at, from.size(), to);
-  }
-  return text;
-}
-
-int line_of(const std::string& text, const std::string& needle) {
-  const std::size_t at = text.find(needle);
-  EXPECT_NE(at, std::string::npos) << needle;
-  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
-}
+using kr210::config::test::line_of;
+using kr210::config::test::read_text;
+using kr210::config::test::replaced;
 
 const RobotConfig& shipped_robot() {
   static const RobotConfig robot = load_robot(default_robot_path());

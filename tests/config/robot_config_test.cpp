@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "config_text.hpp"
+
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -14,26 +16,12 @@
 namespace kr210::config {
 namespace {
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
+using kr210::config::test::line_of;
+using kr210::config::test::read_text;
 
 const std::string& default_text() {
   static const std::string text = read_text(default_robot_path());
   return text;
-}
-
-// 1-based line of the first occurrence of `needle` in `text`.
-int line_of(const std::string& text, const std::string& needle) {
-  const std::size_t at = text.find(needle);
-  if (at == std::string::npos) {
-    ADD_FAILURE() << "'" << needle << "' not in the text";
-    return -1;
-  }
-  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
 }
 
 // The default file with the first `from` replaced by `to`.

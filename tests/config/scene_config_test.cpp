@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "config_text.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -12,24 +14,15 @@
 
 namespace {
 
+using kr210::config::test::read_text;
+using kr210::config::test::replaced;
+
 using kr210::config::ConfigError;
 using kr210::config::load_scene;
 using kr210::config::load_scene_from_string;
 
-std::string shipped_text() {
-  std::ifstream in(kr210::config::default_scene_path());
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-std::string replace(std::string text, const std::string& from, const std::string& to) {
-  const auto at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) {
-    text.replace(at, from.size(), to);
-  }
-  return text;
+std::string shipped_scene_text() {
+  return read_text(kr210::config::default_scene_path());
 }
 
 TEST(SceneConfig, ShippedFileHasTheReferenceScene) {
@@ -73,7 +66,7 @@ TEST(SceneConfig, ShelfBoxesAndBaysFollowTheBoardsAndUprights) {
 }
 
 TEST(SceneConfig, UnknownKeyIsNamedWithItsLine) {
-  const auto text = replace(shipped_text(), "  settle_time:", "  setle_time:");
+  const auto text = replaced(shipped_scene_text(), "  settle_time:", "  setle_time:");
   try {
     (void)load_scene_from_string(text, "scene.yaml");
     FAIL() << "expected a ConfigError";
@@ -84,20 +77,22 @@ TEST(SceneConfig, UnknownKeyIsNamedWithItsLine) {
 }
 
 TEST(SceneConfig, OutOfRangeAndInconsistentValuesAreRefused) {
+  EXPECT_THROW(
+      (void)load_scene_from_string(
+          replaced(shipped_scene_text(), "outer_radius: 0.5", "outer_radius: 0.4"), "s.yaml"),
+      ConfigError);
   EXPECT_THROW((void)load_scene_from_string(
-                   replace(shipped_text(), "outer_radius: 0.5", "outer_radius: 0.4"), "s.yaml"),
+                   replaced(shipped_scene_text(), "solver_iterations: 20", "solver_iterations: 0"),
+                   "s.yaml"),
                ConfigError);
   EXPECT_THROW(
       (void)load_scene_from_string(
-          replace(shipped_text(), "solver_iterations: 20", "solver_iterations: 0"), "s.yaml"),
+          replaced(shipped_scene_text(), "board_tops: [0.789, 1.556", "board_tops: [1.556, 0.789"),
+          "s.yaml"),
       ConfigError);
-  EXPECT_THROW((void)load_scene_from_string(replace(shipped_text(), "board_tops: [0.789, 1.556",
-                                                    "board_tops: [1.556, 0.789"),
-                                            "s.yaml"),
-               ConfigError);
   EXPECT_THROW((void)load_scene_from_string(
-                   replace(shipped_text(), "home_joints: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-                           "home_joints: [0.0, 0.0, 0.0]"),
+                   replaced(shipped_scene_text(), "home_joints: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+                            "home_joints: [0.0, 0.0, 0.0]"),
                    "s.yaml"),
                ConfigError);
 }

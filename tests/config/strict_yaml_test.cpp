@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "config_text.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -24,14 +26,11 @@
 namespace kr210::config {
 namespace {
 
-using Loader = std::function<void(const std::string& text)>;
+using kr210::config::test::line_of;
+using kr210::config::test::read_text;
+using kr210::config::test::replaced;
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
+using Loader = std::function<void(const std::string& text)>;
 
 struct Shipped {
   std::string name;
@@ -51,24 +50,6 @@ std::vector<Shipped> shipped() {
       {"can", read_text(default_can_config_path()),
        [](const std::string& t) { (void)parse_can_config(t, "t.yaml"); }},
   };
-}
-
-int line_of(const std::string& text, const std::string& needle) {
-  const std::size_t at = text.find(needle);
-  if (at == std::string::npos) {
-    ADD_FAILURE() << "'" << needle << "' not in the text";
-    return -1;
-  }
-  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const std::size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) {
-    text.replace(at, from.size(), to);
-  }
-  return text;
 }
 
 // The ConfigError `load` throws on `text` (any other exception or none is a failure).

@@ -4,6 +4,7 @@
 #include "../../control/src/joint_torque.hpp"
 
 #include "kr210/motion/trajectory.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -13,12 +14,9 @@
 
 namespace {
 
-using kr210::kinematics::JointVector;
+using kr210::testing::shipped::robot;
 
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
+using kr210::kinematics::JointVector;
 
 constexpr double kG = 9.81;
 

@@ -18,36 +18,36 @@
 namespace kr210::control {
 namespace {
 
-constexpr std::int64_t kPeriod = 1'000'000;
+constexpr std::int64_t kPeriodNs = 1'000'000;
 
 TEST(NextDeadline, OnTimeAdvancesOnePeriod) {
-  const NextDeadline n = next_deadline(10 * kPeriod, kPeriod, 10 * kPeriod + 300'000);
-  EXPECT_EQ(n.deadline_ns, 11 * kPeriod);
+  const NextDeadline n = next_deadline(10 * kPeriodNs, kPeriodNs, 10 * kPeriodNs + 300'000);
+  EXPECT_EQ(n.deadline_ns, 11 * kPeriodNs);
   EXPECT_EQ(n.skipped, 0);
   EXPECT_FALSE(n.overrun);
   // Ending exactly on the next deadline is not an overrun.
-  EXPECT_FALSE(next_deadline(10 * kPeriod, kPeriod, 11 * kPeriod).overrun);
+  EXPECT_FALSE(next_deadline(10 * kPeriodNs, kPeriodNs, 11 * kPeriodNs).overrun);
 }
 
 TEST(NextDeadline, OverrunSkipsToTheNextBoundaryInTheFuture) {
   // The cycle at 10 ms ended at 13.4 ms: 11, 12 and 13 ms are gone; the next cycle is at 14 ms.
-  const NextDeadline n = next_deadline(10 * kPeriod, kPeriod, 13 * kPeriod + 400'000);
+  const NextDeadline n = next_deadline(10 * kPeriodNs, kPeriodNs, 13 * kPeriodNs + 400'000);
   EXPECT_TRUE(n.overrun);
   EXPECT_EQ(n.skipped, 3);
-  EXPECT_EQ(n.deadline_ns, 14 * kPeriod);
-  EXPECT_GT(n.deadline_ns, 13 * kPeriod + 400'000);
+  EXPECT_EQ(n.deadline_ns, 14 * kPeriodNs);
+  EXPECT_GT(n.deadline_ns, 13 * kPeriodNs + 400'000);
   // Just past the next deadline: that one period is skipped.
-  const NextDeadline m = next_deadline(10 * kPeriod, kPeriod, 11 * kPeriod + 1);
+  const NextDeadline m = next_deadline(10 * kPeriodNs, kPeriodNs, 11 * kPeriodNs + 1);
   EXPECT_EQ(m.skipped, 1);
-  EXPECT_EQ(m.deadline_ns, 12 * kPeriod);
+  EXPECT_EQ(m.deadline_ns, 12 * kPeriodNs);
 }
 
 TEST(NextDeadline, KeepsThePhaseOfTheOriginalGrid) {
   const std::int64_t origin = 123'456;
   std::int64_t deadline = origin;
-  for (std::int64_t now : {origin + 500, origin + 3 * kPeriod + 7, origin + 3 * kPeriod + 9}) {
-    deadline = next_deadline(deadline, kPeriod, now).deadline_ns;
-    EXPECT_EQ((deadline - origin) % kPeriod, 0);
+  for (std::int64_t now : {origin + 500, origin + 3 * kPeriodNs + 7, origin + 3 * kPeriodNs + 9}) {
+    deadline = next_deadline(deadline, kPeriodNs, now).deadline_ns;
+    EXPECT_EQ((deadline - origin) % kPeriodNs, 0);
     EXPECT_GT(deadline, now);
   }
 }

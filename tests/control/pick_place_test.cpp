@@ -6,6 +6,7 @@
 #include "kr210/config/scene.hpp"
 #include "kr210/hal/loopback.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -13,17 +14,10 @@
 
 namespace {
 
+using kr210::testing::shipped::robot;
+using kr210::testing::shipped::scene;
+
 using kr210::control::Phase;
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
-
-const kr210::config::SceneConfig& scene() {
-  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
-  return config;
-}
 
 TEST(PickPlaceTask, PosesComeFromTheTargetAndTheSceneConfig) {
   const Eigen::Vector3d target(2.6, 0.3, 1.2);
@@ -113,8 +107,13 @@ TEST(PickPlaceTask, TheSameTargetGivesTheSamePlanWhatEverWasPlannedBefore) {
   const auto first = kr210::control::plan_pick_place(robot(), no_via, target, home, 1.0, 0.001);
   ASSERT_TRUE(first.ok) << first.reason;
   ASSERT_TRUE(first.via_used);
-  for (const auto& other : scene().target.spawn_locations_m) {
-    (void)kr210::control::plan_pick_place(robot(), scene(), other, home, 1.0, 0.001);
+  // Plans in between: a far bay (through the via point), the centre and a near top bay. Three,
+  // not all nine: the property is that nothing carries over, and each plan costs seconds in the
+  // unoptimised sanitizer build.
+  const auto& spawns = scene().target.spawn_locations_m;
+  for (const std::size_t i : {std::size_t{2}, std::size_t{4}, std::size_t{6}}) {
+    ASSERT_LT(i, spawns.size());
+    (void)kr210::control::plan_pick_place(robot(), scene(), spawns[i], home, 1.0, 0.001);
   }
   const auto again = kr210::control::plan_pick_place(robot(), no_via, target, home, 1.0, 0.001);
   EXPECT_TRUE(same_plan(first, again));

@@ -12,7 +12,7 @@
 namespace kr210::control {
 namespace {
 
-constexpr double kPeriod = 1e-3;
+constexpr double kRunnerPeriod = 1e-3;
 using hal::GripperAction;
 using StepAction = motion::GripperAction;
 
@@ -47,7 +47,7 @@ struct FakeGripper {
   }
 };
 
-struct Fixture {
+struct RunnerFixture {
   RobotModel model = kinematics::kr210_defaults();
   JointVector home = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
   MotionSequence seq;
@@ -74,12 +74,12 @@ struct Fixture {
 };
 
 TEST(SequenceRunner, AnUnplannedSequenceFailsAndHoldsTheStart) {
-  Fixture f;
+  RunnerFixture f;
   f.build();
   Pose far = f.grasp();
   far.translation() = Eigen::Vector3d(5.0, 0.0, 1.0);
   f.seq.add_lin(far, Phase::retreat);
-  ASSERT_FALSE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_FALSE(f.seq.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   SequenceRunner runner;
   runner.start(f.seq, 0.0);
   JointState sp;
@@ -90,9 +90,9 @@ TEST(SequenceRunner, AnUnplannedSequenceFailsAndHoldsTheStart) {
 }
 
 TEST(SequenceRunner, RunnerExecutesInOrderWithContinuousSetpoints) {
-  Fixture f;
+  RunnerFixture f;
   f.build();
-  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   SequenceRunner runner;
   FakeGripper gripper;
   JointState sp;
@@ -106,14 +106,15 @@ TEST(SequenceRunner, RunnerExecutesInOrderWithContinuousSetpoints) {
   const JointVector vmax = f.model.limits.velocity_rad_s;
   for (; cycles < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed;
        ++cycles) {
-    const double t = (cycles + 1) * kPeriod;
+    const double t = (cycles + 1) * kRunnerPeriod;
     if (phases.empty() || phases.back() != runner.current_phase()) {
       phases.push_back(runner.current_phase());
     }
     status = runner.update(t, gripper.state, sp, cmd);
     gripper.step(cmd);
     for (int i = 0; i < kNumJoints; ++i) {
-      ASSERT_LE(std::fabs(sp.q[i] - prev.q[i]), vmax[i] * kPeriod * 1.001) << "cycle " << cycles;
+      ASSERT_LE(std::fabs(sp.q[i] - prev.q[i]), vmax[i] * kRunnerPeriod * 1.001)
+          << "cycle " << cycles;
     }
     prev = sp;
   }
@@ -125,7 +126,7 @@ TEST(SequenceRunner, RunnerExecutesInOrderWithContinuousSetpoints) {
   EXPECT_EQ(phases, expected);
   // Motion and waits plus two gripper actions of 200 cycles each (and a cycle to see them start).
   const double expected_s = f.seq.motion_duration_s() + 2 * 0.2;
-  EXPECT_NEAR(cycles * kPeriod, expected_s, 0.02);
+  EXPECT_NEAR(cycles * kRunnerPeriod, expected_s, 0.02);
 }
 
 /// Runs a sequence (no gripper steps) with the cycle grid offset from the step boundaries and
@@ -143,29 +144,29 @@ double run_and_measure_speed_ratio(const MotionSequence& seq, const RobotModel& 
   double worst = 0.0;
   int k = 1;
   for (; k < 100000 && status != RunnerStatus::done; ++k) {
-    status = runner.update(t0 + k * kPeriod, {}, sp, cmd);
+    status = runner.update(t0 + k * kRunnerPeriod, {}, sp, cmd);
     for (int i = 0; i < kNumJoints; ++i) {
-      worst = std::max(worst,
-                       std::fabs(sp.q[i] - prev.q[i]) / (model.limits.velocity_rad_s[i] * kPeriod));
+      worst = std::max(
+          worst, std::fabs(sp.q[i] - prev.q[i]) / (model.limits.velocity_rad_s[i] * kRunnerPeriod));
     }
     prev = sp;
   }
-  duration_s = k * kPeriod;
+  duration_s = k * kRunnerPeriod;
   return worst;
 }
 
 TEST(SequenceRunner, BlendedPtpPassesTheViaWithoutStoppingWithinTheLimits) {
-  Fixture f;
+  RunnerFixture f;
   const JointVector via = joints(0.8, 0.2, -0.2, 0.5, 0.8, 0.3);
   const JointVector goal = joints(1.6, 0.1, 0.2, 0.9, 0.5, 0.6);
   MotionSequence exact;
   exact.add_ptp(via, Phase::to_bin);
   exact.add_ptp(goal, Phase::to_bin);
-  ASSERT_TRUE(exact.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(exact.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   MotionSequence blended;
   blended.add_ptp(via, Phase::to_bin, 0.3);
   blended.add_ptp(goal, Phase::to_bin);
-  ASSERT_TRUE(blended.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(blended.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
 
   ASSERT_TRUE(blended.step(0).blended);
   EXPECT_FALSE(exact.step(0).blended);
@@ -197,9 +198,9 @@ TEST(SequenceRunner, BlendedPtpPassesTheViaWithoutStoppingWithinTheLimits) {
 }
 
 TEST(SequenceRunner, ClosingOnNothingFails) {
-  Fixture f;
+  RunnerFixture f;
   f.build();
-  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   SequenceRunner runner;
   FakeGripper gripper;
   gripper.object_present = false;
@@ -209,7 +210,7 @@ TEST(SequenceRunner, ClosingOnNothingFails) {
   RunnerStatus status = RunnerStatus::running;
   for (int k = 1; k < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed;
        ++k) {
-    status = runner.update(k * kPeriod, gripper.state, sp, cmd);
+    status = runner.update(k * kRunnerPeriod, gripper.state, sp, cmd);
     gripper.step(cmd);
   }
   EXPECT_EQ(status, RunnerStatus::failed);
@@ -223,9 +224,9 @@ TEST(SequenceRunner, ClosingOnNothingFails) {
 }
 
 TEST(SequenceRunner, SilentGripperTimesOutAfterItsTimeoutNotBefore) {
-  Fixture f;
+  RunnerFixture f;
   f.seq.add_gripper(StepAction::close, Phase::grasp);
-  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   SequenceRunner runner;
   runner.gripper_timeout_s = 2.0;
   FakeGripper gripper;
@@ -236,19 +237,19 @@ TEST(SequenceRunner, SilentGripperTimesOutAfterItsTimeoutNotBefore) {
   int k = 1;
   RunnerStatus status = RunnerStatus::running;
   for (; k < 10000 && status == RunnerStatus::running; ++k) {
-    status = runner.update(10.0 + k * kPeriod, gripper.state, sp, cmd);
+    status = runner.update(10.0 + k * kRunnerPeriod, gripper.state, sp, cmd);
     EXPECT_EQ(cmd.action, GripperAction::close);
     gripper.step(cmd);
   }
   EXPECT_EQ(status, RunnerStatus::failed);
   EXPECT_EQ(runner.failure(), RunnerFailure::gripper_timeout);
-  EXPECT_NEAR((k - 1) * kPeriod, 2.0, 2.5e-3);
+  EXPECT_NEAR((k - 1) * kRunnerPeriod, 2.0, 2.5e-3);
 }
 
 TEST(SequenceRunner, DroppingTheObjectWhileCarryingFails) {
-  Fixture f;
+  RunnerFixture f;
   f.build();
-  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   SequenceRunner runner;
   FakeGripper gripper;
   JointState sp;
@@ -260,7 +261,7 @@ TEST(SequenceRunner, DroppingTheObjectWhileCarryingFails) {
     if (runner.current_phase() == Phase::lift && runner.step_elapsed_s() > 0.1) {
       gripper.state.holding = false;  // slipped out
     }
-    status = runner.update(k * kPeriod, gripper.state, sp, cmd);
+    status = runner.update(k * kRunnerPeriod, gripper.state, sp, cmd);
     gripper.step(cmd);
   }
   EXPECT_EQ(status, RunnerStatus::failed);
@@ -269,9 +270,9 @@ TEST(SequenceRunner, DroppingTheObjectWhileCarryingFails) {
 }
 
 TEST(SequenceRunner, RunnerUpdateAllocatesNothing) {
-  Fixture f;
+  RunnerFixture f;
   f.build();
-  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(f.seq.plan(f.model, f.home, 1.0, kRunnerPeriod).ok());
   SequenceRunner runner;
   FakeGripper gripper;
   JointState sp;
@@ -282,7 +283,7 @@ TEST(SequenceRunner, RunnerUpdateAllocatesNothing) {
     kr210::testing::AllocGuard guard;
     runner.start(f.seq, 0.0);
     for (; k < 60000 && status != RunnerStatus::done && status != RunnerStatus::failed; ++k) {
-      status = runner.update(k * kPeriod, gripper.state, sp, cmd);
+      status = runner.update(k * kRunnerPeriod, gripper.state, sp, cmd);
       gripper.step(cmd);
     }
     EXPECT_EQ(guard.allocations(), 0u);

@@ -1,4 +1,5 @@
 // Inverse kinematics: round trips, reference vectors, singularities, unreachable and bad input.
+#include "kinematics_test_math.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <gtest/gtest.h>
@@ -19,23 +20,8 @@
 namespace kr210::kinematics {
 namespace {
 
-/// Uniform random joint vector within the model's position limits.
-inline JointVector random_in_limits(const RobotModel& model, std::mt19937_64& rng) {
-  JointVector q;
-  for (int i = 0; i < kNumJoints; ++i) {
-    std::uniform_real_distribution<double> dist(model.limits.lower_rad[i],
-                                                model.limits.upper_rad[i]);
-    q[i] = dist(rng);
-  }
-  return q;
-}
-
-/// Angle [rad] of the rotation between two rotations, accurate for tiny angles
-/// (|R1 - R2|_F = 2 sqrt(2) sin(angle / 2); acos of the trace would lose half the digits).
-inline double rotation_error(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  const double chord = (a - b).norm() / (2.0 * std::sqrt(2.0));
-  return 2.0 * std::asin(std::min(chord, 1.0));
-}
+using test::random_in_limits;
+using test::rotation_error;
 
 inline double position_error(const Pose& a, const Pose& b) {
   return (a.translation() - b.translation()).norm();

@@ -1,4 +1,5 @@
 // Geometric Jacobian against finite differences of FK, and the manipulability measure.
+#include "kinematics_test_math.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <gtest/gtest.h>
@@ -9,15 +10,7 @@
 namespace kr210::kinematics {
 namespace {
 
-JointVector random_in_limits(const RobotModel& model, std::mt19937_64& rng) {
-  JointVector q;
-  for (int i = 0; i < kNumJoints; ++i) {
-    std::uniform_real_distribution<double> dist(model.limits.lower_rad[i],
-                                                model.limits.upper_rad[i]);
-    q[i] = dist(rng);
-  }
-  return q;
-}
+using test::random_in_limits;
 
 // Central differences of FK: linear velocity of the gripper point and angular velocity
 // (vee of dR R^T) per unit joint rate.

@@ -1,6 +1,7 @@
 // The DH forward kinematics plus the DH-to-URDF correction agree with a chain built from the
 // URDF joint origins and axes (typed here from kr210.md, independent of the DH table and of the
 // robot file) and with the robot file's own URDF chain.
+#include "kinematics_test_math.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -11,6 +12,8 @@
 
 namespace kr210::kinematics {
 namespace {
+
+using test::rotation_error;
 
 // kr210.md section 1, kr210.urdf.xacro: every origin has rpy 0.
 Pose urdf_chain(const JointVector& q) {
@@ -25,11 +28,6 @@ Pose urdf_chain(const JointVector& q) {
     t = t * Eigen::Translation3d(origins[i]) * Eigen::AngleAxisd(q[i], axes[i]);
   }
   return t * Eigen::Translation3d(origins[6]);
-}
-
-double rotation_error(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  const double chord = (a - b).norm() / (2.0 * std::sqrt(2.0));
-  return 2.0 * std::asin(std::min(chord, 1.0));
 }
 
 TEST(UrdfChain, AgreesWithDhForwardKinematics) {

@@ -3,21 +3,19 @@
 #include "kr210/planning/planning.hpp"
 
 #include "kr210/config/robot.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
 namespace {
+
+using kr210::testing::shipped::robot;
 
 using kr210::planning::JointPath;
 using kr210::planning::JointPlanner;
 using kr210::planning::JointVector;
 using kr210::planning::PathStatus;
 using kr210::planning::PlannerOptions;
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
 
 /// A wall at joint 1 in (-0.2, 0.2) for every q2 except a gap at q2 in (0.5, 0.7); `shrink`
 /// thins the wall and widens the gap.

@@ -1,5 +1,6 @@
 // Tests of `kr210ctl plot` and `kr210ctl view` on the data they hand to gnuplot and to the page:
 // the checks read the .dat files and the embedded JSON, not the picture.
+#include "shipped_config.hpp"
 #include "synthetic_telemetry.hpp"
 #include "telemetry_csv.hpp"
 
@@ -19,6 +20,9 @@
 #include <vector>
 
 namespace {
+
+using kr210::testing::shipped::robot;
+using kr210::testing::shipped::scene;
 
 namespace fs = std::filesystem;
 using kr210::testing::make_synthetic_run;
@@ -80,15 +84,6 @@ std::vector<std::vector<double>> read_dat(const fs::path& path) {
     rows.push_back(row);
   }
   return rows;
-}
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
-const kr210::config::SceneConfig& scene() {
-  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
-  return config;
 }
 
 fs::path write_synthetic(const TempDir& dir, const SyntheticOptions& options,

@@ -6,6 +6,7 @@
 #include "kr210/config/robot.hpp"
 #include "kr210/server/request.hpp"
 #include "serve_process.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,6 +16,8 @@
 
 namespace kr210::server::test {
 namespace {
+
+using kr210::testing::shipped::robot;
 
 // A gentle rate for the shared test machine; the realtime clock as in production.
 const std::vector<std::string> kSim = {"--backend", "sim", "--rate", "250"};
@@ -26,11 +29,6 @@ std::vector<std::string> with(std::vector<std::string> a, const std::vector<std:
 
 double at(const Json& j, const char* group, const char* key, int i) {
   return j.at(group).at(key).at(static_cast<std::size_t>(i)).get<double>();
-}
-
-const config::RobotConfig& robot() {
-  static const config::RobotConfig r = config::load_robot(config::default_robot_path());
-  return r;
 }
 
 void enable(const Serve& serve) {

@@ -8,6 +8,7 @@
 
 #include "kr210/config/controller.hpp"
 #include "kr210/config/scene.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -18,6 +19,10 @@
 
 namespace {
 
+using kr210::testing::shipped::controller_config;
+using kr210::testing::shipped::robot;
+using kr210::testing::shipped::scene;
+
 using kr210::control::Controller;
 using kr210::control::Event;
 using kr210::control::EventKind;
@@ -25,22 +30,6 @@ using kr210::control::FaultReason;
 using kr210::hal::JointVector;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
-
-const kr210::config::SceneConfig& scene() {
-  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
-  return config;
-}
-
-kr210::config::ControllerConfig controller_config() {
-  auto config = kr210::config::load_controller(kr210::config::default_controller_path());
-  config.telemetry.enabled = false;
-  return config;
-}
 
 struct MoveRun {
   std::vector<Event> events;

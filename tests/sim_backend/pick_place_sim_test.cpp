@@ -5,6 +5,7 @@
 
 #include "kr210/config/controller.hpp"
 #include "kr210/config/scene.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,25 +16,12 @@
 
 namespace {
 
+using kr210::testing::shipped::controller_config;
+using kr210::testing::shipped::robot;
+using kr210::testing::shipped::scene;
+
 using kr210::control::Phase;
 using kr210::control::PickPlaceResult;
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
-
-const kr210::config::SceneConfig& scene() {
-  static const auto config = kr210::config::load_scene(kr210::config::default_scene_path());
-  return config;
-}
-
-kr210::config::ControllerConfig controller_config() {
-  kr210::config::ControllerConfig config =
-      kr210::config::load_controller(kr210::config::default_controller_path());
-  config.telemetry.enabled = false;
-  return config;
-}
 
 /// Takes the cylinder away at a loop time (the slip test).
 class RemoveAt final : public kr210::control::CycleHook {

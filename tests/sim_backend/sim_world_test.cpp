@@ -4,6 +4,7 @@
 #include "../support/alloc_guard.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/motion/trajectory.hpp"
+#include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -12,18 +13,12 @@
 
 namespace {
 
+using kr210::testing::shipped::robot;
+using kr210::testing::shipped::scene;
+
 using kr210::hal::JointVector;
 using kr210::hal::ReturnType;
 using namespace std::chrono_literals;
-
-const kr210::config::RobotConfig& robot() {
-  static const auto config = kr210::config::load_robot(kr210::config::default_robot_path());
-  return config;
-}
-
-kr210::config::SceneConfig scene() {
-  return kr210::config::load_scene(kr210::config::default_scene_path());
-}
 
 void cycles(kr210::sim::SimBackend& sim, int n) {
   for (int i = 0; i < n; ++i) {

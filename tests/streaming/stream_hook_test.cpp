@@ -6,6 +6,7 @@
 #include "kr210/control/controller.hpp"
 #include "kr210/hal/loopback.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "streaming_rig.hpp"
 
 #include <gtest/gtest.h>
 
@@ -16,24 +17,15 @@
 namespace kr210::streaming {
 namespace {
 
+using test::home;
+using test::kr210;
+
 using control::ControllerStatus;
 using control::Event;
 using control::EventKind;
 using control::FaultReason;
 using control::MotionMode;
 using control::SafetyState;
-
-JointVector home() {
-  JointVector q;
-  q << 0.0, 0.2, -0.2, 0.0, 0.5, 0.0;
-  return q;
-}
-
-config::RobotConfig kr210() {
-  config::RobotConfig r;
-  r.model = kinematics::kr210_defaults();
-  return r;
-}
 
 config::ControllerConfig stepped() {
   config::ControllerConfig c;

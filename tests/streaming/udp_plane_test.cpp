@@ -5,6 +5,7 @@
 #include "kr210/control/controller.hpp"
 #include "kr210/hal/loopback.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "streaming_rig.hpp"
 
 #include <arpa/inet.h>
 #include <sys/socket.h>
@@ -22,19 +23,10 @@
 namespace kr210::streaming {
 namespace {
 
+using test::home;
+using test::kr210;
+
 using namespace std::chrono_literals;
-
-JointVector home() {
-  JointVector q;
-  q << 0.0, 0.2, -0.2, 0.0, 0.5, 0.0;
-  return q;
-}
-
-config::RobotConfig kr210() {
-  config::RobotConfig r;
-  r.model = kinematics::kr210_defaults();
-  return r;
-}
 
 // A UDP socket bound to 127.0.0.1 on a free port.
 class Client {
