@@ -139,7 +139,8 @@ VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
                                double j_max) noexcept {
   // Bringing a to zero at once ends at v_stop; whether vt lies above or below decides whether the
   // acceleration must go positive or negative. Mirror so that it goes positive.
-  const double v_stop = v0 + a0 * std::fabs(a0) / (2.0 * j_max);
+  const double inv_j = 1.0 / j_max;
+  const double v_stop = v0 + 0.5 * a0 * std::fabs(a0) * inv_j;
   const double d = vt >= v_stop ? 1.0 : -1.0;
   const double a0m = d * a0;
   const double dv = d * (vt - v0);
@@ -149,27 +150,55 @@ VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
   double th = 0.0;
   if (a0m > a_max) {
     ap = a_max;
-    t1 = (a0m - a_max) / j_max;
+    t1 = (a0m - a_max) * inv_j;
     j1 = -j_max;
-    th = (dv - a0m * a0m / (2.0 * j_max)) / a_max;
+    th = (dv - 0.5 * a0m * a0m * inv_j) / a_max;
   } else {
-    ap = std::sqrt(std::max(0.0, (2.0 * j_max * dv + a0m * a0m) * 0.5));
+    ap = std::sqrt(std::max(0.0, j_max * dv + 0.5 * a0m * a0m));
     if (ap > a_max) {
       ap = a_max;
-      th = (dv - (2.0 * a_max * a_max - a0m * a0m) / (2.0 * j_max)) / a_max;
+      th = (dv - (a_max * a_max - 0.5 * a0m * a0m) * inv_j) / a_max;
     }
-    t1 = (ap - a0m) / j_max;
+    t1 = (ap - a0m) * inv_j;
   }
   VelocityChange out;
-  out.pieces[0] = {std::max(0.0, t1), d * j1};
-  out.pieces[1] = {std::max(0.0, th), 0.0};
-  out.pieces[2] = {ap / j_max, -d * j_max};
-  AxisState s{0.0, v0, a0};
-  for (const Piece& piece : out.pieces) {
-    s = integrate(s, piece.j, piece.t);
-    out.duration_s += piece.t;
+  t1 = std::max(0.0, t1);
+  th = std::max(0.0, th);
+  const double t3 = ap * inv_j;
+  out.pieces[0] = {t1, d * j1};
+  out.pieces[1] = {th, 0.0};
+  out.pieces[2] = {t3, -d * j_max};
+  // The three pieces integrated in closed form (the state at the end of each, inline).
+  const double jm1 = d * j1;
+  const double a1 = a0 + jm1 * t1;
+  const double v1 = v0 + t1 * (a0 + 0.5 * jm1 * t1);
+  const double p1 = t1 * (v0 + t1 * (0.5 * a0 + t1 * (jm1 / 6.0)));
+  const double v2 = v1 + a1 * th;
+  const double p2 = p1 + th * (v1 + 0.5 * a1 * th);
+  out.displacement = p2 + t3 * (v2 + t3 * (0.5 * a1 - t3 * (d * j_max / 6.0)));
+  out.duration_s = t1 + th + t3;
+  return out;
+}
+
+/// velocity_change(vp, 0, 0, ...): from a = 0 to a = 0 the acceleration pulse is symmetric, so
+/// the displacement is the mean velocity vp / 2 times the duration; closed form, no integration.
+VelocityChange velocity_to_rest(double vp, double a_max, double j_max) noexcept {
+  const double w = std::fabs(vp);
+  const double d = vp > 0.0 ? -1.0 : 1.0;  // sign of the braking jerk's first piece
+  VelocityChange out;
+  double ramp = 0.0;
+  double hold = 0.0;
+  if (w * j_max >= a_max * a_max) {
+    ramp = a_max / j_max;
+    hold = w / a_max - ramp;
+  } else {
+    ramp = std::sqrt(w / j_max);
   }
-  out.displacement = s.p;
+  out.pieces[0] = {ramp, d * j_max};
+  out.pieces[1] = {hold, 0.0};
+  out.pieces[2] = {ramp, -d * j_max};
+  out.duration_s = 2.0 * ramp + hold;
+  out.displacement = 0.5 * vp * out.duration_s;
   return out;
 }
 
@@ -192,7 +221,7 @@ struct Candidate {
 Candidate candidate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
   Candidate c;
   c.up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
-  c.down = velocity_change(vp, 0.0, 0.0, l.acceleration, l.jerk);
+  c.down = velocity_to_rest(vp, l.acceleration, l.jerk);
   c.residual = distance - c.up.displacement - c.down.displacement;
   return c;
 }
