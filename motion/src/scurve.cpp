@@ -135,8 +135,8 @@ struct VelocityChange {
   double displacement = 0.0;
 };
 
-VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
-                               double j_max) noexcept {
+[[gnu::always_inline]] inline VelocityChange velocity_change(double v0, double a0, double vt,
+                                                            double a_max, double j_max) noexcept {
   // Bringing a to zero at once ends at v_stop; whether vt lies above or below decides whether the
   // acceleration must go positive or negative. Mirror so that it goes positive.
   const double inv_j = 1.0 / j_max;
@@ -182,7 +182,8 @@ VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
 
 /// velocity_change(vp, 0, 0, ...): from a = 0 to a = 0 the acceleration pulse is symmetric, so
 /// the displacement is the mean velocity vp / 2 times the duration; closed form, no integration.
-VelocityChange velocity_to_rest(double vp, double a_max, double j_max) noexcept {
+[[gnu::always_inline]] inline VelocityChange velocity_to_rest(double vp, double a_max,
+                                                             double j_max) noexcept {
   const double w = std::fabs(vp);
   const double d = vp > 0.0 ? -1.0 : 1.0;  // sign of the braking jerk's first piece
   VelocityChange out;
@@ -224,6 +225,20 @@ Candidate candidate(const AxisLimits& l, const AxisState& s, double distance, do
   c.down = velocity_to_rest(vp, l.acceleration, l.jerk);
   c.residual = distance - c.up.displacement - c.down.displacement;
   return c;
+}
+
+/// What a search needs of a candidate: the residual and the two change times. The same arithmetic
+/// as candidate() (both inline the changes), without keeping the pieces.
+struct Eval {
+  double residual = 0.0;
+  double t_up = 0.0;
+  double t_down = 0.0;
+};
+
+Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+  const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
+  const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
+  return {distance - up.displacement - down.displacement, up.duration_s, down.duration_s};
 }
 
 void build(const AxisState& start, double target, const Candidate& c, double cruise_s, double vp,
@@ -339,9 +354,14 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
   double best_t = std::numeric_limits<double>::infinity();
   double best_vp = 0.0;
   double best_cruise = 0.0;
-  auto consider = [&](double vp, const Candidate& cc, double cruise_s) {
-    const double t = cc.up.duration_s + cc.down.duration_s + cruise_s;
-    if (t < best_t && (range == nullptr || inside(cc, cruise_s, start, distance, *range))) {
+  // The pieces of a candidate are built only for the best so far (and for the range check).
+  auto consider = [&](double vp, const Eval& e, double cruise_s) {
+    const double t = e.t_up + e.t_down + cruise_s;
+    if (!(t < best_t)) {
+      return;
+    }
+    const Candidate cc = candidate(limits, start, distance, vp);
+    if (range == nullptr || inside(cc, cruise_s, start, distance, *range)) {
       best_t = t;
       best_vp = vp;
       best_cruise = cruise_s;
@@ -349,11 +369,11 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     }
   };
   // Cruise at a limit: the residual must have the sign of the velocity.
-  const Candidate at_max = candidate(limits, start, distance, vmax);
+  const Eval at_max = evaluate(limits, start, distance, vmax);
   if (at_max.residual >= 0.0) {
     consider(vmax, at_max, at_max.residual / vmax);
   }
-  const Candidate at_min = candidate(limits, start, distance, -vmax);
+  const Eval at_min = evaluate(limits, start, distance, -vmax);
   if (at_min.residual <= 0.0) {
     consider(-vmax, at_min, at_min.residual / -vmax);
   }
@@ -371,25 +391,25 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       std::clamp(start.v + start.a * std::fabs(start.a) / (2.0 * limits.jerk), -vmax, vmax);
   const double lo_mixed = std::min(0.0, v_stop);
   const double hi_mixed = std::max(0.0, v_stop);
-  auto push = [&](double x, const Candidate& cc) {
+  auto push = [&](double x, const Eval& e) {
     xs[n] = x;
-    gs[n] = -cc.residual;
-    tu[n] = cc.up.duration_s;
-    td[n] = cc.down.duration_s;
+    gs[n] = -e.residual;
+    tu[n] = e.t_up;
+    td[n] = e.t_down;
     ++n;
   };
-  auto g_of = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
+  auto g_of = [&](double vp) { return -evaluate(limits, start, distance, vp).residual; };
   push(-vmax, at_min);
   if (lo_mixed > -vmax) {
-    push(lo_mixed, candidate(limits, start, distance, lo_mixed));
+    push(lo_mixed, evaluate(limits, start, distance, lo_mixed));
   }
   if (hi_mixed > lo_mixed) {
     for (int k = 1; k <= kInner; ++k) {
       const double x = lo_mixed + (hi_mixed - lo_mixed) * k / (kInner + 1.0);
-      push(x, candidate(limits, start, distance, x));
+      push(x, evaluate(limits, start, distance, x));
     }
     if (hi_mixed < vmax) {
-      push(hi_mixed, candidate(limits, start, distance, hi_mixed));
+      push(hi_mixed, evaluate(limits, start, distance, hi_mixed));
     }
   }
   push(vmax, at_max);
@@ -405,9 +425,9 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     const double x = f_neg == 0.0   ? neg
                      : f_pos == 0.0 ? pos
                                     : (0.5 * (pos + neg) > 0.0 ? neg : pos);
-    const Candidate cc = candidate(limits, start, distance, x);
-    const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, cc.residual / x) : 0.0;
-    consider(x, cc, cruise_s);
+    const Eval e = evaluate(limits, start, distance, x);
+    const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, e.residual / x) : 0.0;
+    consider(x, e, cruise_s);
   };
   // Work items: a sign change in [i, i+1] (kind 0) or a dip around sample i (kind 1), each with
   // its lower bound; refined cheapest bound first.
@@ -559,20 +579,20 @@ namespace {
 /// Total time of the candidate through vp (vp != 0) with the cruise covering the residual;
 /// negative when the cruise would have to run backwards.
 double candidate_time(const AxisLimits& l, const AxisState& s, double distance, double vp,
-                      Candidate& c) noexcept {
-  c = candidate(l, s, distance, vp);
-  const double cruise = c.residual / vp;
+                      Eval& e) noexcept {
+  e = evaluate(l, s, distance, vp);
+  const double cruise = e.residual / vp;
   if (cruise < -1e-12) {
     return -1.0;
   }
-  return c.up.duration_s + c.down.duration_s + std::max(0.0, cruise);
+  return e.t_up + e.t_down + std::max(0.0, cruise);
 }
 
 /// Searches vp in the open interval between 0 and `edge` (same sign) for total time T.
 bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target, double T,
                      double edge, AxisProfile& out) noexcept {
   const double distance = target - start.p;
-  Candidate c;
+  Eval c;
   const double t_edge = candidate_time(l, start, distance, edge, c);
   if (t_edge < 0.0 || t_edge > T * (1.0 + 1e-12)) {
     return false;
@@ -587,12 +607,11 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   // converge in a few evaluations. Negative near zero (too slow), >= 0 at the edge.
   const double sgn = edge > 0.0 ? 1.0 : -1.0;
   auto h = [&](double vp) {
-    const Candidate cc = candidate(l, start, distance, vp);
-    return std::fabs(vp) * (T - cc.up.duration_s - cc.down.duration_s) - sgn * cc.residual;
+    const Eval e = evaluate(l, start, distance, vp);
+    return std::fabs(vp) * (T - e.t_up - e.t_down) - sgn * e.residual;
   };
   double neg = near_zero;
-  double f_neg =
-      std::fabs(near_zero) * (T - c.up.duration_s - c.down.duration_s) - sgn * c.residual;
+  double f_neg = std::fabs(near_zero) * (T - c.t_up - c.t_down) - sgn * c.residual;
   double pos = edge;
   double f_pos = std::fabs(edge) * (T - t_edge);
   if (f_neg >= 0.0) {
@@ -605,8 +624,8 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   // The root side with time <= T keeps the cruise non-negative; take it (the axis is at most a
   // rounding error early and then rests).
   const double vp = pos;
-  c = candidate(l, start, distance, vp);
-  build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
+  const Candidate cc = candidate(l, start, distance, vp);
+  build(start, target, cc, std::max(0.0, cc.residual / vp), vp, out);
   // The search can end on a jump of the time (where the cruise would turn negative) instead of a
   // root: only a profile of the asked duration counts (`out` is scratch otherwise).
   return std::fabs(out.duration_s() - T) <= 1e-9 * T + 1e-12;
@@ -626,7 +645,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
   constexpr int kOuter = 16;
   double edge = side * vmax;
   double prev = side * vmax * 1e-9;
-  double r_prev = candidate(limits, start, distance, prev).residual;
+  double r_prev = evaluate(limits, start, distance, prev).residual;
   for (int k = 1; k <= kInner + kOuter; ++k) {
     const double m =
         k <= kInner ? inner * k / kInner : inner + (vmax - inner) * (k - kInner) / double(kOuter);
@@ -634,7 +653,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
       continue;
     }
     const double x = side * m;
-    const double r = candidate(limits, start, distance, x).residual;
+    const double r = evaluate(limits, start, distance, x).residual;
     if (side * r < 0.0 && side * r_prev >= 0.0) {
       // The first root: residual changes from the sign of `side` to the other.
       double neg = side > 0.0 ? prev : x;
@@ -642,7 +661,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
       double pos = side > 0.0 ? x : prev;
       double f_pos = -(side > 0.0 ? r : r_prev);
       if (f_neg < 0.0 && f_pos > 0.0) {
-        auto f = [&](double v) { return -candidate(limits, start, distance, v).residual; };
+        auto f = [&](double v) { return -evaluate(limits, start, distance, v).residual; };
         narrow(f, neg, f_neg, pos, f_pos);
       }
       // The bracket end whose residual has the sign of `side` (cruise >= 0).
@@ -659,7 +678,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
 /// to v = 0 (there the time grows without bound as vp -> 0); 0 when nothing remains.
 double other_branch_edge(const AxisLimits& limits, const AxisState& start,
                          double distance) noexcept {
-  const double rest = candidate(limits, start, distance, 0.0).residual;
+  const double rest = evaluate(limits, start, distance, 0.0).residual;
   if (rest == 0.0) {
     return 0.0;
   }
@@ -793,15 +812,27 @@ ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, do
     out.peak_velocity = vp;
     return ScurveStatus::ok;
   }
+  // fastest_peak, with the profile built once: the unconstrained fastest, which is also the
+  // fastest inside the range when it stays inside (the common case); otherwise every candidate
+  // is checked against the range.
   Candidate c;
   double cruise = 0.0;
   bool found = false;
-  const double vp =
-      fastest_peak(limits, start, distance, c, cruise, found, is_bounded ? &range : nullptr);
+  double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
   if (found) {
     build(start, target, c, cruise, vp, out.fastest);
-    out.peak_velocity = vp;
-    return ScurveStatus::ok;
+    if (!is_bounded || within(out.fastest, range)) {
+      out.peak_velocity = vp;
+      return ScurveStatus::ok;
+    }
+  }
+  if (is_bounded) {
+    vp = search_peak(limits, start, distance, c, cruise, found, &range);
+    if (found) {
+      build(start, target, c, cruise, vp, out.fastest);
+      out.peak_velocity = vp;
+      return ScurveStatus::ok;
+    }
   }
   if (!is_bounded) {
     return ScurveStatus::infeasible;
@@ -933,7 +964,7 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
   double best_edge = -1.0;
   for (const double side : {1.0, -1.0}) {
     const double edge = first_root(move.limits, s, move.target - s.p, side);
-    Candidate c;
+    Eval c;
     const double t_edge = candidate_time(move.limits, s, move.target - s.p, edge, c);
     const double t = (t_edge + move.brake_s) * (1.0 + 1e-12);
     if (t_edge > 0.0 && t > at_least_s && (best_edge < 0.0 || t < best_edge) &&
@@ -957,7 +988,7 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
     const double times[2] = {
         found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
           const double e = other_branch_edge(move.limits, resume, d);
-          Candidate ce;
+          Eval ce;
           const double te = e != 0.0 ? candidate_time(move.limits, resume, d, e, ce) : -1.0;
           return te > 0.0 ? brake_s + te : -1.0;
         }()};
