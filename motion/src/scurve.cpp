@@ -133,6 +133,10 @@ struct VelocityChange {
   Piece pieces[3];
   double duration_s = 0.0;
   double displacement = 0.0;
+  // Derivatives of duration and displacement with respect to the end velocity (for the Newton
+  // steps of the root searches; dropped by the compiler where unused, the changes are inline).
+  double d_duration = 0.0;
+  double d_displacement = 0.0;
 };
 
 [[gnu::always_inline]] inline VelocityChange velocity_change(double v0, double a0, double vt,
@@ -148,6 +152,7 @@ struct VelocityChange {
   double t1 = 0.0;
   double j1 = j_max;
   double th = 0.0;
+  bool hold = true;
   if (a0m > a_max) {
     ap = a_max;
     t1 = (a0m - a_max) * inv_j;
@@ -158,6 +163,8 @@ struct VelocityChange {
     if (ap > a_max) {
       ap = a_max;
       th = (dv - (a_max * a_max - 0.5 * a0m * a0m) * inv_j) / a_max;
+    } else {
+      hold = false;
     }
     t1 = (ap - a0m) * inv_j;
   }
@@ -177,6 +184,18 @@ struct VelocityChange {
   const double p2 = p1 + th * (v1 + 0.5 * a1 * th);
   out.displacement = p2 + t3 * (v2 + t3 * (0.5 * a1 - t3 * (d * j_max / 6.0)));
   out.duration_s = t1 + th + t3;
+  if (hold) {
+    // Only the hold grows with vt (d vt = a1 d th); the displacement by the velocity after it.
+    const double dth = th > 0.0 ? d / a_max : 0.0;
+    out.d_duration = dth;
+    out.d_displacement = dth * (v2 + a1 * t3);
+  } else if (ap > 0.0) {
+    // t1 and t3 both grow by d / (2 ap) per unit of vt; dp/dt3 is the end velocity vt, dp/dt1
+    // the velocity carried through the last piece.
+    const double k = 0.5 * d / ap;
+    out.d_duration = 2.0 * k;
+    out.d_displacement = k * (v1 + a1 * t3 + 0.5 * jm1 * t3 * t3 + vt);
+  }
   return out;
 }
 
@@ -200,6 +219,13 @@ struct VelocityChange {
   out.pieces[2] = {ramp, -d * j_max};
   out.duration_s = 2.0 * ramp + hold;
   out.displacement = 0.5 * vp * out.duration_s;
+  if (hold > 0.0 || (w * j_max >= a_max * a_max && w > 0.0)) {
+    out.d_duration = -d / a_max;
+    out.d_displacement = 0.5 * out.duration_s + 0.5 * w / a_max;
+  } else if (ramp > 0.0) {
+    out.d_duration = -d / (j_max * ramp);
+    out.d_displacement = 0.5 * out.duration_s + 0.5 * ramp;
+  }
   return out;
 }
 
@@ -239,6 +265,21 @@ Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double v
   const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
   const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
   return {distance - up.displacement - down.displacement, up.duration_s, down.duration_s};
+}
+
+/// evaluate() and the derivatives with respect to vp of the residual and of the change times.
+struct EvalD {
+  Eval e;
+  double d_residual = 0.0;
+  double d_time = 0.0;  ///< of t_up + t_down
+};
+
+EvalD evaluate_d(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+  const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
+  const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
+  return {{distance - up.displacement - down.displacement, up.duration_s, down.duration_s},
+          -(up.d_displacement + down.d_displacement),
+          up.d_duration + down.d_duration};
 }
 
 void build(const AxisState& start, double target, const Candidate& c, double cruise_s, double vp,
@@ -301,6 +342,69 @@ void narrow(F&& f, double& neg, double& f_neg, double& pos, double& f_pos,
         f_neg *= 0.5;
       }
       side = +1;
+    }
+  }
+}
+
+/// narrow() with Newton steps: the same contract (the bracket kept, f(neg) < 0 < f(pos), returned
+/// narrowed to a relative width of 1e-15 or with f(pos) <= f_tol), for an f whose derivative is
+/// known: fd(x, f, df). A regula-falsi point first, then Newton from the latest point, falling
+/// back to regula falsi or bisection when a step leaves the bracket or the bracket does not
+/// halve; once a step is below the width wanted, one step of that size past it closes the
+/// bracket from the other side.
+template <typename FD>
+void narrow_newton(FD&& fd, double& neg, double& f_neg, double& pos, double& f_pos,
+                   double f_tol = 0.0) noexcept {
+  double x = 0.0;
+  double fx = 0.0;
+  double dfx = 0.0;
+  bool have = false;
+  double dx_old = std::fabs(pos - neg);
+  double cross = 0.5;  // of the width wanted, the step across once converged on one side
+  for (int iter = 0; iter < 100; ++iter) {
+    const double width = std::fabs(pos - neg);
+    const double tol = 1e-15 * std::max(std::fabs(pos), std::fabs(neg));
+    if (width <= tol || width < 1e-300 || f_pos <= f_tol) {
+      return;
+    }
+    const double lo = std::min(neg, pos);
+    const double hi = std::max(neg, pos);
+    double next = 0.0;
+    bool ok = false;
+    // Newton while it converges (each step at most half the one before, as in rtsafe).
+    if (have && dfx != 0.0 && std::fabs(2.0 * fx) <= std::fabs(dx_old * dfx)) {
+      double step = -fx / dfx;
+      if (std::fabs(step) < cross * tol) {
+        step = std::copysign(cross * tol, step);
+        cross *= 4.0;  // if this does not cross either, rounding: a larger one next
+      }
+      next = x + step;
+      ok = next > lo && next < hi;
+    }
+    if (!ok) {
+      next = have ? 0.5 * (neg + pos) : (neg * f_pos - pos * f_neg) / (f_pos - f_neg);
+      if (!(next > lo && next < hi)) {
+        next = 0.5 * (neg + pos);
+        if (!(next > lo && next < hi)) {
+          return;
+        }
+      }
+    }
+    dx_old = have ? std::fabs(next - x) : width;
+    x = next;
+    fd(x, fx, dfx);
+    have = true;
+    if (fx == 0.0) {
+      neg = pos = x;
+      f_neg = f_pos = 0.0;
+      return;
+    }
+    if (fx < 0.0) {
+      neg = x;
+      f_neg = fx;
+    } else {
+      pos = x;
+      f_pos = fx;
     }
   }
 }
@@ -418,8 +522,12 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
 
   auto take_root = [&](double neg, double f_neg, double pos, double f_pos) {
     if (f_neg != 0.0 && f_pos != 0.0) {
-      auto f = [&](double vp) { return g_of(vp); };
-      narrow(f, neg, f_neg, pos, f_pos);
+      auto f = [&](double vp, double& g, double& dg) {
+        const EvalD e = evaluate_d(limits, start, distance, vp);
+        g = -e.e.residual;
+        dg = -e.d_residual;
+      };
+      narrow_newton(f, neg, f_neg, pos, f_pos);
     }
     // The side whose residual has the sign of vp keeps the cruise time >= 0.
     const double x = f_neg == 0.0   ? neg
@@ -606,10 +714,6 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   // T - time(vp) without its pole at vp = 0 (the cruise residual / vp), so the secant steps
   // converge in a few evaluations. Negative near zero (too slow), >= 0 at the edge.
   const double sgn = edge > 0.0 ? 1.0 : -1.0;
-  auto h = [&](double vp) {
-    const Eval e = evaluate(l, start, distance, vp);
-    return std::fabs(vp) * (T - e.t_up - e.t_down) - sgn * e.residual;
-  };
   double neg = near_zero;
   double f_neg = std::fabs(near_zero) * (T - c.t_up - c.t_down) - sgn * c.residual;
   double pos = edge;
@@ -619,7 +723,14 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   }
   if (f_pos > 0.0) {
     // A duration within about 1e-12 T is exact enough (the check below allows 1e-9 T).
-    narrow(h, neg, f_neg, pos, f_pos, 1e-12 * T * std::fabs(edge) * 1e-3);
+    // h' = sgn (T - up - down) - |vp| (up + down)' - sgn residual'.
+    auto hd = [&](double vp, double& f, double& df) {
+      const EvalD e = evaluate_d(l, start, distance, vp);
+      const double rest = T - e.e.t_up - e.e.t_down;
+      f = std::fabs(vp) * rest - sgn * e.e.residual;
+      df = sgn * rest - std::fabs(vp) * e.d_time - sgn * e.d_residual;
+    };
+    narrow_newton(hd, neg, f_neg, pos, f_pos, 1e-12 * T * std::fabs(edge) * 1e-3);
   }
   // The root side with time <= T keeps the cruise non-negative; take it (the axis is at most a
   // rounding error early and then rests).
