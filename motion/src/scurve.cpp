@@ -86,14 +86,32 @@ double AxisProfile::jerk_at(double t_s) const noexcept {
 }
 
 void AxisProfile::position_range(double& min_p, double& max_p) const noexcept {
-  min_p = std::min(start_.p, end_.p);
-  max_p = std::max(start_.p, end_.p);
+  double lo = std::min(start_.p, end_.p);
+  double hi = std::max(start_.p, end_.p);
   for (int i = 0; i < count_; ++i) {
     const Segment& s = segments_[i];
-    const AxisState e = integrate(s.start, s.jerk, s.duration_s);
-    min_p = std::min({min_p, s.start.p, e.p});
-    max_p = std::max({max_p, s.start.p, e.p});
-    // Interior extremes of p are where v(t) = v + a t + j t^2 / 2 = 0.
+    // A segment's end is the next one's start (push() integrates exactly that); only the last
+    // one's is integrated here.
+    const AxisState e =
+        i + 1 < count_ ? segments_[i + 1].start : integrate(s.start, s.jerk, s.duration_s);
+    lo = std::min(lo, std::min(s.start.p, e.p));
+    hi = std::max(hi, std::max(s.start.p, e.p));
+    // Interior extremes of p are where v(t) = v + a t + j t^2 / 2 = 0. None when v has one sign
+    // at both ends and at its own extreme inside (t = -a / j): the common case, no square root.
+    const bool same_sign = (s.start.v > 0.0 && e.v > 0.0) || (s.start.v < 0.0 && e.v < 0.0);
+    if (same_sign) {
+      if (s.jerk == 0.0) {
+        continue;
+      }
+      const double tv = -s.start.a / s.jerk;
+      if (!(tv > 0.0 && tv < s.duration_s)) {
+        continue;
+      }
+      const double v_ext = s.start.v + 0.5 * s.start.a * tv;
+      if ((v_ext > 0.0) == (s.start.v > 0.0) && v_ext != 0.0) {
+        continue;
+      }
+    }
     double roots[2];
     int n = 0;
     if (s.jerk == 0.0) {
@@ -111,11 +129,13 @@ void AxisProfile::position_range(double& min_p, double& max_p) const noexcept {
     for (int k = 0; k < n; ++k) {
       if (roots[k] > 0.0 && roots[k] < s.duration_s) {
         const double p = integrate(s.start, s.jerk, roots[k]).p;
-        min_p = std::min(min_p, p);
-        max_p = std::max(max_p, p);
+        lo = std::min(lo, p);
+        hi = std::max(hi, p);
       }
     }
   }
+  min_p = lo;
+  max_p = hi;
 }
 
 namespace {
