@@ -557,6 +557,95 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, e.residual / x) : 0.0;
     consider(x, e, cruise_s);
   };
+  // The minimum of s g over a dip [xs[i-1], xs[i+1]] (s g(xs[i]) below both ends) by Newton
+  // steps on its slope: the curvature from the slopes of the last two points, bisection of the
+  // bracket where that fails. 1: the quadratic model of the last two points puts the minimum
+  // above a quarter of the lowest value found (no root); 2: a point with s g <= 0 in xn, fn;
+  // 0: undecided (no convergence), for the golden section to settle.
+  auto dip_newton = [&](int i, double s, double& xn, double& fn) -> int {
+    double lo = xs[i - 1];
+    double hi = xs[i + 1];
+    double xb = xs[i];
+    if (xb == v_stop && v_stop != 0.0) {
+      // g has a cusp at v_stop (the up-change turns its direction there) and is monotone
+      // outside [lo_mixed, hi_mixed] (see above): only the half inside the mixed interval can
+      // hold a lower value; start in its middle.
+      if (xb == hi_mixed) {
+        hi = xb;
+      } else {
+        lo = xb;
+      }
+      xb = 0.5 * (lo + hi);
+    }
+    auto f_of = [&](double x, double& f, double& df) {
+      const EvalD e = evaluate_d(limits, start, distance, x);
+      f = -s * e.e.residual;
+      df = -s * e.d_residual;
+    };
+    double fb = 0.0;
+    double db = 0.0;
+    f_of(xb, fb, db);
+    double xp = 0.0;
+    double dp = 0.0;
+    bool have_prev = false;
+    for (int iter = 0; iter < 12; ++iter) {
+      if (fb <= 0.0) {
+        xn = xb;
+        fn = fb;
+        return 2;
+      }
+      if (db == 0.0) {
+        return 0;
+      }
+      if (db > 0.0) {
+        hi = std::min(hi, xb);
+      } else {
+        lo = std::max(lo, xb);
+      }
+      double x = 0.5 * (lo + hi);
+      if (have_prev && xp != xb) {
+        const double c = (dp - db) / (xp - xb);
+        if (c > 0.0) {
+          if (0.5 * db * db / c < 0.25 * fb) {
+            return 1;
+          }
+          const double newton = xb - db / c;
+          if (newton > lo && newton < hi) {
+            x = newton;
+          }
+        }
+      }
+      if (!(x > lo && x < hi)) {
+        return 0;
+      }
+      double fx = 0.0;
+      double dx = 0.0;
+      f_of(x, fx, dx);
+      if (fx <= 0.0) {
+        xn = x;
+        fn = fx;
+        return 2;
+      }
+      if (fx < fb) {
+        xp = xb;
+        dp = db;
+        xb = x;
+        fb = fx;
+        db = dx;
+      } else {
+        // Worse than the best: the minimum lies on the best point's side of x.
+        if (x < xb) {
+          lo = x;
+        } else {
+          hi = x;
+        }
+        xp = x;
+        dp = dx;
+      }
+      have_prev = true;
+    }
+    return 0;
+  };
   // Work items: a sign change in [i, i+1] (kind 0) or a dip around sample i (kind 1), each with
   // its lower bound; refined cheapest bound first.
   struct Item {
@@ -599,8 +688,29 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       }
       continue;
     }
-    // Dip: minimise |g| by golden section; refine both sides if it crosses.
+    // Dip: minimise |g| (the same assumption of one extremum in the dip as the golden section
+    // below); refine both sides if it crosses.
     const double s = gs[i] > 0.0 ? 1.0 : -1.0;
+    double xn = 0.0;
+    double fn = 0.0;
+    const int decided = dip_newton(i, s, xn, fn);
+    if (decided == 1) {
+      continue;  // stays away from zero
+    }
+    if (decided == 2) {
+      // fn = s g(xn) <= 0: g changes sign on either side of xn.
+      const double gx = s * fn;
+      if (gx == 0.0) {
+        take_root(xn, 0.0, xn, 0.0);
+      } else if (gx > 0.0) {
+        take_root(xs[i - 1], gs[i - 1], xn, gx);
+        take_root(xs[i + 1], gs[i + 1], xn, gx);
+      } else {
+        take_root(xn, gx, xs[i - 1], gs[i - 1]);
+        take_root(xn, gx, xs[i + 1], gs[i + 1]);
+      }
+      continue;
+    }
     constexpr double kGolden = 0.6180339887498949;
     double a = xs[i - 1];
     double b = xs[i + 1];
