@@ -569,11 +569,19 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     if (xb == v_stop && v_stop != 0.0) {
       // g has a cusp at v_stop (the up-change turns its direction there) and is monotone
       // outside [lo_mixed, hi_mixed] (see above): only the half inside the mixed interval can
-      // hold a lower value; start in its middle.
+      // hold a lower value. Where s g falls into the cusp (clearly above its value there just
+      // inside), that half holds no interior minimum (with its one extremum, a minimum inside
+      // would need a maximum after it): no root. Otherwise search the half from its middle.
+      const double f_cusp = s * gs[i];
       if (xb == hi_mixed) {
         hi = xb;
       } else {
         lo = xb;
+      }
+      const double inner = xb + 1e-6 * ((xb == hi ? lo : hi) - xb);
+      const double f_inner = -s * evaluate(limits, start, distance, inner).residual;
+      if (f_inner - f_cusp > 1e-9 * f_cusp) {
+        return 1;
       }
       xb = 0.5 * (lo + hi);
     }
