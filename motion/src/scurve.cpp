@@ -612,12 +612,12 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       }
       double x = 0.5 * (lo + hi);
       if (have_prev && xp != xb) {
-        const double c = (dp - db) / (xp - xb);
-        if (c > 0.0) {
-          if (0.5 * db * db / c < 0.25 * fb) {
+        const double curvature = (dp - db) / (xp - xb);
+        if (curvature > 0.0) {
+          if (0.5 * db * db / curvature < 0.25 * fb) {
             return 1;
           }
-          const double newton = xb - db / c;
+          const double newton = xb - db / curvature;
           if (newton > lo && newton < hi) {
             x = newton;
           }
