@@ -804,6 +804,47 @@ double rest_ramp_time(double w, const AxisLimits& l) noexcept {
              : 2.0 * std::sqrt(w / l.jerk);
 }
 
+/// Peak velocity w in (d / T, w_fast] of the rest-to-rest move over d > 0 that lasts T, closed
+/// form: time(w) = d / w + ramp(w) falls with w up to w_fast. Where the ramps reach the
+/// acceleration limit, T = d / w + w / a + a / j, a quadratic whose smaller root is taken;
+/// otherwise T = d / w + 2 sqrt(w / j), a cubic in u = sqrt(w) solved by Newton steps from the
+/// right of the root (f(u) = 2 u^3 / sqrt(j) - T u^2 + d falls there). The result is within a
+/// few ulps of the root; the caller checks it (time <= T) and falls back to a bracketed search.
+/// 0 where none is found.
+double rest_peak_for_time(double d, double T, double w_fast, const AxisLimits& l) noexcept {
+  const double a = l.acceleration;
+  const double j = l.jerk;
+  const double w_full = a * a / j;  // ramps at and above this peak reach a
+  const double b = T - a / j;
+  const double disc = b * b - 4.0 * d / a;
+  if (b > 0.0 && disc >= 0.0) {
+    const double w = 2.0 * d / (b + std::sqrt(disc));  // the smaller root, without cancellation
+    if (w >= w_full) {
+      return w <= w_fast ? w : 0.0;
+    }
+  }
+  const double sj = std::sqrt(j);
+  // Start at the largest peak of this regime (the root lies below it, time(u) <= T there).
+  double u = std::sqrt(std::min(w_fast, w_full));
+  for (int k = 0; k < 40; ++k) {
+    const double f = 2.0 * u * u * u / sj - T * u * u + d;
+    const double df = 6.0 * u * u / sj - 2.0 * T * u;
+    if (!(df < 0.0)) {
+      return 0.0;
+    }
+    const double step = f / df;
+    u -= step;
+    if (!(u > 0.0)) {
+      return 0.0;
+    }
+    if (std::fabs(step) <= 1e-16 * u) {
+      break;
+    }
+  }
+  const double w = u * u;
+  return w <= w_fast ? w : 0.0;
+}
+
 /// Peak velocity of the fastest rest-to-rest move over distance d > 0, closed form.
 double rest_fastest_peak(double d, const AxisLimits& l) noexcept {
   const double v = l.velocity;
@@ -955,10 +996,19 @@ bool timed_family(const AxisLimits& limits, const AxisState& start, double targe
       return false;
     }
     if (f_pos > 0.0) {
-      double neg = d / T;
-      double f_neg = -rest_ramp_time(neg, limits);
       auto h = [&](double w) { return T - (d / w + rest_ramp_time(w, limits)); };
-      narrow(h, neg, f_neg, pos, f_pos);
+      double w = rest_peak_for_time(d, T, w_fast, limits);
+      // A root a rounding error late: the next doubles above it are on time (time falls in w).
+      for (int k = 0; k < 4 && w > 0.0 && w < w_fast && h(w) < 0.0; ++k) {
+        w = std::nextafter(w, w_fast);
+      }
+      if (w > 0.0 && h(w) >= 0.0) {
+        pos = w;
+      } else {
+        double neg = d / T;
+        double f_neg = -rest_ramp_time(neg, limits);
+        narrow(h, neg, f_neg, pos, f_pos);
+      }
     }
     const double vp = std::copysign(pos, distance);
     const Candidate c = candidate(limits, start, distance, vp);
