@@ -160,7 +160,7 @@ struct VelocityChange {
 };
 
 [[gnu::always_inline]] inline VelocityChange velocity_change(double v0, double a0, double vt,
-                                                            double a_max, double j_max) noexcept {
+                                                             double a_max, double j_max) noexcept {
   // Bringing a to zero at once ends at v_stop; whether vt lies above or below decides whether the
   // acceleration must go positive or negative. Mirror so that it goes positive.
   const double inv_j = 1.0 / j_max;
@@ -222,7 +222,7 @@ struct VelocityChange {
 /// velocity_change(vp, 0, 0, ...): from a = 0 to a = 0 the acceleration pulse is symmetric, so
 /// the displacement is the mean velocity vp / 2 times the duration; closed form, no integration.
 [[gnu::always_inline]] inline VelocityChange velocity_to_rest(double vp, double a_max,
-                                                             double j_max) noexcept {
+                                                              double j_max) noexcept {
   const double w = std::fabs(vp);
   const double d = vp > 0.0 ? -1.0 : 1.0;  // sign of the braking jerk's first piece
   VelocityChange out;
@@ -302,8 +302,8 @@ EvalD evaluate_d(const AxisLimits& l, const AxisState& s, double distance, doubl
           up.d_duration + down.d_duration};
 }
 
-void build(const AxisState& start, double target, const Candidate& c, double cruise_s, double vp,
-           AxisProfile& out) noexcept {
+[[gnu::flatten]] void build(const AxisState& start, double target, const Candidate& c,
+                            double cruise_s, double vp, AxisProfile& out) noexcept {
   // Three pieces up, a cruise, three down: push() cannot run out of room.
   static_assert(AxisProfile::kMaxSegments >= 7);
   out.reset(start);
