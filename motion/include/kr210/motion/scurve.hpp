@@ -74,7 +74,33 @@ class AxisProfile {
 };
 
 /// Integrates a constant-jerk piece.
-[[nodiscard]] AxisState integrate(const AxisState& s, double jerk, double t_s) noexcept;
+[[nodiscard]] inline AxisState integrate(const AxisState& s, double jerk, double t_s) noexcept {
+  const double t = t_s;
+  return {s.p + t * (s.v + t * (0.5 * s.a + t * (jerk / 6.0))), s.v + t * (s.a + t * 0.5 * jerk),
+          s.a + t * jerk};
+}
+
+// Sampling runs on the control cycle for every axis: inline, so that a trajectory's sample()
+// needs no call per axis.
+inline AxisState AxisProfile::sample(double t_s, double& jerk) const noexcept {
+  jerk = 0.0;
+  if (!(t_s < duration_s_)) {
+    return end_;
+  }
+  if (!(t_s > 0.0)) {
+    if (count_ > 0) {
+      jerk = segments_[0].jerk;
+    }
+    return start_;
+  }
+  int i = count_ - 1;
+  while (i > 0 && segments_[i].t0_s > t_s) {
+    --i;
+  }
+  const Segment& s = segments_[i];
+  jerk = s.jerk;
+  return integrate(s.start, s.jerk, t_s - s.t0_s);
+}
 
 /// Position bounds a profile must stay within [position unit]; unbounded by default.
 struct AxisRange {
