@@ -12,12 +12,6 @@
 
 namespace kr210::motion {
 
-AxisState integrate(const AxisState& s, double jerk, double t_s) noexcept {
-  const double t = t_s;
-  return {s.p + t * (s.v + t * (0.5 * s.a + t * (jerk / 6.0))), s.v + t * (s.a + t * 0.5 * jerk),
-          s.a + t * jerk};
-}
-
 void AxisProfile::reset(const AxisState& start) noexcept {
   count_ = 0;
   duration_s_ = 0.0;
@@ -54,26 +48,6 @@ AxisState AxisProfile::sample(double t_s) const noexcept {
   return sample(t_s, jerk);
 }
 
-AxisState AxisProfile::sample(double t_s, double& jerk) const noexcept {
-  jerk = 0.0;
-  if (!(t_s < duration_s_)) {
-    return end_;
-  }
-  if (!(t_s > 0.0)) {
-    if (count_ > 0) {
-      jerk = segments_[0].jerk;
-    }
-    return start_;
-  }
-  int i = count_ - 1;
-  while (i > 0 && segments_[i].t0_s > t_s) {
-    --i;
-  }
-  const Segment& s = segments_[i];
-  jerk = s.jerk;
-  return integrate(s.start, s.jerk, t_s - s.t0_s);
-}
-
 double AxisProfile::jerk_at(double t_s) const noexcept {
   if (!(t_s < duration_s_) || t_s < 0.0) {
     return 0.0;
@@ -86,14 +60,32 @@ double AxisProfile::jerk_at(double t_s) const noexcept {
 }
 
 void AxisProfile::position_range(double& min_p, double& max_p) const noexcept {
-  min_p = std::min(start_.p, end_.p);
-  max_p = std::max(start_.p, end_.p);
+  double lo = std::min(start_.p, end_.p);
+  double hi = std::max(start_.p, end_.p);
   for (int i = 0; i < count_; ++i) {
     const Segment& s = segments_[i];
-    const AxisState e = integrate(s.start, s.jerk, s.duration_s);
-    min_p = std::min({min_p, s.start.p, e.p});
-    max_p = std::max({max_p, s.start.p, e.p});
-    // Interior extremes of p are where v(t) = v + a t + j t^2 / 2 = 0.
+    // A segment's end is the next one's start (push() integrates exactly that); only the last
+    // one's is integrated here.
+    const AxisState e =
+        i + 1 < count_ ? segments_[i + 1].start : integrate(s.start, s.jerk, s.duration_s);
+    lo = std::min(lo, std::min(s.start.p, e.p));
+    hi = std::max(hi, std::max(s.start.p, e.p));
+    // Interior extremes of p are where v(t) = v + a t + j t^2 / 2 = 0. None when v has one sign
+    // at both ends and at its own extreme inside (t = -a / j): the common case, no square root.
+    const bool same_sign = (s.start.v > 0.0 && e.v > 0.0) || (s.start.v < 0.0 && e.v < 0.0);
+    if (same_sign) {
+      if (s.jerk == 0.0) {
+        continue;
+      }
+      const double tv = -s.start.a / s.jerk;
+      if (!(tv > 0.0 && tv < s.duration_s)) {
+        continue;
+      }
+      const double v_ext = s.start.v + 0.5 * s.start.a * tv;
+      if ((v_ext > 0.0) == (s.start.v > 0.0) && v_ext != 0.0) {
+        continue;
+      }
+    }
     double roots[2];
     int n = 0;
     if (s.jerk == 0.0) {
@@ -111,11 +103,13 @@ void AxisProfile::position_range(double& min_p, double& max_p) const noexcept {
     for (int k = 0; k < n; ++k) {
       if (roots[k] > 0.0 && roots[k] < s.duration_s) {
         const double p = integrate(s.start, s.jerk, roots[k]).p;
-        min_p = std::min(min_p, p);
-        max_p = std::max(max_p, p);
+        lo = std::min(lo, p);
+        hi = std::max(hi, p);
       }
     }
   }
+  min_p = lo;
+  max_p = hi;
 }
 
 namespace {
@@ -133,13 +127,18 @@ struct VelocityChange {
   Piece pieces[3];
   double duration_s = 0.0;
   double displacement = 0.0;
+  // Derivatives of duration and displacement with respect to the end velocity (for the Newton
+  // steps of the root searches; dropped by the compiler where unused, the changes are inline).
+  double d_duration = 0.0;
+  double d_displacement = 0.0;
 };
 
-VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
-                               double j_max) noexcept {
+[[gnu::always_inline]] inline VelocityChange velocity_change(double v0, double a0, double vt,
+                                                             double a_max, double j_max) noexcept {
   // Bringing a to zero at once ends at v_stop; whether vt lies above or below decides whether the
   // acceleration must go positive or negative. Mirror so that it goes positive.
-  const double v_stop = v0 + a0 * std::fabs(a0) / (2.0 * j_max);
+  const double inv_j = 1.0 / j_max;
+  const double v_stop = v0 + 0.5 * a0 * std::fabs(a0) * inv_j;
   const double d = vt >= v_stop ? 1.0 : -1.0;
   const double a0m = d * a0;
   const double dv = d * (vt - v0);
@@ -147,29 +146,80 @@ VelocityChange velocity_change(double v0, double a0, double vt, double a_max,
   double t1 = 0.0;
   double j1 = j_max;
   double th = 0.0;
+  bool hold = true;
   if (a0m > a_max) {
     ap = a_max;
-    t1 = (a0m - a_max) / j_max;
+    t1 = (a0m - a_max) * inv_j;
     j1 = -j_max;
-    th = (dv - a0m * a0m / (2.0 * j_max)) / a_max;
+    th = (dv - 0.5 * a0m * a0m * inv_j) / a_max;
   } else {
-    ap = std::sqrt(std::max(0.0, (2.0 * j_max * dv + a0m * a0m) * 0.5));
+    ap = std::sqrt(std::max(0.0, j_max * dv + 0.5 * a0m * a0m));
     if (ap > a_max) {
       ap = a_max;
-      th = (dv - (2.0 * a_max * a_max - a0m * a0m) / (2.0 * j_max)) / a_max;
+      th = (dv - (a_max * a_max - 0.5 * a0m * a0m) * inv_j) / a_max;
+    } else {
+      hold = false;
     }
-    t1 = (ap - a0m) / j_max;
+    t1 = (ap - a0m) * inv_j;
   }
   VelocityChange out;
-  out.pieces[0] = {std::max(0.0, t1), d * j1};
-  out.pieces[1] = {std::max(0.0, th), 0.0};
-  out.pieces[2] = {ap / j_max, -d * j_max};
-  AxisState s{0.0, v0, a0};
-  for (const Piece& piece : out.pieces) {
-    s = integrate(s, piece.j, piece.t);
-    out.duration_s += piece.t;
+  t1 = std::max(0.0, t1);
+  th = std::max(0.0, th);
+  const double t3 = ap * inv_j;
+  out.pieces[0] = {t1, d * j1};
+  out.pieces[1] = {th, 0.0};
+  out.pieces[2] = {t3, -d * j_max};
+  // The three pieces integrated in closed form (the state at the end of each, inline).
+  const double jm1 = d * j1;
+  const double a1 = a0 + jm1 * t1;
+  const double v1 = v0 + t1 * (a0 + 0.5 * jm1 * t1);
+  const double p1 = t1 * (v0 + t1 * (0.5 * a0 + t1 * (jm1 / 6.0)));
+  const double v2 = v1 + a1 * th;
+  const double p2 = p1 + th * (v1 + 0.5 * a1 * th);
+  out.displacement = p2 + t3 * (v2 + t3 * (0.5 * a1 - t3 * (d * j_max / 6.0)));
+  out.duration_s = t1 + th + t3;
+  if (hold) {
+    // Only the hold grows with vt (d vt = a1 d th); the displacement by the velocity after it.
+    const double dth = th > 0.0 ? d / a_max : 0.0;
+    out.d_duration = dth;
+    out.d_displacement = dth * (v2 + a1 * t3);
+  } else if (ap > 0.0) {
+    // t1 and t3 both grow by d / (2 ap) per unit of vt; dp/dt3 is the end velocity vt, dp/dt1
+    // the velocity carried through the last piece.
+    const double k = 0.5 * d / ap;
+    out.d_duration = 2.0 * k;
+    out.d_displacement = k * (v1 + a1 * t3 + 0.5 * jm1 * t3 * t3 + vt);
   }
-  out.displacement = s.p;
+  return out;
+}
+
+/// velocity_change(vp, 0, 0, ...): from a = 0 to a = 0 the acceleration pulse is symmetric, so
+/// the displacement is the mean velocity vp / 2 times the duration; closed form, no integration.
+[[gnu::always_inline]] inline VelocityChange velocity_to_rest(double vp, double a_max,
+                                                              double j_max) noexcept {
+  const double w = std::fabs(vp);
+  const double d = vp > 0.0 ? -1.0 : 1.0;  // sign of the braking jerk's first piece
+  VelocityChange out;
+  double ramp = 0.0;
+  double hold = 0.0;
+  if (w * j_max >= a_max * a_max) {
+    ramp = a_max / j_max;
+    hold = w / a_max - ramp;
+  } else {
+    ramp = std::sqrt(w / j_max);
+  }
+  out.pieces[0] = {ramp, d * j_max};
+  out.pieces[1] = {hold, 0.0};
+  out.pieces[2] = {ramp, -d * j_max};
+  out.duration_s = 2.0 * ramp + hold;
+  out.displacement = 0.5 * vp * out.duration_s;
+  if (hold > 0.0 || (w * j_max >= a_max * a_max && w > 0.0)) {
+    out.d_duration = -d / a_max;
+    out.d_displacement = 0.5 * out.duration_s + 0.5 * w / a_max;
+  } else if (ramp > 0.0) {
+    out.d_duration = -d / (j_max * ramp);
+    out.d_displacement = 0.5 * out.duration_s + 0.5 * ramp;
+  }
   return out;
 }
 
@@ -192,13 +242,42 @@ struct Candidate {
 Candidate candidate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
   Candidate c;
   c.up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
-  c.down = velocity_change(vp, 0.0, 0.0, l.acceleration, l.jerk);
+  c.down = velocity_to_rest(vp, l.acceleration, l.jerk);
   c.residual = distance - c.up.displacement - c.down.displacement;
   return c;
 }
 
-void build(const AxisState& start, double target, const Candidate& c, double cruise_s, double vp,
-           AxisProfile& out) noexcept {
+/// What a search needs of a candidate: the residual and the two change times. The same arithmetic
+/// as candidate() (both inline the changes), without keeping the pieces.
+struct Eval {
+  double residual = 0.0;
+  double t_up = 0.0;
+  double t_down = 0.0;
+};
+
+Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+  const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
+  const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
+  return {distance - up.displacement - down.displacement, up.duration_s, down.duration_s};
+}
+
+/// evaluate() and the derivatives with respect to vp of the residual and of the change times.
+struct EvalD {
+  Eval e;
+  double d_residual = 0.0;
+  double d_time = 0.0;  ///< of t_up + t_down
+};
+
+EvalD evaluate_d(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+  const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
+  const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
+  return {{distance - up.displacement - down.displacement, up.duration_s, down.duration_s},
+          -(up.d_displacement + down.d_displacement),
+          up.d_duration + down.d_duration};
+}
+
+[[gnu::flatten]] void build(const AxisState& start, double target, const Candidate& c,
+                            double cruise_s, double vp, AxisProfile& out) noexcept {
   // Three pieces up, a cruise, three down: push() cannot run out of room.
   static_assert(AxisProfile::kMaxSegments >= 7);
   out.reset(start);
@@ -261,6 +340,69 @@ void narrow(F&& f, double& neg, double& f_neg, double& pos, double& f_pos,
   }
 }
 
+/// narrow() with Newton steps: the same contract (the bracket kept, f(neg) < 0 < f(pos), returned
+/// narrowed to a relative width of 1e-15 or with f(pos) <= f_tol), for an f whose derivative is
+/// known: fd(x, f, df). A regula-falsi point first, then Newton from the latest point, falling
+/// back to regula falsi or bisection when a step leaves the bracket or the bracket does not
+/// halve; once a step is below the width wanted, one step of that size past it closes the
+/// bracket from the other side.
+template <typename FD>
+void narrow_newton(FD&& fd, double& neg, double& f_neg, double& pos, double& f_pos,
+                   double f_tol = 0.0) noexcept {
+  double x = 0.0;
+  double fx = 0.0;
+  double dfx = 0.0;
+  bool have = false;
+  double dx_old = std::fabs(pos - neg);
+  double cross = 0.5;  // of the width wanted, the step across once converged on one side
+  for (int iter = 0; iter < 100; ++iter) {
+    const double width = std::fabs(pos - neg);
+    const double tol = 1e-15 * std::max(std::fabs(pos), std::fabs(neg));
+    if (width <= tol || width < 1e-300 || f_pos <= f_tol) {
+      return;
+    }
+    const double lo = std::min(neg, pos);
+    const double hi = std::max(neg, pos);
+    double next = 0.0;
+    bool ok = false;
+    // Newton while it converges (each step at most half the one before, as in rtsafe).
+    if (have && dfx != 0.0 && std::fabs(2.0 * fx) <= std::fabs(dx_old * dfx)) {
+      double step = -fx / dfx;
+      if (std::fabs(step) < cross * tol) {
+        step = std::copysign(cross * tol, step);
+        cross *= 4.0;  // if this does not cross either, rounding: a larger one next
+      }
+      next = x + step;
+      ok = next > lo && next < hi;
+    }
+    if (!ok) {
+      next = have ? 0.5 * (neg + pos) : (neg * f_pos - pos * f_neg) / (f_pos - f_neg);
+      if (!(next > lo && next < hi)) {
+        next = 0.5 * (neg + pos);
+        if (!(next > lo && next < hi)) {
+          return;
+        }
+      }
+    }
+    dx_old = have ? std::fabs(next - x) : width;
+    x = next;
+    fd(x, fx, dfx);
+    have = true;
+    if (fx == 0.0) {
+      neg = pos = x;
+      f_neg = f_pos = 0.0;
+      return;
+    }
+    if (fx < 0.0) {
+      neg = x;
+      f_neg = fx;
+    } else {
+      pos = x;
+      f_pos = fx;
+    }
+  }
+}
+
 }  // namespace
 
 ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
@@ -310,9 +452,14 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
   double best_t = std::numeric_limits<double>::infinity();
   double best_vp = 0.0;
   double best_cruise = 0.0;
-  auto consider = [&](double vp, const Candidate& cc, double cruise_s) {
-    const double t = cc.up.duration_s + cc.down.duration_s + cruise_s;
-    if (t < best_t && (range == nullptr || inside(cc, cruise_s, start, distance, *range))) {
+  // The pieces of a candidate are built only for the best so far (and for the range check).
+  auto consider = [&](double vp, const Eval& e, double cruise_s) {
+    const double t = e.t_up + e.t_down + cruise_s;
+    if (!(t < best_t)) {
+      return;
+    }
+    const Candidate cc = candidate(limits, start, distance, vp);
+    if (range == nullptr || inside(cc, cruise_s, start, distance, *range)) {
       best_t = t;
       best_vp = vp;
       best_cruise = cruise_s;
@@ -320,11 +467,11 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     }
   };
   // Cruise at a limit: the residual must have the sign of the velocity.
-  const Candidate at_max = candidate(limits, start, distance, vmax);
+  const Eval at_max = evaluate(limits, start, distance, vmax);
   if (at_max.residual >= 0.0) {
     consider(vmax, at_max, at_max.residual / vmax);
   }
-  const Candidate at_min = candidate(limits, start, distance, -vmax);
+  const Eval at_min = evaluate(limits, start, distance, -vmax);
   if (at_min.residual <= 0.0) {
     consider(-vmax, at_min, at_min.residual / -vmax);
   }
@@ -342,25 +489,25 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       std::clamp(start.v + start.a * std::fabs(start.a) / (2.0 * limits.jerk), -vmax, vmax);
   const double lo_mixed = std::min(0.0, v_stop);
   const double hi_mixed = std::max(0.0, v_stop);
-  auto push = [&](double x, const Candidate& cc) {
+  auto push = [&](double x, const Eval& e) {
     xs[n] = x;
-    gs[n] = -cc.residual;
-    tu[n] = cc.up.duration_s;
-    td[n] = cc.down.duration_s;
+    gs[n] = -e.residual;
+    tu[n] = e.t_up;
+    td[n] = e.t_down;
     ++n;
   };
-  auto g_of = [&](double vp) { return -candidate(limits, start, distance, vp).residual; };
+  auto g_of = [&](double vp) { return -evaluate(limits, start, distance, vp).residual; };
   push(-vmax, at_min);
   if (lo_mixed > -vmax) {
-    push(lo_mixed, candidate(limits, start, distance, lo_mixed));
+    push(lo_mixed, evaluate(limits, start, distance, lo_mixed));
   }
   if (hi_mixed > lo_mixed) {
     for (int k = 1; k <= kInner; ++k) {
       const double x = lo_mixed + (hi_mixed - lo_mixed) * k / (kInner + 1.0);
-      push(x, candidate(limits, start, distance, x));
+      push(x, evaluate(limits, start, distance, x));
     }
     if (hi_mixed < vmax) {
-      push(hi_mixed, candidate(limits, start, distance, hi_mixed));
+      push(hi_mixed, evaluate(limits, start, distance, hi_mixed));
     }
   }
   push(vmax, at_max);
@@ -369,16 +516,117 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
 
   auto take_root = [&](double neg, double f_neg, double pos, double f_pos) {
     if (f_neg != 0.0 && f_pos != 0.0) {
-      auto f = [&](double vp) { return g_of(vp); };
-      narrow(f, neg, f_neg, pos, f_pos);
+      auto f = [&](double vp, double& g, double& dg) {
+        const EvalD e = evaluate_d(limits, start, distance, vp);
+        g = -e.e.residual;
+        dg = -e.d_residual;
+      };
+      narrow_newton(f, neg, f_neg, pos, f_pos);
     }
     // The side whose residual has the sign of vp keeps the cruise time >= 0.
     const double x = f_neg == 0.0   ? neg
                      : f_pos == 0.0 ? pos
                                     : (0.5 * (pos + neg) > 0.0 ? neg : pos);
-    const Candidate cc = candidate(limits, start, distance, x);
-    const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, cc.residual / x) : 0.0;
-    consider(x, cc, cruise_s);
+    const Eval e = evaluate(limits, start, distance, x);
+    const double cruise_s = std::fabs(x) > 1e-12 * vmax ? std::max(0.0, e.residual / x) : 0.0;
+    consider(x, e, cruise_s);
+  };
+  // The minimum of s g over a dip [xs[i-1], xs[i+1]] (s g(xs[i]) below both ends) by Newton
+  // steps on its slope: the curvature from the slopes of the last two points, bisection of the
+  // bracket where that fails. 1: the quadratic model of the last two points puts the minimum
+  // above a quarter of the lowest value found (no root); 2: a point with s g <= 0 in xn, fn;
+  // 0: undecided (no convergence), for the golden section to settle.
+  auto dip_newton = [&](int i, double s, double& xn, double& fn) -> int {
+    double lo = xs[i - 1];
+    double hi = xs[i + 1];
+    double xb = xs[i];
+    if (xb == v_stop && v_stop != 0.0) {
+      // g has a cusp at v_stop (the up-change turns its direction there) and is monotone
+      // outside [lo_mixed, hi_mixed] (see above): only the half inside the mixed interval can
+      // hold a lower value. Where s g falls into the cusp (clearly above its value there just
+      // inside), that half holds no interior minimum (with its one extremum, a minimum inside
+      // would need a maximum after it): no root. Otherwise search the half from its middle.
+      const double f_cusp = s * gs[i];
+      if (xb == hi_mixed) {
+        hi = xb;
+      } else {
+        lo = xb;
+      }
+      const double inner = xb + 1e-6 * ((xb == hi ? lo : hi) - xb);
+      const double f_inner = -s * evaluate(limits, start, distance, inner).residual;
+      if (f_inner - f_cusp > 1e-9 * f_cusp) {
+        return 1;
+      }
+      xb = 0.5 * (lo + hi);
+    }
+    auto f_of = [&](double x, double& f, double& df) {
+      const EvalD e = evaluate_d(limits, start, distance, x);
+      f = -s * e.e.residual;
+      df = -s * e.d_residual;
+    };
+    double fb = 0.0;
+    double db = 0.0;
+    f_of(xb, fb, db);
+    double xp = 0.0;
+    double dp = 0.0;
+    bool have_prev = false;
+    for (int iter = 0; iter < 12; ++iter) {
+      if (fb <= 0.0) {
+        xn = xb;
+        fn = fb;
+        return 2;
+      }
+      if (db == 0.0) {
+        return 0;
+      }
+      if (db > 0.0) {
+        hi = std::min(hi, xb);
+      } else {
+        lo = std::max(lo, xb);
+      }
+      double x = 0.5 * (lo + hi);
+      if (have_prev && xp != xb) {
+        const double curvature = (dp - db) / (xp - xb);
+        if (curvature > 0.0) {
+          if (0.5 * db * db / curvature < 0.25 * fb) {
+            return 1;
+          }
+          const double newton = xb - db / curvature;
+          if (newton > lo && newton < hi) {
+            x = newton;
+          }
+        }
+      }
+      if (!(x > lo && x < hi)) {
+        return 0;
+      }
+      double fx = 0.0;
+      double dx = 0.0;
+      f_of(x, fx, dx);
+      if (fx <= 0.0) {
+        xn = x;
+        fn = fx;
+        return 2;
+      }
+      if (fx < fb) {
+        xp = xb;
+        dp = db;
+        xb = x;
+        fb = fx;
+        db = dx;
+      } else {
+        // Worse than the best: the minimum lies on the best point's side of x.
+        if (x < xb) {
+          lo = x;
+        } else {
+          hi = x;
+        }
+        xp = x;
+        dp = dx;
+      }
+      have_prev = true;
+    }
+    return 0;
   };
   // Work items: a sign change in [i, i+1] (kind 0) or a dip around sample i (kind 1), each with
   // its lower bound; refined cheapest bound first.
@@ -422,8 +670,29 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       }
       continue;
     }
-    // Dip: minimise |g| by golden section; refine both sides if it crosses.
+    // Dip: minimise |g| (the same assumption of one extremum in the dip as the golden section
+    // below); refine both sides if it crosses.
     const double s = gs[i] > 0.0 ? 1.0 : -1.0;
+    double xn = 0.0;
+    double fn = 0.0;
+    const int decided = dip_newton(i, s, xn, fn);
+    if (decided == 1) {
+      continue;  // stays away from zero
+    }
+    if (decided == 2) {
+      // fn = s g(xn) <= 0: g changes sign on either side of xn.
+      const double gx = s * fn;
+      if (gx == 0.0) {
+        take_root(xn, 0.0, xn, 0.0);
+      } else if (gx > 0.0) {
+        take_root(xs[i - 1], gs[i - 1], xn, gx);
+        take_root(xs[i + 1], gs[i + 1], xn, gx);
+      } else {
+        take_root(xn, gx, xs[i - 1], gs[i - 1]);
+        take_root(xn, gx, xs[i + 1], gs[i + 1]);
+      }
+      continue;
+    }
     constexpr double kGolden = 0.6180339887498949;
     double a = xs[i - 1];
     double b = xs[i + 1];
@@ -509,6 +778,47 @@ double rest_ramp_time(double w, const AxisLimits& l) noexcept {
              : 2.0 * std::sqrt(w / l.jerk);
 }
 
+/// Peak velocity w in (d / T, w_fast] of the rest-to-rest move over d > 0 that lasts T, closed
+/// form: time(w) = d / w + ramp(w) falls with w up to w_fast. Where the ramps reach the
+/// acceleration limit, T = d / w + w / a + a / j, a quadratic whose smaller root is taken;
+/// otherwise T = d / w + 2 sqrt(w / j), a cubic in u = sqrt(w) solved by Newton steps from the
+/// right of the root (f(u) = 2 u^3 / sqrt(j) - T u^2 + d falls there). The result is within a
+/// few ulps of the root; the caller checks it (time <= T) and falls back to a bracketed search.
+/// 0 where none is found.
+double rest_peak_for_time(double d, double T, double w_fast, const AxisLimits& l) noexcept {
+  const double a = l.acceleration;
+  const double j = l.jerk;
+  const double w_full = a * a / j;  // ramps at and above this peak reach a
+  const double b = T - a / j;
+  const double disc = b * b - 4.0 * d / a;
+  if (b > 0.0 && disc >= 0.0) {
+    const double w = 2.0 * d / (b + std::sqrt(disc));  // the smaller root, without cancellation
+    if (w >= w_full) {
+      return w <= w_fast ? w : 0.0;
+    }
+  }
+  const double sj = std::sqrt(j);
+  // Start at the largest peak of this regime (the root lies below it, time(u) <= T there).
+  double u = std::sqrt(std::min(w_fast, w_full));
+  for (int k = 0; k < 40; ++k) {
+    const double f = 2.0 * u * u * u / sj - T * u * u + d;
+    const double df = 6.0 * u * u / sj - 2.0 * T * u;
+    if (!(df < 0.0)) {
+      return 0.0;
+    }
+    const double step = f / df;
+    u -= step;
+    if (!(u > 0.0)) {
+      return 0.0;
+    }
+    if (std::fabs(step) <= 1e-16 * u) {
+      break;
+    }
+  }
+  const double w = u * u;
+  return w <= w_fast ? w : 0.0;
+}
+
 /// Peak velocity of the fastest rest-to-rest move over distance d > 0, closed form.
 double rest_fastest_peak(double d, const AxisLimits& l) noexcept {
   const double v = l.velocity;
@@ -530,20 +840,20 @@ namespace {
 /// Total time of the candidate through vp (vp != 0) with the cruise covering the residual;
 /// negative when the cruise would have to run backwards.
 double candidate_time(const AxisLimits& l, const AxisState& s, double distance, double vp,
-                      Candidate& c) noexcept {
-  c = candidate(l, s, distance, vp);
-  const double cruise = c.residual / vp;
+                      Eval& e) noexcept {
+  e = evaluate(l, s, distance, vp);
+  const double cruise = e.residual / vp;
   if (cruise < -1e-12) {
     return -1.0;
   }
-  return c.up.duration_s + c.down.duration_s + std::max(0.0, cruise);
+  return e.t_up + e.t_down + std::max(0.0, cruise);
 }
 
 /// Searches vp in the open interval between 0 and `edge` (same sign) for total time T.
 bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target, double T,
                      double edge, AxisProfile& out) noexcept {
   const double distance = target - start.p;
-  Candidate c;
+  Eval c;
   const double t_edge = candidate_time(l, start, distance, edge, c);
   if (t_edge < 0.0 || t_edge > T * (1.0 + 1e-12)) {
     return false;
@@ -557,13 +867,8 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   // T - time(vp) without its pole at vp = 0 (the cruise residual / vp), so the secant steps
   // converge in a few evaluations. Negative near zero (too slow), >= 0 at the edge.
   const double sgn = edge > 0.0 ? 1.0 : -1.0;
-  auto h = [&](double vp) {
-    const Candidate cc = candidate(l, start, distance, vp);
-    return std::fabs(vp) * (T - cc.up.duration_s - cc.down.duration_s) - sgn * cc.residual;
-  };
   double neg = near_zero;
-  double f_neg =
-      std::fabs(near_zero) * (T - c.up.duration_s - c.down.duration_s) - sgn * c.residual;
+  double f_neg = std::fabs(near_zero) * (T - c.t_up - c.t_down) - sgn * c.residual;
   double pos = edge;
   double f_pos = std::fabs(edge) * (T - t_edge);
   if (f_neg >= 0.0) {
@@ -571,13 +876,20 @@ bool timed_on_branch(const AxisLimits& l, const AxisState& start, double target,
   }
   if (f_pos > 0.0) {
     // A duration within about 1e-12 T is exact enough (the check below allows 1e-9 T).
-    narrow(h, neg, f_neg, pos, f_pos, 1e-12 * T * std::fabs(edge) * 1e-3);
+    // h' = sgn (T - up - down) - |vp| (up + down)' - sgn residual'.
+    auto hd = [&](double vp, double& f, double& df) {
+      const EvalD e = evaluate_d(l, start, distance, vp);
+      const double rest = T - e.e.t_up - e.e.t_down;
+      f = std::fabs(vp) * rest - sgn * e.e.residual;
+      df = sgn * rest - std::fabs(vp) * e.d_time - sgn * e.d_residual;
+    };
+    narrow_newton(hd, neg, f_neg, pos, f_pos, 1e-12 * T * std::fabs(edge) * 1e-3);
   }
   // The root side with time <= T keeps the cruise non-negative; take it (the axis is at most a
   // rounding error early and then rests).
   const double vp = pos;
-  c = candidate(l, start, distance, vp);
-  build(start, target, c, std::max(0.0, c.residual / vp), vp, out);
+  const Candidate cc = candidate(l, start, distance, vp);
+  build(start, target, cc, std::max(0.0, cc.residual / vp), vp, out);
   // The search can end on a jump of the time (where the cruise would turn negative) instead of a
   // root: only a profile of the asked duration counts (`out` is scratch otherwise).
   return std::fabs(out.duration_s() - T) <= 1e-9 * T + 1e-12;
@@ -597,7 +909,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
   constexpr int kOuter = 16;
   double edge = side * vmax;
   double prev = side * vmax * 1e-9;
-  double r_prev = candidate(limits, start, distance, prev).residual;
+  double r_prev = evaluate(limits, start, distance, prev).residual;
   for (int k = 1; k <= kInner + kOuter; ++k) {
     const double m =
         k <= kInner ? inner * k / kInner : inner + (vmax - inner) * (k - kInner) / double(kOuter);
@@ -605,7 +917,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
       continue;
     }
     const double x = side * m;
-    const double r = candidate(limits, start, distance, x).residual;
+    const double r = evaluate(limits, start, distance, x).residual;
     if (side * r < 0.0 && side * r_prev >= 0.0) {
       // The first root: residual changes from the sign of `side` to the other.
       double neg = side > 0.0 ? prev : x;
@@ -613,7 +925,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
       double pos = side > 0.0 ? x : prev;
       double f_pos = -(side > 0.0 ? r : r_prev);
       if (f_neg < 0.0 && f_pos > 0.0) {
-        auto f = [&](double v) { return -candidate(limits, start, distance, v).residual; };
+        auto f = [&](double v) { return -evaluate(limits, start, distance, v).residual; };
         narrow(f, neg, f_neg, pos, f_pos);
       }
       // The bracket end whose residual has the sign of `side` (cruise >= 0).
@@ -630,7 +942,7 @@ double first_root(const AxisLimits& limits, const AxisState& start, double dista
 /// to v = 0 (there the time grows without bound as vp -> 0); 0 when nothing remains.
 double other_branch_edge(const AxisLimits& limits, const AxisState& start,
                          double distance) noexcept {
-  const double rest = candidate(limits, start, distance, 0.0).residual;
+  const double rest = evaluate(limits, start, distance, 0.0).residual;
   if (rest == 0.0) {
     return 0.0;
   }
@@ -658,10 +970,19 @@ bool timed_family(const AxisLimits& limits, const AxisState& start, double targe
       return false;
     }
     if (f_pos > 0.0) {
-      double neg = d / T;
-      double f_neg = -rest_ramp_time(neg, limits);
       auto h = [&](double w) { return T - (d / w + rest_ramp_time(w, limits)); };
-      narrow(h, neg, f_neg, pos, f_pos);
+      double w = rest_peak_for_time(d, T, w_fast, limits);
+      // A root a rounding error late: the next doubles above it are on time (time falls in w).
+      for (int k = 0; k < 4 && w > 0.0 && w < w_fast && h(w) < 0.0; ++k) {
+        w = std::nextafter(w, w_fast);
+      }
+      if (w > 0.0 && h(w) >= 0.0) {
+        pos = w;
+      } else {
+        double neg = d / T;
+        double f_neg = -rest_ramp_time(neg, limits);
+        narrow(h, neg, f_neg, pos, f_pos);
+      }
     }
     const double vp = std::copysign(pos, distance);
     const Candidate c = candidate(limits, start, distance, vp);
@@ -764,15 +1085,27 @@ ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, do
     out.peak_velocity = vp;
     return ScurveStatus::ok;
   }
+  // fastest_peak, with the profile built once: the unconstrained fastest, which is also the
+  // fastest inside the range when it stays inside (the common case); otherwise every candidate
+  // is checked against the range.
   Candidate c;
   double cruise = 0.0;
   bool found = false;
-  const double vp =
-      fastest_peak(limits, start, distance, c, cruise, found, is_bounded ? &range : nullptr);
+  double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
   if (found) {
     build(start, target, c, cruise, vp, out.fastest);
-    out.peak_velocity = vp;
-    return ScurveStatus::ok;
+    if (!is_bounded || within(out.fastest, range)) {
+      out.peak_velocity = vp;
+      return ScurveStatus::ok;
+    }
+  }
+  if (is_bounded) {
+    vp = search_peak(limits, start, distance, c, cruise, found, &range);
+    if (found) {
+      build(start, target, c, cruise, vp, out.fastest);
+      out.peak_velocity = vp;
+      return ScurveStatus::ok;
+    }
   }
   if (!is_bounded) {
     return ScurveStatus::infeasible;
@@ -904,7 +1237,7 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
   double best_edge = -1.0;
   for (const double side : {1.0, -1.0}) {
     const double edge = first_root(move.limits, s, move.target - s.p, side);
-    Candidate c;
+    Eval c;
     const double t_edge = candidate_time(move.limits, s, move.target - s.p, edge, c);
     const double t = (t_edge + move.brake_s) * (1.0 + 1e-12);
     if (t_edge > 0.0 && t > at_least_s && (best_edge < 0.0 || t < best_edge) &&
@@ -928,7 +1261,7 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
     const double times[2] = {
         found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
           const double e = other_branch_edge(move.limits, resume, d);
-          Candidate ce;
+          Eval ce;
           const double te = e != 0.0 ? candidate_time(move.limits, resume, d, e, ce) : -1.0;
           return te > 0.0 ? brake_s + te : -1.0;
         }()};
