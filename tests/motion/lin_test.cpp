@@ -1,5 +1,6 @@
 // LIN: straight line and slerp checked by FK of the planned joints; refusals with reasons.
 #include "alloc_guard.hpp"
+#include "joints.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/motion/motion.hpp"
 
@@ -17,18 +18,14 @@ namespace {
 // Debug + sanitizer builds, some hundred times slower here, run a fraction within the CTest
 // timeout.
 #if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-constexpr int kCaseDivisor = 1;
+constexpr int kLinCaseDivisor = 1;
 #else
-constexpr int kCaseDivisor = 20;
+constexpr int kLinCaseDivisor = 20;
 #endif
 
-constexpr double kPeriod = 1e-3;
+constexpr double kLinPeriod = 1e-3;
 
-JointVector joints(double q1, double q2, double q3, double q4, double q5, double q6) {
-  JointVector q;
-  q << q1, q2, q3, q4, q5, q6;
-  return q;
-}
+using test::joints;
 
 /// Checks that FK of every table sample lies on the segment p0-p1 (1e-6 m) with the orientation
 /// of the slerp at the same fraction (1e-6 rad), and the joint limits hold.
@@ -77,7 +74,7 @@ TEST(Lin, OneMetreLineFollowsTheLineAndTheSlerp) {
   Pose target = kinematics::forward(model, start_q);
   target.translation() += Eigen::Vector3d(0.3, 0.6, -0.7).normalized();
   target.linear() = target.linear() * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).matrix();
-  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kLinPeriod);
   ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan));
   EXPECT_GT(plan.trajectory.duration_s(), 0.5);
 }
@@ -87,7 +84,7 @@ TEST(Lin, RandomReachableLinesFollowTheLine) {
   std::mt19937_64 rng(31);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int planned = 0;
-  for (int n = 0; n < 60 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 60 / kLinCaseDivisor; ++n) {
     const JointVector start_q = joints(0.8 * u(rng), 0.3 + 0.3 * u(rng), -0.3 + 0.3 * u(rng),
                                        u(rng), 0.6 + 0.4 * u(rng), u(rng));
     Pose target = kinematics::forward(model, start_q);
@@ -97,7 +94,7 @@ TEST(Lin, RandomReachableLinesFollowTheLine) {
         Eigen::AngleAxisd(0.3 * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized())
             .matrix();
     const LinPlan plan =
-        plan_lin(model, start_q, target, 0.5 + 0.5 * (u(rng) + 1.0) / 2.0, kPeriod);
+        plan_lin(model, start_q, target, 0.5 + 0.5 * (u(rng) + 1.0) / 2.0, kLinPeriod);
     if (plan.status != PlanStatus::ok) {
       EXPECT_FALSE(plan.reason.empty());
       continue;
@@ -105,7 +102,7 @@ TEST(Lin, RandomReachableLinesFollowTheLine) {
     ++planned;
     ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan)) << "case " << n;
   }
-  EXPECT_GT(planned, 40 / kCaseDivisor);
+  EXPECT_GT(planned, 40 / kLinCaseDivisor);
 }
 
 TEST(Lin, ThroughTheWristSingularityIsRefused) {
@@ -113,7 +110,7 @@ TEST(Lin, ThroughTheWristSingularityIsRefused) {
   // q5 = +0.4 to q5 = -0.4 with the arm still: the orientation half way is the q5 = 0 one.
   const JointVector start_q = joints(0.0, 0.2, -0.2, 0.0, 0.4, 0.0);
   const Pose target = kinematics::forward(model, joints(0.0, 0.2, -0.2, 0.0, -0.4, 0.0));
-  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kLinPeriod);
   EXPECT_EQ(plan.status, PlanStatus::singular) << plan.reason;
   EXPECT_NE(plan.reason.find("singular"), std::string::npos) << plan.reason;
   EXPECT_GT(plan.fail_fraction, 0.2);
@@ -147,7 +144,7 @@ TEST(Lin, FromTheSingularAllZeroStartALineThatLeavesItIsPlanned) {
        {Eigen::Vector3d(-0.2, 0.1, -0.3), Eigen::Vector3d(-0.153, 0.2, -0.046)}) {
     Pose target = start;
     target.translation() += step;
-    const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
+    const LinPlan plan = plan_lin(model, zero, target, 1.0, kLinPeriod);
     ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
     EXPECT_EQ(plan.trajectory.start_state().q, zero);
     const Pose end = kinematics::forward(model, plan.trajectory.end_state().q);
@@ -167,7 +164,7 @@ TEST(Lin, FromTheWristSingularityTheWristTurnsFirstWithTheGripperStill) {
   target.translation() += Eigen::Vector3d(0.0, 0.3, -0.2);
   target.linear() =
       Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix() * start.linear();
-  const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, zero, target, 1.0, kLinPeriod);
   ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
   const auto& table = plan.trajectory.table();
   // The turn: only joints 4 and 6 move (the arm joints and joint 5 stay at 0), and the gripper
@@ -199,7 +196,7 @@ TEST(Lin, ALineThatStaysAtTheWristSingularityIsRefusedSayingWhatToChange) {
   JointVector turned = zero;
   turned[5] = 0.5;  // only joint 6: the aligned axis
   const Pose target = kinematics::forward(model, turned);
-  const LinPlan plan = plan_lin(model, zero, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, zero, target, 1.0, kLinPeriod);
   ASSERT_EQ(plan.status, PlanStatus::singular) << plan.reason;
   EXPECT_NE(plan.reason.find("move joint 5 away from 0"), std::string::npos) << plan.reason;
   // Doing what it says makes the same turn plannable.
@@ -208,7 +205,7 @@ TEST(Lin, ALineThatStaysAtTheWristSingularityIsRefusedSayingWhatToChange) {
   JointVector bent_turned = bent;
   bent_turned[5] = 0.5;
   const LinPlan from_bent =
-      plan_lin(model, bent, kinematics::forward(model, bent_turned), 1.0, kPeriod);
+      plan_lin(model, bent, kinematics::forward(model, bent_turned), 1.0, kLinPeriod);
   EXPECT_EQ(from_bent.status, PlanStatus::ok) << from_bent.reason;
 }
 
@@ -217,10 +214,10 @@ TEST(Lin, ATinySpeedIsRefusedInsteadOfAllocatingWithoutBound) {
   const JointVector start_q = joints(0.0, 0.2, -0.2, 0.0, 0.8, 0.0);
   Pose target = kinematics::forward(model, start_q);
   target.translation().x() += 0.3;
-  const LinPlan plan = plan_lin(model, start_q, target, 1e-6, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1e-6, kLinPeriod);
   EXPECT_EQ(plan.status, PlanStatus::invalid_input);
   EXPECT_NE(plan.reason.find("raise the speed"), std::string::npos) << plan.reason;
-  EXPECT_EQ(plan_lin(model, start_q, target, 0.05, kPeriod).status, PlanStatus::ok);
+  EXPECT_EQ(plan_lin(model, start_q, target, 0.05, kLinPeriod).status, PlanStatus::ok);
 }
 
 TEST(Lin, OutOfReachIsRefusedWhereTheReachEnds) {
@@ -228,7 +225,7 @@ TEST(Lin, OutOfReachIsRefusedWhereTheReachEnds) {
   const JointVector start_q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
   Pose target = kinematics::forward(model, start_q);
   target.translation() = Eigen::Vector3d(6.0, 0.0, 1.5);
-  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kLinPeriod);
   EXPECT_EQ(plan.status, PlanStatus::unreachable) << plan.reason;
   EXPECT_NE(plan.reason.find("out of reach"), std::string::npos) << plan.reason;
   EXPECT_GT(plan.fail_fraction, 0.05);
@@ -242,7 +239,7 @@ TEST(Lin, BeyondAJointLimitIsRefused) {
   model.limits.upper_rad[0] = 0.3;
   const JointVector start_q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
   const Pose target = kinematics::forward(model, joints(0.6, 0.3, -0.3, 0.0, 0.8, 0.0));
-  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kLinPeriod);
   EXPECT_EQ(plan.status, PlanStatus::out_of_limits) << plan.reason;
   EXPECT_NE(plan.reason.find("joint 1"), std::string::npos) << plan.reason;
   EXPECT_GT(plan.fail_fraction, 0.3);
@@ -258,7 +255,7 @@ TEST(Lin, FastJointsLowerThePathSpeed) {
   Pose target = kinematics::forward(model, start_q);
   target.translation() += Eigen::Vector3d(0.0, 0.3, 0.0);
   target.linear() = target.linear() * Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitX()).matrix();
-  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kLinPeriod);
   ASSERT_NO_FATAL_FAILURE(check_line(model, start_q, target, plan));
   EXPECT_TRUE(plan.speed_reduced);
   EXPECT_LT(plan.speed_fraction_used, 1.0);
@@ -269,13 +266,13 @@ TEST(Lin, RejectsBadInput) {
   const RobotModel model = kinematics::kr210_defaults();
   const JointVector q = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
   const Pose target = kinematics::forward(model, q);
-  EXPECT_EQ(plan_lin(model, q, target, 0.0, kPeriod).status, PlanStatus::invalid_input);
+  EXPECT_EQ(plan_lin(model, q, target, 0.0, kLinPeriod).status, PlanStatus::invalid_input);
   EXPECT_EQ(plan_lin(model, q, target, 1.0, 0.0).status, PlanStatus::invalid_input);
   JointVector bad = q;
   bad[2] = NAN;
-  EXPECT_EQ(plan_lin(model, bad, target, 1.0, kPeriod).status, PlanStatus::invalid_input);
+  EXPECT_EQ(plan_lin(model, bad, target, 1.0, kLinPeriod).status, PlanStatus::invalid_input);
   // A zero-length LIN is a rest at the start.
-  const LinPlan rest = plan_lin(model, q, target, 1.0, kPeriod);
+  const LinPlan rest = plan_lin(model, q, target, 1.0, kLinPeriod);
   EXPECT_EQ(rest.status, PlanStatus::ok);
   EXPECT_EQ(rest.trajectory.duration_s(), 0.0);
 }
@@ -285,7 +282,7 @@ TEST(Lin, SamplingAllocatesNothing) {
   const JointVector start_q = joints(0.2, 0.3, -0.4, 0.3, 0.9, -0.2);
   Pose target = kinematics::forward(model, start_q);
   target.translation() += Eigen::Vector3d(0.0, 0.5, 0.0);
-  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kPeriod);
+  const LinPlan plan = plan_lin(model, start_q, target, 1.0, kLinPeriod);
   ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
   JointState s;
   double sum = 0.0;

@@ -16,9 +16,9 @@ namespace kr210::motion {
 namespace {
 
 #if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-constexpr int kCaseDivisor = 1;
+constexpr int kPtpMovingCaseDivisor = 1;
 #else
-constexpr int kCaseDivisor = 20;
+constexpr int kPtpMovingCaseDivisor = 20;
 #endif
 
 /// Furthest point towards `sigma` (+1 up, -1 down) that any trajectory from (p, v, a) must reach:
@@ -66,7 +66,7 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
   int joint_misnamed = 0;
   int early = 0;
   int planned = 0;
-  const int n_cases = 20000 / kCaseDivisor;
+  const int n_cases = 20000 / kPtpMovingCaseDivisor;
   for (int n = 0; n < n_cases; ++n) {
     JointState start;
     JointVector target;

@@ -16,12 +16,12 @@ namespace {
 // Debug + sanitizer builds, some hundred times slower here, run a fraction within the CTest
 // timeout.
 #if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-constexpr int kCaseDivisor = 1;
+constexpr int kPtpCaseDivisor = 1;
 #else
-constexpr int kCaseDivisor = 50;
+constexpr int kPtpCaseDivisor = 50;
 #endif
 
-constexpr int kRandomCases = 10000 / kCaseDivisor;
+constexpr int kRandomCases = 10000 / kPtpCaseDivisor;
 
 JointLimits limits() {
   return kinematics::kr210_defaults().limits;
@@ -164,7 +164,7 @@ TEST(Ptp, RandomStatesAndTargetsKeepEveryLimit) {
 TEST(Ptp, SynchronisedMoveTakesTheSlowestAxisTime) {
   const JointLimits l = limits();
   std::mt19937_64 rng(7);
-  for (int n = 0; n < 2000 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 2000 / kPtpCaseDivisor; ++n) {
     JointState start;
     start.q = random_in(rng, l, 0.0);
     const JointVector target = random_in(rng, l, 0.0);
@@ -277,7 +277,7 @@ TEST(Ptp, LoweringTheOverrideMidMotionSlowsDownWithinTheRealLimits) {
   const JointLimits l = limits();
   std::mt19937_64 rng(77);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int n = 0; n < 500 / kCaseDivisor + 1; ++n) {
+  for (int n = 0; n < 500 / kPtpCaseDivisor + 1; ++n) {
     JointState start;
     JointVector target;
     for (int i = 0; i < kNumJoints; ++i) {

@@ -14,9 +14,9 @@ namespace kr210::motion {
 namespace {
 
 #if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-constexpr int kCaseDivisor = 1;
+constexpr int kOptimalCaseDivisor = 1;
 #else
-constexpr int kCaseDivisor = 20;
+constexpr int kOptimalCaseDivisor = 20;
 #endif
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -178,7 +178,7 @@ TEST(ScurveOptimal, MovingStartsTakeTheIndependentOptimum) {
   int toward = 0;
   int away = 0;
   int cases = 0;
-  for (int n = 0; n < 3000 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 3000 / kOptimalCaseDivisor; ++n) {
     const Case c = random_case(rng);
     AxisProfile p;
     ASSERT_EQ(plan_axis_fastest(c.l, c.s, c.target, p), ScurveStatus::ok);
@@ -208,7 +208,7 @@ TEST(ScurveOptimal, StartsRushingTowardsANearTargetTakeTheFastestRoot) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   int cases = 0;
-  for (int n = 0; n < 2000 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 2000 / kOptimalCaseDivisor; ++n) {
     Case c = random_case(rng);
     const double sign = u01(rng) < 0.5 ? 1.0 : -1.0;
     c.s.v = sign * std::fabs(c.s.v);
@@ -229,7 +229,7 @@ TEST(ScurveOptimal, StartsRushingTowardsANearTargetTakeTheFastestRoot) {
         << p.duration_s() << " s, optimum " << optimum << " s";
     ++cases;
   }
-  EXPECT_GT(cases, 500 / kCaseDivisor);
+  EXPECT_GT(cases, 500 / kOptimalCaseDivisor);
 }
 
 }  // namespace

@@ -13,9 +13,9 @@ namespace {
 // Debug + sanitizer builds, some hundred times slower here, run a fraction within the CTest
 // timeout.
 #if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-constexpr int kCaseDivisor = 1;
+constexpr int kScurveCaseDivisor = 1;
 #else
-constexpr int kCaseDivisor = 20;
+constexpr int kScurveCaseDivisor = 20;
 #endif
 
 // Minimum time of a rest-to-rest jerk-limited move of distance d > 0, written independently of
@@ -43,7 +43,7 @@ double analytic_min_time(double d, double v, double a, double j) {
 TEST(Scurve, RestToRestTakesAnalyticMinimumTime) {
   std::mt19937_64 rng(12345);
   std::uniform_real_distribution<double> log_u(-3.0, 1.0);
-  for (int n = 0; n < 20000 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 20000 / kScurveCaseDivisor; ++n) {
     const AxisLimits l{std::pow(10.0, log_u(rng)) * 2.0, std::pow(10.0, log_u(rng)) * 5.0,
                        std::pow(10.0, log_u(rng)) * 30.0};
     const double d = std::pow(10.0, log_u(rng) * 1.5) * (n % 2 == 0 ? 1.0 : -1.0);
@@ -87,7 +87,7 @@ TEST(Scurve, StretchedMoveLastsTheRequestedTime) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const AxisLimits l{2.0, 6.0, 30.0};
   int stretched = 0;
-  for (int n = 0; n < 5000 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 5000 / kScurveCaseDivisor; ++n) {
     const AxisState s{0.0, 0.8 * l.velocity * u(rng) * 0.5, 0.5 * l.acceleration * u(rng)};
     const double target = 2.0 * u(rng);
     AxisProfile fast;
@@ -108,7 +108,7 @@ TEST(Scurve, StretchedMoveLastsTheRequestedTime) {
       ASSERT_LE(std::fabs(p.segment(i).start.a), l.acceleration * (1.0 + 1e-9));
     }
   }
-  EXPECT_GT(stretched, 4900 / kCaseDivisor);
+  EXPECT_GT(stretched, 4900 / kScurveCaseDivisor);
 }
 
 }  // namespace

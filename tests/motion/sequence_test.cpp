@@ -1,4 +1,5 @@
 // Motion sequences: planning up front with the failing step named.
+#include "joints.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/motion/motion.hpp"
 
@@ -10,15 +11,11 @@
 namespace kr210::motion {
 namespace {
 
-constexpr double kPeriod = 1e-3;
+constexpr double kSequencePeriod = 1e-3;
 
-JointVector joints(double q1, double q2, double q3, double q4, double q5, double q6) {
-  JointVector q;
-  q << q1, q2, q3, q4, q5, q6;
-  return q;
-}
+using test::joints;
 
-struct Fixture {
+struct SequenceFixture {
   RobotModel model = kinematics::kr210_defaults();
   JointVector home = joints(0.0, 0.3, -0.3, 0.0, 0.8, 0.0);
   MotionSequence seq;
@@ -45,9 +42,9 @@ struct Fixture {
 };
 
 TEST(Sequence, PlansEveryStepChainingEndStates) {
-  Fixture f;
+  SequenceFixture f;
   f.build();
-  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
+  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kSequencePeriod);
   ASSERT_TRUE(plan.ok()) << plan.reason;
   ASSERT_TRUE(f.seq.planned());
   JointVector q = f.home;
@@ -62,12 +59,12 @@ TEST(Sequence, PlansEveryStepChainingEndStates) {
 }
 
 TEST(Sequence, UnreachableStepIsRefusedBeforeAnyMotion) {
-  Fixture f;
+  SequenceFixture f;
   f.build();
   Pose far = f.grasp();
   far.translation() = Eigen::Vector3d(5.0, 0.0, 1.0);
   f.seq.add_lin(far, Phase::retreat);
-  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
+  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kSequencePeriod);
   EXPECT_EQ(plan.status, PlanStatus::unreachable);
   EXPECT_EQ(plan.failed_step, 8);
   EXPECT_EQ(plan.phase, Phase::retreat);
@@ -76,27 +73,27 @@ TEST(Sequence, UnreachableStepIsRefusedBeforeAnyMotion) {
 }
 
 TEST(Sequence, PtpTargetOutsideLimitsNamesTheJoint) {
-  Fixture f;
+  SequenceFixture f;
   f.seq.add_ptp(joints(0.0, 0.0, 0.0, 0.0, 3.0, 0.0), Phase::user_motion);
-  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kPeriod);
+  const SequencePlan plan = f.seq.plan(f.model, f.home, 1.0, kSequencePeriod);
   EXPECT_EQ(plan.status, PlanStatus::invalid_input);
   EXPECT_EQ(plan.failed_step, 0);
   EXPECT_NE(plan.reason.find("joint 5"), std::string::npos) << plan.reason;
 }
 
 TEST(Sequence, BlendIsIgnoredBeforeANonPtpStepAndMustBeFinite) {
-  Fixture f;
+  SequenceFixture f;
   MotionSequence seq;
   seq.add_ptp_to_pose(f.above(), Phase::to_pregrasp, 0.3);
   seq.add_lin(f.grasp(), Phase::approach);  // a LIN starts at rest: exact stop before it
-  ASSERT_TRUE(seq.plan(f.model, f.home, 1.0, kPeriod).ok());
+  ASSERT_TRUE(seq.plan(f.model, f.home, 1.0, kSequencePeriod).ok());
   EXPECT_FALSE(seq.step(0).blended);
   EXPECT_EQ(seq.step(0).trajectory.end_state().qd, JointVector::Zero());
 
   for (const double bad : {-0.1, std::nan("")}) {
     MotionSequence wrong;
     wrong.add_ptp(joints(0.5, 0.2, 0.0, 0.0, 0.8, 0.0), Phase::to_bin, bad);
-    const SequencePlan plan = wrong.plan(f.model, f.home, 1.0, kPeriod);
+    const SequencePlan plan = wrong.plan(f.model, f.home, 1.0, kSequencePeriod);
     EXPECT_EQ(plan.status, PlanStatus::invalid_input) << bad;
     EXPECT_NE(plan.reason.find("blend"), std::string::npos) << plan.reason;
   }

@@ -15,12 +15,12 @@ namespace {
 // Debug + sanitizer builds, some hundred times slower here, run a fraction within the CTest
 // timeout.
 #if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-constexpr int kCaseDivisor = 1;
+constexpr int kStopCaseDivisor = 1;
 #else
-constexpr int kCaseDivisor = 50;
+constexpr int kStopCaseDivisor = 50;
 #endif
 
-constexpr int kRandomCases = 10000 / kCaseDivisor;
+constexpr int kRandomCases = 10000 / kStopCaseDivisor;
 
 JointLimits limits() {
   return kinematics::kr210_defaults().limits;
@@ -101,7 +101,7 @@ TEST(Stop, BrakesInTheMinimumTimeFromConstantVelocity) {
   const JointLimits l = limits();
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int n = 0; n < 2000 / kCaseDivisor; ++n) {
+  for (int n = 0; n < 2000 / kStopCaseDivisor; ++n) {
     JointState start;
     for (int i = 0; i < kNumJoints; ++i) {
       start.qd[i] = l.velocity_rad_s[i] * u(rng) * (n % 3 == 0 ? 0.05 : 1.0);
