@@ -17,7 +17,8 @@
 #include <cstdio>
 #include <vector>
 
-namespace kr210::can_backend {
+// A namespace of its own: the unity build puts this file beside the other suites.
+namespace kr210::can_backend::brakes_test {
 namespace {
 
 using namespace std::chrono_literals;
@@ -356,4 +357,4 @@ TEST(CanBrakesVcan, AFaultReactionAndTheEmergencyStopEngageTheMasterManagedBrake
 }
 
 }  // namespace
-}  // namespace kr210::can_backend
+}  // namespace kr210::can_backend::brakes_test

@@ -12,6 +12,7 @@
 
 #include "alloc_guard.hpp"
 #include "emulated_drives.hpp"
+#include "vcan.hpp"
 
 #include <gtest/gtest.h>
 
@@ -31,12 +32,13 @@
 namespace kr210::can_backend {
 namespace {
 
+using kr210::can_backend::test::vcan_name;
+
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 using testing_support::EmulatedDrives;
 using testing_support::initial_counts;
 using testing_support::test_config;
-using testing_support::vcan_name;
 
 /// A minimal real-time loop over the HAL: read, command, write at the bus rate.
 struct LoopResult {

@@ -5,6 +5,7 @@
 #include "kr210/can_backend/drive_emulator.hpp"
 #include "kr210/can_backend/socketcan.hpp"
 #include "kr210/config/can.hpp"
+#include "vcan.hpp"
 
 #include <array>
 #include <atomic>
@@ -22,15 +23,11 @@ namespace kr210::can_backend::testing_support {
 
 using namespace std::chrono_literals;
 
-inline std::string vcan_name() {
-  const char* env = std::getenv("KR210_VCAN");
-  return env != nullptr && *env != '\0' ? env : "vcan0";
-}
 
 /// config/can.yaml with timeouts a software-emulated guest can keep (see tools/vcan-vm).
 inline config::CanConfig test_config() {
   config::CanConfig c = config::load_can_config(config::default_can_config_path());
-  c.interface = vcan_name();
+  c.interface = test::vcan_name();
   c.sdo_timeout_ms = 100;
   c.heartbeat_producer_ms = 50;
   c.heartbeat_consumer_ms = 400;

@@ -14,7 +14,8 @@
 #include <string>
 #include <vector>
 
-namespace kr210::control {
+// A namespace of its own: the unity build puts this file beside controller_test.cpp.
+namespace kr210::control::brake_hold_test {
 namespace {
 
 constexpr double kRateHz = 1000.0;
@@ -280,4 +281,4 @@ TEST(ControllerBrakeHold, ABackendThatCannotHoldIsRefusedClearly) {
 }
 
 }  // namespace
-}  // namespace kr210::control
+}  // namespace kr210::control::brake_hold_test
