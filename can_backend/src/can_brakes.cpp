@@ -33,9 +33,8 @@ std::uint32_t CanHardware::brake_outputs(const Node& node,
 }
 
 bool CanHardware::supports_hold() const noexcept {
-  return std::any_of(config_.nodes.begin(), config_.nodes.end(), [](const auto& n) {
-    return n.brake.mode != config::CanBrakeMode::none;
-  });
+  return std::any_of(config_.nodes.begin(), config_.nodes.end(),
+                     [](const auto& n) { return n.brake.mode != config::CanBrakeMode::none; });
 }
 
 double CanHardware::hold_after_s() const noexcept {
@@ -70,8 +69,8 @@ bool CanHardware::request_hold(bool hold) noexcept {
     if (hold) {
       // Hold where the drive was last told to be (the command at rest); on the way back, where
       // it is (a disabled drive has no target of its own).
-      node.hold_target_counts =
-          hold_state_ == hal::HoldState::released ? node.stats.target_counts : node.hold_target_counts;
+      node.hold_target_counts = hold_state_ == hal::HoldState::released ? node.stats.target_counts
+                                                                        : node.hold_target_counts;
     } else {
       node.hold_target_counts = node.stats.position_counts;
     }

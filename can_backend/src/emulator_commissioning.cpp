@@ -88,8 +88,8 @@ void DriveEmulator::update_master_brake() noexcept {
     return;
   }
   // The output engages the brake; so does a power stage that is not enabled (its wiring).
-  const bool engage = (od_.get(kObjDigitalOutputs, 1) & kBrakeOutputBit) != 0 ||
-                      state_ != State::operation_enabled;
+  const bool engage =
+      (od_.get(kObjDigitalOutputs, 1) & kBrakeOutputBit) != 0 || state_ != State::operation_enabled;
   if (engage != master_brake_closing_) {
     master_brake_closing_ = engage;
     master_brake_at_ =

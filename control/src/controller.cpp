@@ -171,8 +171,8 @@ class Controller::Impl {
     if (!status.ok) {
       throw HardwareError(std::string("configure ") + hw_.name() + ": " + status.message);
     }
-    const double hold_after_s = config_.hold_after_s > 0.0 ? config_.hold_after_s
-                                                           : hw_.hold_after_s();
+    const double hold_after_s =
+        config_.hold_after_s > 0.0 ? config_.hold_after_s : hw_.hold_after_s();
     if (hold_after_s > 0.0 && !hw_.supports_hold()) {
       throw std::invalid_argument(
           std::string("configure ") + hw_.name() +
@@ -557,8 +557,8 @@ class Controller::Impl {
     switch (c.kind) {
       case CommandKind::sequence:
       case CommandKind::trajectory:
-        if (standstill_.enabled() &&
-            (waiting_ || standstill_.hold_requested() || hw_.hold_state() != hal::HoldState::released)) {
+        if (standstill_.enabled() && (waiting_ || standstill_.hold_requested() ||
+                                      hw_.hold_state() != hal::HoldState::released)) {
           wait_for_release(c);
         } else {
           start_motion(c);
@@ -667,9 +667,10 @@ class Controller::Impl {
     still_q_ = last_.q;
     const bool still = motion_ == MotionMode::idle && !fault_.latched() && read_ok && unchanged &&
                        last_.qd.isZero() && last_.qdd.isZero();
-    const bool streaming = hook_ != nullptr && motion_ == MotionMode::idle && hook_->drives_motion();
-    const auto request = standstill_.update(t_s_, still && !streaming, waiting_ || streaming,
-                                            hw_.hold_state());
+    const bool streaming =
+        hook_ != nullptr && motion_ == MotionMode::idle && hook_->drives_motion();
+    const auto request =
+        standstill_.update(t_s_, still && !streaming, waiting_ || streaming, hw_.hold_state());
     if (request != detail::StandstillHold::Request::none) {
       if (!hw_.request_hold(request == detail::StandstillHold::Request::hold)) {
         latch({FaultReason::backend_write_error, -1, 0.0, 0.0},
@@ -1031,8 +1032,8 @@ class Controller::Impl {
   ControllerStatus status_local_{};
   detail::StandstillHold standstill_;
   hal::HoldState hold_seen_ = hal::HoldState::released;  // the backend's, as of this cycle
-  bool waiting_ = false;                                  // waiting_command_ waits for release
-  JointVector still_q_ = JointVector::Zero();  // the command of the previous cycle
+  bool waiting_ = false;                                 // waiting_command_ waits for release
+  JointVector still_q_ = JointVector::Zero();            // the command of the previous cycle
   Command waiting_command_{};
 };
 

@@ -134,8 +134,8 @@ TEST(CanBrakesVcan, BrakesEngageAfterStandingStillAndReleaseWithoutAPositionJump
       seen.held_seen = true;
       for (int j = 0; j < 6; ++j) {
         drives.with_drive(j, [&](const DriveEmulator& d) {
-          seen.all_switched_on_while_held = seen.all_switched_on_while_held &&
-                                            d.state() == cia402::State::switched_on;
+          seen.all_switched_on_while_held =
+              seen.all_switched_on_while_held && d.state() == cia402::State::switched_on;
           return 0;
         });
       }
@@ -195,8 +195,8 @@ TEST(CanBrakesVcan, BrakesEngageAfterStandingStillAndReleaseWithoutAPositionJump
   ASSERT_EQ(control::plan_ptp(robot.model.limits, held, q0, 0.2, second), control::PlanStatus::ok);
   const control::SubmitResult id2 = controller.submit(second);
   ASSERT_TRUE(id2.ok());
-  s = wait_for(
-      [&](const control::ControllerStatus& st) { return st.last_finished_id == id2.id; }, 30s);
+  s = wait_for([&](const control::ControllerStatus& st) { return st.last_finished_id == id2.id; },
+               30s);
   ASSERT_EQ(s.last_finished_id, id2.id) << s.fault.message.data();
   EXPECT_FALSE(s.fault.latched()) << s.fault.message.data();
   EXPECT_EQ(s.hold, hal::HoldState::released);
@@ -268,18 +268,17 @@ TEST(CanBrakesVcan, BrakesEngageAfterStandingStillAndReleaseWithoutAPositionJump
   double worst_step_excess = -1.0;  // the largest command step beyond the planned motion's
   for (std::size_t i = 1; i < samples.size(); ++i) {
     for (const int j : {kMasterA, kMasterB, kDriveManaged}) {
-      worst_step_excess = std::max(
-          worst_step_excess, std::abs(samples[i].command[j] - samples[i - 1].command[j]) -
-                                 vmax[static_cast<std::size_t>(j)] * 0.004);
+      worst_step_excess =
+          std::max(worst_step_excess, std::abs(samples[i].command[j] - samples[i - 1].command[j]) -
+                                          vmax[static_cast<std::size_t>(j)] * 0.004);
     }
   }
   ASSERT_GT(release_index, 0u) << "no release in the trace";
   ASSERT_LT(release_index + 1, samples.size());
   // The first command written after the release is where the brakes held the arm.
-  EXPECT_LT((samples[release_index + 1].command - samples[release_index].measured)
-                .cwiseAbs()
-                .maxCoeff(),
-            1e-4);
+  EXPECT_LT(
+      (samples[release_index + 1].command - samples[release_index].measured).cwiseAbs().maxCoeff(),
+      1e-4);
   EXPECT_LT((samples[release_index].measured - held.q).cwiseAbs().maxCoeff(), 1e-4);
   const double release_jump =
       (samples[release_index + 1].command - samples[release_index].measured).cwiseAbs().maxCoeff();
@@ -348,8 +347,8 @@ TEST(CanBrakesVcan, AFaultReactionAndTheEmergencyStopEngageTheMasterManagedBrake
   EXPECT_EQ(output(kMasterB), 0u);
   // The crash handler's emergency stop: every master-managed brake engaged with the quick stop.
   EXPECT_TRUE(hw.emergency_stop());
-  EXPECT_TRUE(within([&] { return output(kMasterB) == kBrakeOutputBit && !open(kMasterB); },
-                     1000ms));
+  EXPECT_TRUE(
+      within([&] { return output(kMasterB) == kBrakeOutputBit && !open(kMasterB); }, 1000ms));
   (void)hw.deactivate();
   for (const int j : {kMasterA, kMasterB}) {
     EXPECT_FALSE(open(j)) << "joint " << j;

@@ -340,7 +340,6 @@ TEST_F(CommissioningVcan, AbsolutePositionOutsideTheLimitsIsRefused) {
   expect_every_drive_disabled(stop_drives());
 }
 
-
 /// A logged frame with its time [s] (candump -L "(sec.usec)").
 struct TimedFrame {
   double t_s = 0.0;
@@ -368,12 +367,12 @@ std::vector<TimedFrame> read_timed_log(const std::string& path) {
 // Operation enabled, engaged for at least engage_ms before the disable, and the drive's summary
 // ends with the brake closed and no setpoint ever sent against it.
 TEST_F(CommissioningVcan, MasterManagedBrakeIsReleasedOnlyWhileEnabledAndEngagedBeforeDisable) {
-  const std::string config = bus_file(
-      {{"        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n",
-        "        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n"
-        "    - number: 2\n      transmission_type: 1\n      entries:\n"
-        "        - {index: 0x60FE, sub: 1, bits: 32}\n"},
-       node_keys(1, "brake: {mode: master, release_ms: 80, engage_ms: 60}")});
+  const std::string config =
+      bus_file({{"        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n",
+                 "        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n"
+                 "    - number: 2\n      transmission_type: 1\n      entries:\n"
+                 "        - {index: 0x60FE, sub: 1, bits: 32}\n"},
+                node_keys(1, "brake: {mode: master, release_ms: 80, engage_ms: 60}")});
   start_drives(config);
   EXPECT_EQ(ctl(config, {"enable", "--hold", "0.5"}), 0) << ctl_->err();
   const std::map<int, std::string> states = stop_drives();

@@ -23,7 +23,6 @@ namespace kr210::can_backend::testing_support {
 
 using namespace std::chrono_literals;
 
-
 /// config/can.yaml with timeouts a software-emulated guest can keep (see tools/vcan-vm).
 inline config::CanConfig test_config() {
   config::CanConfig c = config::load_can_config(config::default_can_config_path());
@@ -140,6 +139,5 @@ class EmulatedDrives {
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
-
 
 }  // namespace kr210::can_backend::testing_support

@@ -223,7 +223,8 @@ TEST(CanConfig, HomingNoneIsTheDefaultAndCanBeSaid) {
 namespace {
 // The shipped file with RPDO2 carrying 0x60FE sub 1 (the master's brake output).
 std::string with_brake_output(std::string text) {
-  const std::string rpdo1_end = "        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n";
+  const std::string rpdo1_end =
+      "        - {index: 0x607A, sub: 0, bits: 32}   # target position [counts]\n";
   const auto at = text.find(rpdo1_end);
   EXPECT_NE(at, std::string::npos);
   text.insert(at + rpdo1_end.size(),
@@ -254,9 +255,9 @@ TEST(CanConfig, MasterManagedBrakesNeedTheirOutputMappedAndAreRead) {
   EXPECT_EQ(c.nodes[1].brake.engage_ms, 90);
   ASSERT_EQ(c.rpdo.size(), 2u);
   EXPECT_EQ(c.rpdo[1].entries[0].index, 0x60FE);
-  EXPECT_EQ(error_of(with_brake_output(node2_with("brake: {mode: master, engage_ms: 10001}")))
-                .key_path(),
-            "nodes[1].brake.engage_ms");
+  EXPECT_EQ(
+      error_of(with_brake_output(node2_with("brake: {mode: master, engage_ms: 10001}"))).key_path(),
+      "nodes[1].brake.engage_ms");
 }
 
 TEST(CanConfig, HoldWithBrakeNeedsABrakeAndAStandstillTimeInRange) {
@@ -279,8 +280,8 @@ TEST(CanConfig, HoldWithBrakeNeedsABrakeAndAStandstillTimeInRange) {
   EXPECT_EQ(none.key_path(), "hold_with_brake");
   EXPECT_NE(none.expected().find("brake"), std::string::npos);
   // A drive-managed brake is enough.
-  EXPECT_TRUE(parse_can_config(hold(node2_with("brake: {mode: drive, release_ms: 80}"),
-                                    "hold_after_s: 3"),
-                               "can.yaml")
-                  .hold_with_brake);
+  EXPECT_TRUE(
+      parse_can_config(hold(node2_with("brake: {mode: drive, release_ms: 80}"), "hold_after_s: 3"),
+                       "can.yaml")
+          .hold_with_brake);
 }

@@ -131,8 +131,7 @@ TEST(ControllerBrakeHold, EngagesAfterStandstillAndReleasesForTheNextMotionWitho
   const SubmitResult second = rig.controller.submit(ptp(rig.controller.status().q_cmd, start_q()));
   ASSERT_TRUE(second.ok());
   const std::size_t submitted_at = rig.trace.size();
-  rig.step_until([&](const ControllerStatus& s) { return s.last_finished_id == second.id; },
-                 20000);
+  rig.step_until([&](const ControllerStatus& s) { return s.last_finished_id == second.id; }, 20000);
   EXPECT_EQ(rig.count(EventKind::motion_rejected), 0);
   EXPECT_EQ(rig.hw.releases(), 1u);
   EXPECT_LT((rig.trace.back().q_cmd - start_q()).cwiseAbs().maxCoeff(), 1e-9);

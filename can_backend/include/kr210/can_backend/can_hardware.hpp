@@ -399,7 +399,15 @@ class CanHardware final : public hal::HardwareInterface {
   bool brakes_released_ = false;
   hal::HoldState hold_state_ = hal::HoldState::released;
   bool hold_wanted_ = false;
-  enum class HoldPhase : std::uint8_t { none, closing, disabling, settling, held, enabling, opening };
+  enum class HoldPhase : std::uint8_t {
+    none,
+    closing,
+    disabling,
+    settling,
+    held,
+    enabling,
+    opening
+  };
   HoldPhase hold_phase_ = HoldPhase::none;
   hal::Duration hold_phase_until_{0};
   bool hold_failed_ = false;

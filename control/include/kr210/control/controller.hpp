@@ -47,8 +47,9 @@
 /// waits until the backend has enabled and released again, and starts from the measured, held
 /// position. A cycle hook sees MotionMode::holding until then and cannot drive the arm: a jog or
 /// a real-time stream does not release the brakes by itself (submit a motion, or hold_with_brake
-/// off where jogs or streams are used). While not released the command is the measured position: nothing is ever commanded
-/// against a closed brake. configure() refuses holding on a backend that cannot hold.
+/// off where jogs or streams are used). While not released the command is the measured position:
+/// nothing is ever commanded against a closed brake. configure() refuses holding on a backend that
+/// cannot hold.
 ///
 /// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
 /// starts the jerk-limited stop from the last command (or holds position when the backend itself
@@ -146,8 +147,8 @@ enum class EventKind : std::uint8_t {
   stopped,          ///< the stop ended: at rest
   fault_latched,    ///< fault (reason, joint, value, limit, message)
   fault_acknowledged,
-  brakes_engaging,  ///< standstill for hold_after_s: the backend engages brakes, then disables
-  brakes_held,      ///< brakes closed, drives disabled
+  brakes_engaging,   ///< standstill for hold_after_s: the backend engages brakes, then disables
+  brakes_held,       ///< brakes closed, drives disabled
   brakes_releasing,  ///< a motion waits: the backend enables, then releases the brakes
   brakes_released,   ///< enabled on open brakes again; the waiting motion starts now
 };
