@@ -24,6 +24,7 @@ namespace {
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 using testing_support::EmulatedDrives;
+using testing_support::eventually;
 
 constexpr int kMasterA = 0;  // joints with master-managed brakes (0-based)
 constexpr int kMasterB = 1;
@@ -304,18 +305,6 @@ bool hold_cycles(CanHardware& hw, int cycles) {
   return ok;
 }
 
-template <typename Pred>
-bool within(Pred&& pred, std::chrono::milliseconds timeout) {
-  const auto end = Clock::now() + timeout;
-  while (!pred()) {
-    if (Clock::now() > end) {
-      return false;
-    }
-    std::this_thread::sleep_for(1ms);
-  }
-  return true;
-}
-
 TEST(CanBrakesVcan, AFaultReactionAndTheEmergencyStopEngageTheMasterManagedBrakes) {
   const config::CanConfig c = brake_config();
   EmulatedDrives drives(c);
@@ -343,12 +332,12 @@ TEST(CanBrakesVcan, AFaultReactionAndTheEmergencyStopEngageTheMasterManagedBrake
   (void)hold_cycles(hw, 25);
   EXPECT_EQ(hw.fault(), CanFault::emcy) << hw.error_message();
   EXPECT_EQ(output(kMasterA), kBrakeOutputBit);
-  EXPECT_TRUE(within([&] { return !open(kMasterA); }, 1000ms));
+  EXPECT_TRUE(eventually([&] { return !open(kMasterA); }, 1000ms));
   EXPECT_EQ(output(kMasterB), 0u);
   // The crash handler's emergency stop: every master-managed brake engaged with the quick stop.
   EXPECT_TRUE(hw.emergency_stop());
   EXPECT_TRUE(
-      within([&] { return output(kMasterB) == kBrakeOutputBit && !open(kMasterB); }, 1000ms));
+      eventually([&] { return output(kMasterB) == kBrakeOutputBit && !open(kMasterB); }, 1000ms));
   (void)hw.deactivate();
   for (const int j : {kMasterA, kMasterB}) {
     EXPECT_FALSE(open(j)) << "joint " << j;

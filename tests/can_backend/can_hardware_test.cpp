@@ -37,6 +37,7 @@ using kr210::can_backend::test::vcan_name;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 using testing_support::EmulatedDrives;
+using testing_support::eventually;
 using testing_support::initial_counts;
 using testing_support::test_config;
 
@@ -83,19 +84,6 @@ LoopResult run_loop(
     }
   }
   return result;
-}
-
-/// True once `pred` holds, polling for at most `timeout` (the emulator thread reacts within ~1 ms).
-template <typename Pred>
-bool eventually(Pred&& pred, std::chrono::milliseconds timeout = 500ms) {
-  const auto end = Clock::now() + timeout;
-  while (!pred()) {
-    if (Clock::now() > end) {
-      return false;
-    }
-    std::this_thread::sleep_for(1ms);
-  }
-  return true;
 }
 
 void configure_and_activate(CanHardware& hw) {

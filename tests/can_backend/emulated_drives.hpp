@@ -23,6 +23,19 @@ namespace kr210::can_backend::testing_support {
 
 using namespace std::chrono_literals;
 
+/// True once `pred` holds, polling for at most `timeout` (the emulator thread reacts within ~1 ms).
+template <typename Pred>
+bool eventually(Pred&& pred, std::chrono::milliseconds timeout = 500ms) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (!pred()) {
+    if (std::chrono::steady_clock::now() > end) {
+      return false;
+    }
+    std::this_thread::sleep_for(1ms);
+  }
+  return true;
+}
+
 /// config/can.yaml with timeouts a software-emulated guest can keep (see tools/vcan-vm).
 inline config::CanConfig test_config() {
   config::CanConfig c = config::load_can_config(config::default_can_config_path());
