@@ -205,7 +205,7 @@ TEST_F(DrivesCommandsVcan, AnEmcyShowsUpByNameInStatus) {
   // later, inside the window however slowly the guest starts either program (a fault timed from
   // the drives' start alone could come before status listened).
   std::vector<std::string> argv = {KR210_CTL_EXE};
-  for (const auto& a : with({"drives", "status", "--listen-ms", "15000"}, common())) {
+  for (const auto& a : with({"drives", "status", "--listen-ms", "8000"}, common())) {
     argv.push_back(a);
   }
   ChildProcess status(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
