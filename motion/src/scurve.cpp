@@ -255,25 +255,25 @@ struct Eval {
   double t_down = 0.0;
 };
 
-Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
-  const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
-  const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
-  return {distance - up.displacement - down.displacement, up.duration_s, down.duration_s};
-}
-
-/// evaluate() and the derivatives with respect to vp of the residual and of the change times.
+/// An Eval and the derivatives with respect to vp of the residual and of the change times.
 struct EvalD {
   Eval e;
   double d_residual = 0.0;
   double d_time = 0.0;  ///< of t_up + t_down
 };
 
-EvalD evaluate_d(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+[[gnu::always_inline]] inline EvalD evaluate_d(const AxisLimits& l, const AxisState& s,
+                                               double distance, double vp) noexcept {
   const VelocityChange up = velocity_change(s.v, s.a, vp, l.acceleration, l.jerk);
   const VelocityChange down = velocity_to_rest(vp, l.acceleration, l.jerk);
   return {{distance - up.displacement - down.displacement, up.duration_s, down.duration_s},
           -(up.d_displacement + down.d_displacement),
           up.d_duration + down.d_duration};
+}
+
+/// evaluate_d() without the derivatives (inlined, the compiler drops their arithmetic).
+Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double vp) noexcept {
+  return evaluate_d(l, s, distance, vp).e;
 }
 
 [[gnu::flatten]] void build(const AxisState& start, double target, const Candidate& c,
