@@ -602,11 +602,7 @@ class Controller::Impl {
       refusal = "sequence not planned";
     }
     if (refusal != nullptr) {
-      consumed_id_.store(c.id, std::memory_order_release);
-      Event e = make_event(EventKind::motion_rejected);
-      e.motion_id = c.id;
-      copy_text(e.message, refusal);
-      push_event(e);
+      reject_motion(c.id, refusal);
       return;
     }
     in_use_id_.store(c.id, std::memory_order_release);
@@ -632,13 +628,8 @@ class Controller::Impl {
   // time, as a running motion would refuse a second one.
   void wait_for_release(const Command& c) noexcept {
     if (waiting_ || fault_.latched()) {
-      consumed_id_.store(c.id, std::memory_order_release);
-      Event e = make_event(EventKind::motion_rejected);
-      e.motion_id = c.id;
-      copy_text(e.message, fault_.latched()
-                               ? "fault latched: acknowledge_fault() first"
-                               : "busy: a motion is waiting for the brakes to release");
-      push_event(e);
+      reject_motion(c.id, fault_.latched() ? "fault latched: acknowledge_fault() first"
+                                           : "busy: a motion is waiting for the brakes to release");
       return;
     }
     waiting_ = true;
@@ -650,9 +641,14 @@ class Controller::Impl {
       return;
     }
     waiting_ = false;
-    consumed_id_.store(waiting_command_.id, std::memory_order_release);
+    reject_motion(waiting_command_.id, why);
+  }
+
+  // The submitter gets its motion object back (consumed) and a motion_rejected event saying why.
+  void reject_motion(std::uint64_t id, const char* why) noexcept {
+    consumed_id_.store(id, std::memory_order_release);
     Event e = make_event(EventKind::motion_rejected);
-    e.motion_id = waiting_command_.id;
+    e.motion_id = id;
     copy_text(e.message, why);
     push_event(e);
   }
