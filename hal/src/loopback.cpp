@@ -8,20 +8,6 @@
 
 namespace kr210::hal {
 
-const char* to_string(HoldState s) noexcept {
-  switch (s) {
-    case HoldState::released:
-      return "released";
-    case HoldState::engaging:
-      return "engaging";
-    case HoldState::held:
-      return "held";
-    case HoldState::releasing:
-      return "releasing";
-  }
-  return "unknown";
-}
-
 namespace {
 std::int64_t monotonic_ns() noexcept {
   timespec ts{};
