@@ -66,13 +66,13 @@ bool CanHardware::request_hold(bool hold) noexcept {
   const hal::Duration now = steady_now();
   for (Node& node : nodes_) {
     node.machine.request(cia402::Target::enabled, now);
-    if (hold) {
-      // Hold where the drive was last told to be (the command at rest); on the way back, where
-      // it is (a disabled drive has no target of its own).
-      node.hold_target_counts = hold_state_ == hal::HoldState::released ? node.stats.target_counts
-                                                                        : node.hold_target_counts;
-    } else {
+    if (!hold) {
+      // On the way back, where the drive is (a disabled drive has no target of its own).
       node.hold_target_counts = node.stats.position_counts;
+    } else if (hold_state_ == hal::HoldState::released) {
+      // Hold where the drive was last told to be (the command at rest); a hold asked again
+      // while releasing keeps the target it had.
+      node.hold_target_counts = node.stats.target_counts;
     }
   }
   if (hold) {
