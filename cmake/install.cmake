@@ -34,6 +34,7 @@ endforeach()
 
 install(FILES ${PROJECT_SOURCE_DIR}/config/kr210.yaml ${PROJECT_SOURCE_DIR}/config/scene.yaml
               ${PROJECT_SOURCE_DIR}/config/controller.yaml ${PROJECT_SOURCE_DIR}/config/can.yaml
+              ${PROJECT_SOURCE_DIR}/config/frames.yaml
         DESTINATION ${KR210_INSTALL_CONFIGDIR} COMPONENT runtime)
 if(EXISTS ${PROJECT_SOURCE_DIR}/LICENSE)
   install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)

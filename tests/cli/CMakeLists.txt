@@ -7,3 +7,8 @@ if(sources)
   target_compile_definitions(cli_tests PRIVATE KR210_VERSION="${PROJECT_VERSION}")
   add_dependencies(cli_tests kr210ctl)
 endif()
+# The exported URDF's own forward kinematics (composed in Python from its joint origins and axes)
+# against `kr210ctl fk` on random joints (tests/cli/urdf_fk_test.py).
+add_test(NAME UrdfExport.ForwardKinematicsMatchesModel
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/urdf_fk_test.py $<TARGET_FILE:kr210ctl> 100)
+set_tests_properties(UrdfExport.ForwardKinematicsMatchesModel PROPERTIES LABELS unit TIMEOUT 120)

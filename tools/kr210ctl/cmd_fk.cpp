@@ -1,6 +1,8 @@
-// kr210ctl fk Q1 .. Q6 [--deg] [--json] [--config FILE]: the gripper pose of a joint vector.
+// kr210ctl fk Q1 .. Q6 [--deg] [--json] [--config FILE] [--tool NAME] [--base NAME]
+// [--frames FILE]: the gripper pose of a joint vector.
 //
-// Pose of gripper_link in base_link (URDF convention). Text: position [m], roll-pitch-yaw (URDF
+// Pose of gripper_link in base_link (URDF convention), or with --tool/--base of that tool's TCP in
+// that base frame (config/frames.yaml). Text: position [m], roll-pitch-yaw (URDF
 // fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll)) in rad and deg, quaternion x y z w.
 // --json prints exactly one object, angles in radians whatever --deg says:
 //   {"position":[x,y,z],"rpy":[roll,pitch,yaw],"quaternion":[x,y,z,w]}
@@ -8,6 +10,7 @@
 // looks like degrees). Exit status: 0, or 2 on bad arguments or a bad robot file.
 #include "cli_util.hpp"
 #include "command.hpp"
+#include "frames_cli.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -22,6 +25,7 @@ struct FkOptions {
   bool degrees = false;
   bool json = false;
   std::string config;
+  FrameOptions frames;
 };
 
 int run_fk(const FkOptions& opt) {
@@ -32,7 +36,8 @@ int run_fk(const FkOptions& opt) {
       !problem.empty()) {
     std::fprintf(stderr, "kr210ctl: warning: %s\n", problem.c_str());
   }
-  const kinematics::Pose pose = kinematics::forward(robot.model, q);
+  const kinematics::Pose pose =
+      config::tcp_in_base(selected_frames(opt.frames, robot), kinematics::forward(robot.model, q));
   const Eigen::Vector3d p = pose.translation().unaryExpr(&tidy);
   const Eigen::Vector3d rpy = kinematics::rpy_from_rotation(pose.linear()).unaryExpr(&tidy);
   Eigen::Quaterniond quat(pose.linear());
@@ -46,7 +51,11 @@ int run_fk(const FkOptions& opt) {
                     {"quaternion", json_array(quat.coeffs())}});
     return kExitOk;
   }
-  std::printf("gripper_link in base_link (URDF)\n");
+  if (opt.frames.tool == config::kDefaultTool && opt.frames.base == config::kDefaultBase) {
+    std::printf("gripper_link in base_link (URDF)\n");
+  } else {
+    std::printf("tool %s in base %s\n", opt.frames.tool.c_str(), opt.frames.base.c_str());
+  }
   std::printf("position [m]:      x %10.6f  y %10.6f  z %10.6f\n", p.x(), p.y(), p.z());
   std::printf("rpy [rad]:      roll %10.6f  pitch %10.6f  yaw %10.6f\n", rpy.x(), rpy.y(), rpy.z());
   std::printf("rpy [deg]:      roll %10.4f  pitch %10.4f  yaw %10.4f\n",
@@ -65,6 +74,7 @@ const Registrar cmd_fk_registrar{
       app.add_flag("--deg", opt->degrees, "joint values in degrees");
       app.add_flag("--json", opt->json, "one JSON object: position, rpy [rad], quaternion xyzw");
       add_robot_config(app, opt->config);
+      add_frame_options(app, opt->frames);
       return [opt] { return run_fk(*opt); };
     }};
 

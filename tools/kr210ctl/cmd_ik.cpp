@@ -1,7 +1,8 @@
 // kr210ctl ik X Y Z ROLL PITCH YAW [--deg] [--seed Q1 .. Q6] [--json] [--config FILE]:
 // every inverse-kinematics solution of a gripper pose.
 //
-// The pose is gripper_link in base_link (URDF): position [m], roll-pitch-yaw (URDF fixed axes,
+// The pose is gripper_link in base_link (URDF), or with --tool/--base that tool's TCP in that base
+// frame (config/frames.yaml): position [m], roll-pitch-yaw (URDF fixed axes,
 // R = Rz(yaw) Ry(pitch) Rx(roll)) [rad, or deg with --deg; --deg also applies to --seed].
 // Prints every candidate (geometric branches and in-limit +-2pi copies) with its flags and marks
 // the within-limits one nearest the seed (default all zeros) by the robot file's weights.
@@ -15,6 +16,7 @@
 // looks like millimetres).
 #include "cli_util.hpp"
 #include "command.hpp"
+#include "frames_cli.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
@@ -31,6 +33,7 @@ struct IkOptions {
   bool degrees = false;
   bool json = false;
   std::string config;
+  FrameOptions frames;
 };
 
 const char* status_name(kinematics::IkStatus status) {
@@ -68,6 +71,7 @@ int run_ik(const IkOptions& opt) {
   target.translation() = Eigen::Vector3d(position[0], position[1], position[2]);
   target.linear() = kinematics::rotation_from_rpy(angles[0], angles[1], angles[2]);
   auto result = std::make_unique<kinematics::IkResult>();
+  target = config::gripper_target(selected_frames(opt.frames, robot), target);
   const kinematics::IkStatus status = kinematics::inverse(robot.model, target, seed, *result);
   const std::optional<int> best = kinematics::select_nearest(robot.model, *result, seed);
 
@@ -124,6 +128,7 @@ const Registrar cmd_ik_registrar{
       app.add_flag("--deg", opt->degrees, "angles (pose and seed) in degrees");
       app.add_flag("--json", opt->json, "one JSON object: status, solutions, best");
       add_robot_config(app, opt->config);
+      add_frame_options(app, opt->frames);
       return [opt] { return run_ik(*opt); };
     }};
 
