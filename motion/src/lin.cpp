@@ -1,7 +1,9 @@
 // LIN planning: a 1-D jerk-limited profile of the path parameter, every sample solved by IK and
-// checked before anything moves.
+// checked before anything moves. CIRC (circ.cpp) plans its arc through the same code
+// (cartesian_path.hpp).
 #include "kr210/motion/lin.hpp"
 
+#include "cartesian_path.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <algorithm>
@@ -12,10 +14,9 @@
 
 namespace kr210::motion {
 
-namespace {
+namespace detail {
 
-std::string format(const char* fmt, double a = 0.0, double b = 0.0, double c = 0.0, double d = 0.0,
-                   double e = 0.0) {
+std::string format(const char* fmt, double a, double b, double c, double d, double e) {
   char buffer[256];
   std::snprintf(buffer, sizeof buffer, fmt, a, b, c, d, e);
   return buffer;
@@ -29,18 +30,33 @@ LinPlan refuse(PlanStatus status, std::string reason, double fraction) {
   return plan;
 }
 
+}  // namespace detail
+
+namespace {
+
+using detail::CartesianPath;
+using detail::format;
+using detail::refuse;
+
 /// Path parameter u in [0, 1]: position along the line and slerp fraction.
-struct LinePath {
+struct LinePath final : CartesianPath {
   Eigen::Vector3d p0;
   Eigen::Vector3d p1;
   Eigen::Quaterniond r0;
   Eigen::Quaterniond r1;
-  Pose at(double u) const {
+  Pose at(double u) const override {
     Pose pose = Pose::Identity();
     pose.linear() = r0.slerp(u, r1).toRotationMatrix();
     pose.translation() = p0 + u * (p1 - p0);
     return pose;
   }
+};
+
+/// The gripper_link pose (what the IK solves) of the TCP path.
+struct GripperPath {
+  const CartesianPath& tcp;
+  Pose gripper_in_tcp;  ///< the inverse of the tool's TCP in gripper_link
+  Pose at(double u) const { return tcp.at(u) * gripper_in_tcp; }
 };
 
 /// What a pass over the samples found.
@@ -61,7 +77,7 @@ constexpr double kFineWristSingularityRad = 1e-9;
 /// `leaving_singular`: the line starts at a singularity; samples below the manipulability bound
 /// are accepted while the manipulability does not fall (the wrist is leaving it), until it first
 /// reaches the bound. The joint velocity and acceleration checks still apply to them.
-Pass sample_path(const RobotModel& model, const JointVector& start_q, const LinePath& path,
+Pass sample_path(const RobotModel& model, const JointVector& start_q, const GripperPath& path,
                  const AxisProfile& profile, double period_s, const LinLimits& ll,
                  bool leaving_singular) {
   Pass pass;
@@ -81,14 +97,16 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
   const JointLimits& lim = model.limits;
   for (std::size_t k = 1; k <= n; ++k) {
     const double u = profile.sample(static_cast<double>(k) * period_s).p;
-    const Pose pose = path.at(u);
+    const Pose tcp = path.tcp.at(u);
+    const Pose pose = tcp * path.gripper_in_tcp;
     const JointVector& seed = pass.table[k - 1].q;
     const kinematics::IkStatus status = (leaving ? fine_solver : solver).solve(pose, seed, ik);
-    const Eigen::Vector3d x = pose.translation();
+    const Eigen::Vector3d x = tcp.translation();
+    const std::string at = format("path point at %.1f %% of the ", 100.0 * u) + path.tcp.noun +
+                           format(" (%.3f, %.3f, %.3f) m", x.x(), x.y(), x.z());
     if (status != kinematics::IkStatus::ok || ik.count == 0) {
       pass.status = PlanStatus::unreachable;
-      pass.reason = format("path point at %.1f %% of the line (%.3f, %.3f, %.3f) m is out of reach",
-                           100.0 * u, x.x(), x.y(), x.z());
+      pass.reason = at + " is out of reach";
       pass.fail_fraction = u;
       return pass;
     }
@@ -112,10 +130,7 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
         }
       }
       pass.status = PlanStatus::out_of_limits;
-      pass.reason = format(
-          "path point at %.1f %% of the line (%.3f, %.3f, %.3f) m needs a joint beyond its limits "
-          "(joint %.0f)",
-          100.0 * u, x.x(), x.y(), x.z(), joint + 1.0);
+      pass.reason = at + format(" needs a joint beyond its limits (joint %.0f)", joint + 1.0);
       pass.fail_fraction = u;
       return pass;
     }
@@ -136,17 +151,18 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
       if (w_start < ll.min_manipulability) {
         // The start itself is singular (all-zero joints: joint 5 at 0 aligns joints 4 and 6): say
         // what to change rather than where.
-        pass.reason = format(
-            "the line starts at a singularity (manipulability %.2e at the start joints, joint 5 = "
-            "%.3f rad): move joint 5 away from 0 first (e.g. plan ptp to the start joints with "
-            "joint 5 = 0.5 rad, or --from with such joints), then plan the line from there",
-            w_start, start_q[4]);
+        pass.reason =
+            "the " + path.tcp.noun +
+            format(" starts at a singularity (manipulability %.2e at the start joints, joint 5 = "
+                   "%.3f rad): move joint 5 away from 0 first (e.g. plan ptp to the start joints "
+                   "with joint 5 = 0.5 rad, or --from with such joints), then plan from there",
+                   w_start, start_q[4]);
       } else {
-        pass.reason = format(
-            "path point at %.1f %% of the line (%.3f, %.3f, %.3f) m is at a singularity "
-            "(manipulability %.2e): choose a target or a start whose line keeps joint 5 away "
-            "from 0 and the wrist away from the axis of joint 1, or move there with plan ptp",
-            100.0 * u, x.x(), x.y(), x.z(), w);
+        pass.reason =
+            at + format(" is at a singularity (manipulability %.2e): choose a target or a start "
+                        "whose path keeps joint 5 away from 0 and the wrist away from the axis "
+                        "of joint 1, or move there with plan ptp",
+                        w);
       }
       pass.fail_fraction = u;
       return pass;
@@ -156,10 +172,9 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
     const double jump = step.cwiseAbs().maxCoeff(&joint);
     if (jump > ll.max_joint_step_rad) {
       pass.status = PlanStatus::joint_jump;
-      pass.reason = format(
-          "joint %.0f would jump by %.3f rad between samples at %.1f %% of the line (IK branch "
-          "change near a singularity)",
-          joint + 1.0, jump, 100.0 * u);
+      pass.reason = format("joint %.0f would jump by %.3f rad between samples at %.1f %% of the ",
+                           joint + 1.0, jump, 100.0 * u) +
+                    path.tcp.noun + " (IK branch change near a singularity)";
       pass.fail_fraction = u;
       return pass;
     }
@@ -167,9 +182,10 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
   }
   if (leaving && n > 0) {
     pass.status = PlanStatus::singular;
-    pass.reason =
-        "the line starts at the wrist singularity (joint 5 = 0) and never leaves it: choose a "
-        "target orientation that tilts the gripper, or move joint 5 away from 0 first (plan ptp)";
+    pass.reason = "the " + path.tcp.noun +
+                  " starts at the wrist singularity (joint 5 = 0) and never leaves it: choose a "
+                  "target orientation that tilts the gripper, or move joint 5 away from 0 first "
+                  "(plan ptp)";
     pass.fail_fraction = 1.0;
     return pass;
   }
@@ -200,7 +216,7 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Line
 /// line's first steps, q6 turned against it so that the gripper pose stays), or nothing when the
 /// line does not tilt the wrist or the turn leaves the joint limits.
 std::optional<JointVector> wrist_departure(const RobotModel& model, const JointVector& start_q,
-                                           const Pose& start_pose, const LinePath& path) {
+                                           const Pose& start_pose, const GripperPath& path) {
   RobotModel fine = model;
   fine.wrist_singularity_rad = kFineWristSingularityRad;
   const kinematics::InverseKinematics solver(fine);
@@ -280,13 +296,11 @@ std::optional<JointVector> wrist_departure(const RobotModel& model, const JointV
 
 }  // namespace
 
-LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose& target,
-                 double speed_fraction, double period_s) {
-  return plan_lin(model, start_q, target, speed_fraction, period_s, LinLimits{});
-}
+namespace detail {
 
-LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose& target,
-                 double speed_fraction, double period_s, const LinLimits& ll) {
+std::optional<LinPlan> check_cartesian_inputs(const RobotModel& model, const JointVector& start_q,
+                                              const Pose& target, double speed_fraction,
+                                              double period_s) {
   if (!start_q.allFinite() || !target.matrix().allFinite()) {
     return refuse(PlanStatus::invalid_input, "start joints or target pose is not finite", 0.0);
   }
@@ -307,18 +321,17 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
                     0.0);
     }
   }
-  const Pose start_pose = kinematics::forward(model, start_q);
-  LinePath path;
-  path.p0 = start_pose.translation();
-  path.p1 = target.translation();
-  path.r0 = Eigen::Quaterniond(start_pose.rotation()).normalized();
-  path.r1 = Eigen::Quaterniond(target.rotation()).normalized();
-  if (path.r0.dot(path.r1) < 0.0) {
-    path.r1.coeffs() = -path.r1.coeffs();  // the short way round
-  }
-  const double length_m = (path.p1 - path.p0).norm();
-  const double angle_rad = path.r0.angularDistance(path.r1);
+  return std::nullopt;
+}
 
+LinPlan plan_cartesian(const RobotModel& model, const JointVector& start_q,
+                       const CartesianPath& tcp_path, const Pose& tcp_in_gripper,
+                       double speed_fraction, double period_s, const LinLimits& ll) {
+  const JointLimits& lim = model.limits;
+  const GripperPath path{tcp_path, tcp_in_gripper.inverse(Eigen::Isometry)};
+  const Pose start_pose = kinematics::forward(model, start_q);
+  const double length_m = tcp_path.length_m;
+  const double angle_rad = tcp_path.angle_rad;
   LinPlan plan;
   if (length_m < 1e-9 && angle_rad < 1e-9) {
     plan.status = PlanStatus::ok;
@@ -432,6 +445,44 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
     s = next;
   }
   return refuse(PlanStatus::infeasible, "speed reduction did not converge", 0.0);
+}
+
+}  // namespace detail
+
+LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose& target,
+                 double speed_fraction, double period_s) {
+  return plan_lin(model, start_q, target, speed_fraction, period_s, LinLimits{});
+}
+
+LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose& target,
+                 double speed_fraction, double period_s, const LinLimits& ll) {
+  return plan_lin(model, start_q, target, speed_fraction, period_s, ll, Pose::Identity());
+}
+
+LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose& target,
+                 double speed_fraction, double period_s, const LinLimits& ll,
+                 const Pose& tcp_in_gripper) {
+  if (auto refusal =
+          detail::check_cartesian_inputs(model, start_q, target, speed_fraction, period_s)) {
+    return std::move(*refusal);
+  }
+  if (!tcp_in_gripper.matrix().allFinite()) {
+    return refuse(PlanStatus::invalid_input, "the tool frame is not finite", 0.0);
+  }
+  const Pose start_tcp = kinematics::forward(model, start_q) * tcp_in_gripper;
+  LinePath path;
+  path.noun = "line";
+  path.p0 = start_tcp.translation();
+  path.p1 = target.translation();
+  path.r0 = Eigen::Quaterniond(start_tcp.rotation()).normalized();
+  path.r1 = Eigen::Quaterniond(target.rotation()).normalized();
+  if (path.r0.dot(path.r1) < 0.0) {
+    path.r1.coeffs() = -path.r1.coeffs();  // the short way round
+  }
+  path.length_m = (path.p1 - path.p0).norm();
+  path.angle_rad = path.r0.angularDistance(path.r1);
+  return detail::plan_cartesian(model, start_q, path, tcp_in_gripper, speed_fraction, period_s,
+                                ll);
 }
 
 }  // namespace kr210::motion

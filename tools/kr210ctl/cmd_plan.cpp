@@ -1,7 +1,11 @@
-// kr210ctl plan: plan a PTP or LIN motion and print it as CSV sampled at the control period.
+// kr210ctl plan: plan a PTP, LIN or CIRC motion and print it as CSV sampled at the control period.
 //
 //   kr210ctl plan ptp Q1..Q6 [--from Q1..Q6] [--deg] [--speed PCT] [--period S] [--config FILE]
 //   kr210ctl plan lin X Y Z ROLL PITCH YAW [--from Q1..Q6] [--deg] [--speed PCT] [--period S]
+//   kr210ctl plan circ VX VY VZ X Y Z ROLL PITCH YAW [same options]: an arc through the
+//       auxiliary point V to the pose (docs/programming.md)
+//   lin and circ also take --tool NAME --base NAME [--frames FILE] (the pose is that tool's TCP
+//   in that base frame) and --tcp-speed M_S / --tcp-turn-speed RAD_S instead of --speed.
 //
 // Output: a header row, then one row per period from t = 0 to the end (the last row is the end
 // state at rest): t,q1..q6,qd1..qd6,qdd1..qdd6 in seconds, rad, rad/s, rad/s^2 (a contract).
@@ -14,6 +18,7 @@
 // a LIN position further than 100 m.
 #include "cli_util.hpp"
 #include "command.hpp"
+#include "frames_cli.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/motion/motion.hpp"
@@ -37,6 +42,10 @@ struct PlanOptions {
   double speed_pct = 100.0;
   double period_s = 1e-3;
   std::string config = config::default_robot_path();
+  std::vector<double> via;  // circ: the auxiliary point X Y Z [m] (in the base frame)
+  FrameOptions frames;      // lin, circ
+  double tcp_speed_m_s = 0.0;       // > 0: the TCP speed (lin, circ) instead of --speed
+  double tcp_turn_speed_rad_s = 0.0;  // > 0: the orientation rate (lin, circ)
 };
 
 /// Shortest sample period: 10 kHz, above the fastest loop kr210ctl runs (4 kHz). The LIN planner
@@ -77,6 +86,7 @@ void print_csv(const motion::Trajectory& traj, double period_s) {
 }
 
 int run_plan(const PlanOptions& opt, bool lin) {
+  const bool circ = lin && !opt.via.empty();
   // The validators have checked every number and range; these guard the library calls.
   if (!(opt.speed_pct >= kMinSpeedPercent && opt.speed_pct <= kMaxSpeedPercent)) {
     throw UsageError("--speed " + std::to_string(opt.speed_pct) + " is outside [1, 100] %");
@@ -88,12 +98,16 @@ int run_plan(const PlanOptions& opt, bool lin) {
     check_position(Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]),
                    "plan lin: the target position");
   }
+  if (circ) {
+    check_position(Eigen::Vector3d(opt.via[0], opt.via[1], opt.via[2]),
+                   "plan circ: the auxiliary point");
+  }
   const config::RobotConfig robot = config::load_robot(opt.config);
   const kinematics::RobotModel& model = robot.model;
   const JointVector from =
       opt.from.empty() ? JointVector::Zero() : joints_from(opt.from, opt.degrees, "--from");
   check_joint_limits(model, from, opt.degrees, "--from");
-  const double speed = opt.speed_pct / 100.0;
+  double speed = opt.speed_pct / 100.0;
   motion::Trajectory traj;
   if (lin) {
     const std::vector<double> angles =
@@ -101,15 +115,35 @@ int run_plan(const PlanOptions& opt, bool lin) {
     Pose target = Pose::Identity();
     target.translation() = Eigen::Vector3d(opt.values[0], opt.values[1], opt.values[2]);
     target.linear() = kinematics::rotation_from_rpy(angles[0], angles[1], angles[2]);
-    const motion::LinPlan plan = motion::plan_lin(model, from, target, speed, opt.period_s);
+    const config::ToolBase frames = selected_frames(opt.frames, robot);
+    target = config::tcp_in_robot(frames, target);
+    motion::LinLimits limits;
+    if (opt.tcp_speed_m_s > 0.0 || opt.tcp_turn_speed_rad_s > 0.0) {
+      // A TCP speed replaces the percentage: the path's limits, the joints' limits still apply.
+      speed = 1.0;
+      if (opt.tcp_speed_m_s > 0.0) {
+        limits.velocity_m_s = opt.tcp_speed_m_s;
+      }
+      if (opt.tcp_turn_speed_rad_s > 0.0) {
+        limits.angular_velocity_rad_s = opt.tcp_turn_speed_rad_s;
+      }
+    }
+    const char* name = circ ? "circ" : "lin";
+    const motion::LinPlan plan =
+        circ ? motion::plan_circ(model, from,
+                                 frames.base_in_robot *
+                                     Eigen::Vector3d(opt.via[0], opt.via[1], opt.via[2]),
+                                 target, speed, opt.period_s, limits, frames.tcp_in_gripper)
+             : motion::plan_lin(model, from, target, speed, opt.period_s, limits,
+                                frames.tcp_in_gripper);
     if (plan.status != motion::PlanStatus::ok) {
-      std::fprintf(stderr, "kr210ctl plan lin: refused (%s): %s\n", motion::to_string(plan.status),
-                   plan.reason.c_str());
+      std::fprintf(stderr, "kr210ctl plan %s: refused (%s): %s\n", name,
+                   motion::to_string(plan.status), plan.reason.c_str());
       return kExitFailure;
     }
     if (plan.speed_reduced) {
-      std::fprintf(stderr, "kr210ctl plan lin: speed reduced to %.1f %% to keep joint limits\n",
-                   100.0 * plan.speed_fraction_used);
+      std::fprintf(stderr, "kr210ctl plan %s: speed reduced to %.1f %% to keep joint limits\n",
+                   name, 100.0 * plan.speed_fraction_used);
     }
     traj = plan.trajectory;
   } else {
@@ -153,8 +187,25 @@ void add_common(CLI::App& app, PlanOptions& opt) {
   app.add_option("--config", opt.config, "robot configuration file")->capture_default_str();
 }
 
+/// The options of lin and circ only: frames and the TCP speed.
+void add_cartesian(CLI::App& app, PlanOptions& opt) {
+  add_frame_options(app, opt.frames);
+  const motion::LinLimits most;
+  CLI::Option* tcp = app.add_option("--tcp-speed", opt.tcp_speed_m_s,
+                                    "TCP speed [m/s] (instead of --speed; joint limits still "
+                                    "apply)")
+                         ->check(real_in(1e-4, most.velocity_m_s, "m/s"));
+  CLI::Option* turn = app.add_option("--tcp-turn-speed", opt.tcp_turn_speed_rad_s,
+                                     "orientation speed [rad/s] (instead of --speed)")
+                          ->check(real_in(1e-4, most.angular_velocity_rad_s, "rad/s"));
+  if (CLI::Option* percent = app.get_option_no_throw("--speed")) {
+    tcp->excludes(percent);
+    turn->excludes(percent);
+  }
+}
+
 const Registrar cmd_plan_registrar{
-    "plan", "plan a PTP or LIN motion and print it as CSV (t,q1..q6,qd1..qd6,qdd1..qdd6)",
+    "plan", "plan a PTP, LIN or CIRC motion and print it as CSV (t,q1..q6,qd1..qd6,qdd1..qdd6)",
     [](CLI::App& app) -> Runner {
       app.require_subcommand(1);
       auto ptp = std::make_shared<PlanOptions>();
@@ -166,8 +217,26 @@ const Registrar cmd_plan_registrar{
       add_numbers(*lin_app, "pose", lin->values, 6,
                   "target X Y Z [m] ROLL PITCH YAW [rad, or deg with --deg]");
       add_common(*lin_app, *lin);
-      return [ptp, lin, ptp_app] {
-        return ptp_app->parsed() ? run_plan(*ptp, false) : run_plan(*lin, true);
+      add_cartesian(*lin_app, *lin);
+      auto circ = std::make_shared<PlanOptions>();
+      CLI::App* circ_app = app.add_subcommand(
+          "circ", "circular Cartesian move through an auxiliary point (KRL CIRC)");
+      // One positional of 9 (CLI11 gives every number to the first of two vector positionals).
+      add_numbers(*circ_app, "via_and_pose", circ->via, 9,
+                  "auxiliary point VX VY VZ [m] on the arc, then the end pose X Y Z [m] ROLL "
+                  "PITCH YAW [rad, or deg with --deg]");
+      add_common(*circ_app, *circ);
+      add_cartesian(*circ_app, *circ);
+      return [ptp, lin, circ, ptp_app, lin_app] {
+        if (ptp_app->parsed()) {
+          return run_plan(*ptp, false);
+        }
+        if (lin_app->parsed()) {
+          return run_plan(*lin, true);
+        }
+        circ->values.assign(circ->via.begin() + 3, circ->via.end());
+        circ->via.resize(3);
+        return run_plan(*circ, true);
       };
     }};
 

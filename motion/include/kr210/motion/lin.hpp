@@ -8,7 +8,8 @@
 
 namespace kr210::motion {
 
-/// Cartesian limits of a LIN at 100 % speed. The path parameter u in [0, 1] follows a 1-D
+/// Cartesian limits of a LIN (and a CIRC) at 100 % speed. A TCP speed in m/s is these limits
+/// with velocity_m_s (and angular_velocity_rad_s) lowered and speed fraction 1. The path parameter u in [0, 1] follows a 1-D
 /// jerk-limited profile whose limits are the tighter of translation (over the line length) and
 /// rotation (over the slerp angle), so neither the gripper point nor its orientation exceeds them.
 struct LinLimits {
@@ -49,5 +50,22 @@ struct LinPlan {
 [[nodiscard]] LinPlan plan_lin(const RobotModel& model, const JointVector& start_q,
                                const Pose& target, double speed_fraction, double period_s,
                                const LinLimits& lin_limits);
+/// The same for a tool: `target` is the TCP's pose in base_link, `tcp_in_gripper` the tool's TCP
+/// in gripper_link (identity: the gripper, as above). The TCP moves on the line, and the
+/// Cartesian limits apply to the TCP.
+[[nodiscard]] LinPlan plan_lin(const RobotModel& model, const JointVector& start_q,
+                               const Pose& target, double speed_fraction, double period_s,
+                               const LinLimits& lin_limits, const Pose& tcp_in_gripper);
+
+/// CIRC: a circular arc of the TCP from FK(start_q) through `via` (position only) to `target`,
+/// the orientation slerped from the start's to the target's by the same path parameter, the TCP
+/// speed along the arc limited as a LIN's; every sample IK-checked and refused or slowed as in
+/// plan_lin (fail_fraction is the fraction of the arc). Three points that are (nearly) on one
+/// line, or coincide, give no circle: invalid_input. Allocates; not real-time. (circ.cpp)
+[[nodiscard]] LinPlan plan_circ(const RobotModel& model, const JointVector& start_q,
+                                const Eigen::Vector3d& via, const Pose& target,
+                                double speed_fraction, double period_s,
+                                const LinLimits& lin_limits = LinLimits{},
+                                const Pose& tcp_in_gripper = Pose::Identity());
 
 }  // namespace kr210::motion
