@@ -15,8 +15,29 @@ using kinematics::Pose;
 constexpr double kMaxFrameOffsetM = 50.0;  // a work object beyond this is a unit mistake
 constexpr double kMaxFrameAngleDeg = 360.0;
 
-Pose read_frame_pose(const YamlNode& node) {
-  node.expect_keys({"name", "xyz_m", "rpy_deg"});
+constexpr double kMaxPayloadKg = 1000.0;  // the KR210 carries 210 kg
+constexpr double kMaxPayloadInertia = 1000.0;  // [kg m^2]
+
+Payload read_payload(const YamlNode& node) {
+  node.expect_keys({"mass_kg", "cog_m", "inertia_diag_kg_m2"});
+  Payload p;
+  p.mass_kg = node["mass_kg"].as_double(0.0, kMaxPayloadKg);
+  const auto cog = node["cog_m"].items(3);
+  const auto inertia = node["inertia_diag_kg_m2"].items(3);
+  for (int i = 0; i < 3; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    p.cog_m[i] = cog[k].as_double(-kMaxFrameOffsetM, kMaxFrameOffsetM);
+    p.inertia_diag_kg_m2[i] = inertia[k].as_double(0.0, kMaxPayloadInertia);
+  }
+  return p;
+}
+
+Pose read_frame_pose(const YamlNode& node, bool tool) {
+  if (tool) {
+    node.expect_keys({"name", "xyz_m", "rpy_deg", "payload"});
+  } else {
+    node.expect_keys({"name", "xyz_m", "rpy_deg"});
+  }
   const auto xyz = node["xyz_m"].items(3);
   const auto rpy = node["rpy_deg"].items(3);
   Pose pose = Pose::Identity();
@@ -33,7 +54,7 @@ Pose read_frame_pose(const YamlNode& node) {
   return pose;
 }
 
-void read_frame_list(const YamlNode& list, std::vector<NamedFrame>& out) {
+void read_frame_list(const YamlNode& list, std::vector<NamedFrame>& out, bool tools) {
   for (const YamlNode& item : list.items()) {
     const YamlNode name_node = item["name"];
     const std::string name = name_node.as_string();
@@ -45,7 +66,13 @@ void read_frame_list(const YamlNode& list, std::vector<NamedFrame>& out) {
         name_node.fail("'" + name + "' (defined before, or built in)", "a new name");
       }
     }
-    out.push_back({name, read_frame_pose(item)});
+    NamedFrame frame{name, read_frame_pose(item, tools), {}};
+    if (tools) {
+      if (const auto payload = item.get("payload")) {
+        frame.payload = read_payload(*payload);
+      }
+    }
+    out.push_back(std::move(frame));
   }
 }
 
@@ -57,10 +84,10 @@ FramesConfig read_frames(const YamlNode& root, const RobotConfig& robot) {
   const YamlNode section = root["frames"];
   section.expect_keys({"tools", "bases"});
   if (const auto tools = section.get("tools")) {
-    read_frame_list(*tools, frames.tools);
+    read_frame_list(*tools, frames.tools, true);
   }
   if (const auto bases = section.get("bases")) {
-    read_frame_list(*bases, frames.bases);
+    read_frame_list(*bases, frames.bases, false);
   }
   return frames;
 }
@@ -97,8 +124,8 @@ FramesConfig default_frames(const RobotConfig& robot) {
   FramesConfig frames;
   Pose gripper = Pose::Identity();
   gripper.translation() = robot.urdf_joints[6].origin_m;  // gripper_joint: link_6 -> gripper_link
-  frames.tools.push_back({kDefaultTool, gripper});
-  frames.bases.push_back({kDefaultBase, Pose::Identity()});
+  frames.tools.push_back({kDefaultTool, gripper, {}});
+  frames.bases.push_back({kDefaultBase, Pose::Identity(), {}});
   return frames;
 }
 

@@ -5,6 +5,7 @@
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <tuple>
 
@@ -12,8 +13,14 @@ namespace kr210::config {
 namespace {
 
 std::string num(double value) {
+  // The shortest of 15, 16, 17 significant digits that reads back as the same double.
   char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.17g", value == 0.0 ? 0.0 : value);
+  for (const int digits : {15, 16, 17}) {
+    std::snprintf(buffer, sizeof buffer, "%.*g", digits, value == 0.0 ? 0.0 : value);
+    if (std::strtod(buffer, nullptr) == value) {
+      break;
+    }
+  }
   return buffer;
 }
 

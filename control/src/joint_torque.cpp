@@ -86,6 +86,27 @@ kinematics::JointVector JointTorques::at(const motion::Trajectory& trajectory, d
     const Eigen::Matrix3d inertia = r * link.inertia_diag_kg_m2.asDiagonal() * r.transpose();
     moment[i] = inertia * alpha + w.cross(inertia * w);
   }
+  // The payload rides on link_6 (index 6): one more body below every joint.
+  constexpr std::size_t kFlange = 6;
+  const bool loaded = payload_.mass_kg > 0.0;
+  Eigen::Vector3d payload_com = Eigen::Vector3d::Zero();
+  Eigen::Vector3d payload_force = Eigen::Vector3d::Zero();
+  Eigen::Vector3d payload_weight = Eigen::Vector3d::Zero();
+  Eigen::Vector3d payload_moment = Eigen::Vector3d::Zero();
+  if (loaded) {
+    payload_com = l0.frames[kFlange] * payload_.cog_m;
+    const Eigen::Vector3d a = (lp.frames[kFlange] * payload_.cog_m - 2.0 * payload_com +
+                               lm.frames[kFlange] * payload_.cog_m) /
+                              (kStepS * kStepS);
+    payload_force = payload_.mass_kg * (a - g);
+    payload_weight = -payload_.mass_kg * g;
+    const Eigen::Vector3d w = omega(l0, s0.qd, kFlange);
+    const Eigen::Vector3d alpha =
+        (omega(lp, sp.qd, kFlange) - omega(lm, sm.qd, kFlange)) / (2.0 * kStepS);
+    const Eigen::Matrix3d& r = l0.frames[kFlange].linear();
+    const Eigen::Matrix3d inertia = r * payload_.inertia_diag_kg_m2.asDiagonal() * r.transpose();
+    payload_moment = inertia * alpha + w.cross(inertia * w);
+  }
   kinematics::JointVector tau = kinematics::JointVector::Zero();
   for (int j = 0; j < kArm; ++j) {
     const auto child = static_cast<std::size_t>(j + 1);
@@ -95,6 +116,10 @@ kinematics::JointVector JointTorques::at(const motion::Trajectory& trajectory, d
     for (std::size_t i = child; i < l0.frames.size(); ++i) {
       total += (l0.com[i] - o).cross(force[i]) + moment[i];
       still += (l0.com[i] - o).cross(weight[i]);
+    }
+    if (loaded) {
+      total += (payload_com - o).cross(payload_force) + payload_moment;
+      still += (payload_com - o).cross(payload_weight);
     }
     tau[j] = l0.axis[static_cast<std::size_t>(j)].dot(total);
     gravity_nm[j] = l0.axis[static_cast<std::size_t>(j)].dot(still);

@@ -4,6 +4,7 @@
 // sequence against the drives' torque limits, so that the arm can follow it (a drive at its
 // torque limit lags and trips the following-error check). Internal to control.
 
+#include "kr210/config/frames.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/motion/trajectory.hpp"
 
@@ -15,6 +16,10 @@ class JointTorques {
  public:
   explicit JointTorques(const config::RobotConfig& robot) noexcept : robot_(robot) {}
 
+  /// A load on the flange (a tool's payload, config/frames.hpp) carried from now on; mass 0
+  /// removes it. Set-up thread.
+  void set_payload(const config::Payload& payload) noexcept { payload_ = payload; }
+
   /// Torque [N m] of each arm joint at time t of `trajectory` (t clamped into it).
   [[nodiscard]] kinematics::JointVector at(const motion::Trajectory& trajectory,
                                            double t_s) const noexcept;
@@ -24,6 +29,7 @@ class JointTorques {
 
  private:
   const config::RobotConfig& robot_;
+  config::Payload payload_{};
 };
 
 /// The largest |torque| / limit over a trajectory sampled every step_s, and where.

@@ -15,7 +15,7 @@
 namespace kr210::cli_test {
 namespace {
 
-std::string numbers(const std::vector<double>& values) {
+std::string frame_test_numbers(const std::vector<double>& values) {
   std::ostringstream out;
   out.precision(17);
   for (const double v : values) {
@@ -25,7 +25,7 @@ std::string numbers(const std::vector<double>& values) {
 }
 
 /// The rows of a plan CSV (header dropped) as numbers.
-std::vector<std::vector<double>> csv(const std::string& text) {
+std::vector<std::vector<double>> frame_test_csv(const std::string& text) {
   std::vector<std::vector<double>> rows;
   std::istringstream in(text);
   std::string line;
@@ -74,7 +74,7 @@ TEST(Frames, FkAndIkOfASecondTool) {
   std::vector<double> pose{got.x(), got.y(), got.z(), b["rpy"][0], b["rpy"][1], b["rpy"][2]};
   const Output ik =
       run_split("ik --json --tool probe --seed 0.2 0.3 -0.4 0.3 0.9 -0.2" + frames + " --" +
-                numbers(pose));
+                frame_test_numbers(pose));
   ASSERT_EQ(ik.status, 0) << ik.err;
   const auto solutions = parse_json(ik);
   const auto& best = solutions["solutions"][solutions["best"].get<int>()]["q"];
@@ -106,16 +106,16 @@ TEST(Frames, RotatedShiftedBaseIsTheSameMotionAsTheRobotFramePose) {
   const kinematics::Pose in_robot = base * in_shelf;
   const Eigen::Vector3d rpy_robot = kinematics::rpy_from_rotation(in_robot.linear());
   const Output shelf = run_split("plan lin --period 0.01 --base shelf" + frames + from + " --" +
-                                 numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(), rpy_shelf.x(),
+                                 frame_test_numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(), rpy_shelf.x(),
                                           rpy_shelf.y(), rpy_shelf.z()}));
   const Output robot = run_split(
       "plan lin --period 0.01" + from + " --" +
-      numbers({in_robot.translation().x(), in_robot.translation().y(),
+      frame_test_numbers({in_robot.translation().x(), in_robot.translation().y(),
                in_robot.translation().z(), rpy_robot.x(), rpy_robot.y(), rpy_robot.z()}));
   ASSERT_EQ(shelf.status, 0) << shelf.err;
   ASSERT_EQ(robot.status, 0) << robot.err;
-  const auto a = csv(shelf.out);
-  const auto b = csv(robot.out);
+  const auto a = frame_test_csv(shelf.out);
+  const auto b = frame_test_csv(robot.out);
   ASSERT_EQ(a.size(), b.size());
   ASSERT_GT(a.size(), 10u);
   double worst = 0.0;
@@ -127,10 +127,10 @@ TEST(Frames, RotatedShiftedBaseIsTheSameMotionAsTheRobotFramePose) {
   EXPECT_LE(worst, 1e-7);  // the CSV's 9 digits
   // And the shelf-frame target is not the robot-frame one: the base did change the motion.
   const Output naive = run_split("plan lin --period 0.01" + from + " --" +
-                                 numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(), rpy_shelf.x(),
+                                 frame_test_numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(), rpy_shelf.x(),
                                           rpy_shelf.y(), rpy_shelf.z()}));
   if (naive.status == 0) {
-    const auto c = csv(naive.out);
+    const auto c = frame_test_csv(naive.out);
     EXPECT_GT(std::abs(c.back()[1] - a.back()[1]) + std::abs(c.back()[2] - a.back()[2]), 1e-3);
   }
   std::filesystem::remove_all(dir);
@@ -143,20 +143,20 @@ TEST(Circ, PlanCircOnTheCommandLineAndTcpSpeed) {
   ASSERT_EQ(fk.status, 0);
   const auto f = parse_json(fk);
   const double x = f["position"][0], y = f["position"][1], z = f["position"][2];
-  const std::string rpy = numbers({f["rpy"][0], f["rpy"][1], f["rpy"][2]});
+  const std::string rpy = frame_test_numbers({f["rpy"][0], f["rpy"][1], f["rpy"][2]});
   const std::string args = " --period 0.01 --from " + q + " --" +
-                           numbers({x + 0.2, y + 0.2, z, x + 0.4, y, z}) + rpy;
+                           frame_test_numbers({x + 0.2, y + 0.2, z, x + 0.4, y, z}) + rpy;
   const Output fast = run_split("plan circ" + args);
   ASSERT_EQ(fast.status, 0) << fast.err;
   const Output slow = run_split("plan circ --tcp-speed 0.1" + args);
   ASSERT_EQ(slow.status, 0) << slow.err;
   // Arc length pi * 0.2 m = 0.63 m: at 0.1 m/s over 6 s; at the 2 m/s default well under.
-  EXPECT_GT(csv(slow.out).back()[0], 6.0);
-  EXPECT_LT(csv(fast.out).back()[0], 3.0);
+  EXPECT_GT(frame_test_csv(slow.out).back()[0], 6.0);
+  EXPECT_LT(frame_test_csv(fast.out).back()[0], 3.0);
   EXPECT_EQ(run_split("plan circ --tcp-speed 0.1 --speed 50" + args).status, 2);
   // Collinear points: no circle, bad input to the planner (exit 1 with the reason).
   const Output line = run_split("plan circ --period 0.01 --from " + q + " --" +
-                                numbers({x + 0.2, y, z, x + 0.4, y, z}) + rpy);
+                                frame_test_numbers({x + 0.2, y, z, x + 0.4, y, z}) + rpy);
   EXPECT_EQ(line.status, 1);
   EXPECT_TRUE(contains(line.err, "no circle")) << line.err;
 }

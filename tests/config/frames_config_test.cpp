@@ -85,6 +85,28 @@ TEST(Frames, ToolIsRelativeToTheFlangeAndBaseToBaseLink) {
   EXPECT_LE((ik.solutions[static_cast<std::size_t>(*best)].q - q).norm(), 1e-9);
 }
 
+TEST(Frames, AToolMayCarryAPayload) {
+  const FramesConfig frames = load_frames_from_string(
+      "frames:\n"
+      "  tools:\n"
+      "    - {name: box, xyz_m: [0.4, 0, 0], rpy_deg: [0, 0, 0],\n"
+      "       payload: {mass_kg: 25, cog_m: [0.35, 0, 0.02], inertia_diag_kg_m2: [0.2, 0.3, "
+      "0.3]}}\n",
+      "frames.yaml", robot());
+  const Payload& p = frames.tool("box")->payload;
+  EXPECT_EQ(p.mass_kg, 25.0);
+  EXPECT_EQ(p.cog_m, Eigen::Vector3d(0.35, 0, 0.02));
+  EXPECT_EQ(p.inertia_diag_kg_m2, Eigen::Vector3d(0.2, 0.3, 0.3));
+  EXPECT_EQ(frames.tool(kDefaultTool)->payload.mass_kg, 0.0);  // the gripper carries none
+  // Bases carry no payload; a negative mass is refused.
+  EXPECT_TRUE(frames_error("frames:\n  bases:\n    - {name: b, xyz_m: [0, 0, 0], rpy_deg: [0, 0, "
+                           "0], payload: {mass_kg: 1, cog_m: [0, 0, 0], inertia_diag_kg_m2: [0, "
+                           "0, 0]}}\n"));
+  EXPECT_TRUE(frames_error("frames:\n  tools:\n    - {name: t, xyz_m: [0, 0, 0], rpy_deg: [0, 0, "
+                           "0], payload: {mass_kg: -1, cog_m: [0, 0, 0], inertia_diag_kg_m2: [0, "
+                           "0, 0]}}\n"));
+}
+
 TEST(Frames, MistakesAreRefusedWithTheirLine) {
   const std::string head = "frames:\n  tools:\n";
   auto e = frames_error(head + "    - {name: gripper, xyz_m: [0, 0, 0], rpy_deg: [0, 0, 0]}\n");

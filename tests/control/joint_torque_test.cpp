@@ -81,6 +81,51 @@ TEST(JointTorque, HoldingTorquesAreTheSlopeOfThePotentialEnergy) {
   EXPECT_GT(std::abs(torques.at(rest, 0.0)[1]), 500.0);
 }
 
+TEST(JointTorque, APayloadAddsItsWeightsSlope) {
+  // 50 kg 0.3 m beyond the flange and 0.1 m to its side: the holding torques grow by the slope of
+  // the load's own potential energy m g z(q), z from the URDF chain.
+  kr210::config::Payload load;
+  load.mass_kg = 50.0;
+  load.cog_m = Eigen::Vector3d(0.3, 0.1, 0.0);
+  load.inertia_diag_kg_m2 = Eigen::Vector3d(0.5, 0.8, 0.8);
+  const auto load_potential = [&load](const JointVector& q) {
+    std::array<kr210::kinematics::Pose, 8> frames;
+    kr210::config::urdf_link_frames(robot(), q, frames);
+    return load.mass_kg * kG * (frames[6] * load.cog_m).z();
+  };
+  kr210::control::detail::JointTorques bare(robot());
+  kr210::control::detail::JointTorques loaded(robot());
+  loaded.set_payload(load);
+  for (const JointVector& q :
+       {JointVector(0.4, 0.9, -0.6, 0.3, 0.5, 0), JointVector(-0.7, 1.2, -1.0, -0.5, -0.8, 1.0)}) {
+    kr210::motion::Trajectory rest;
+    kr210::motion::JointState start;
+    start.q = q;
+    ASSERT_EQ(kr210::motion::plan_ptp(robot().model.limits, start, q, 1.0, rest),
+              kr210::motion::PlanStatus::ok);
+    const JointVector extra = loaded.at(rest, 0.0) - bare.at(rest, 0.0);
+    for (int j = 0; j < 6; ++j) {
+      constexpr double h = 1e-6;
+      JointVector qp = q;
+      JointVector qm = q;
+      qp[j] += h;
+      qm[j] -= h;
+      const double slope = (load_potential(qp) - load_potential(qm)) / (2 * h);
+      EXPECT_NEAR(extra[j], slope, 1e-3 * std::max(1.0, std::abs(slope)))
+          << "joint " << j + 1 << " at " << q.transpose();
+    }
+    EXPECT_GT(std::abs(extra[1]), 100.0);  // joint 2 feels 50 kg at arm's length
+  }
+  // Removed again: the bare torques.
+  loaded.set_payload({});
+  kr210::motion::Trajectory rest;
+  kr210::motion::JointState start;
+  start.q = JointVector(0.4, 0.9, -0.6, 0.3, 0.5, 0);
+  ASSERT_EQ(kr210::motion::plan_ptp(robot().model.limits, start, start.q, 1.0, rest),
+            kr210::motion::PlanStatus::ok);
+  EXPECT_EQ(loaded.at(rest, 0.0), bare.at(rest, 0.0));
+}
+
 TEST(JointTorque, PowerOfTheTorquesIsTheRateOfTheEnergy) {
   const kr210::control::detail::JointTorques torques(robot());
   kr210::motion::JointState start;

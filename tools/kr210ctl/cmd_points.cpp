@@ -47,7 +47,7 @@ struct PointsOptions {
   FrameOptions frames;
 };
 
-Json point_json(const config::TaughtPoint& p) {
+Json taught_point_json(const config::TaughtPoint& p) {
   return Json{{"name", p.name},
               {"joints", json_array(p.joints_rad)},
               {"tool", p.tool},
@@ -56,7 +56,7 @@ Json point_json(const config::TaughtPoint& p) {
               {"rpy", json_array(kinematics::rpy_from_rotation(p.pose.linear()))}};
 }
 
-void print_point(const config::TaughtPoint& p, bool degrees) {
+void print_taught_point(const config::TaughtPoint& p, bool degrees) {
   const char* unit = degrees ? "deg" : "rad";
   std::printf("%s\n  joints [%s]:", p.name.c_str(), unit);
   for (int i = 0; i < kinematics::kNumJoints; ++i) {
@@ -145,13 +145,13 @@ int run_points_save(const PointsOptions& opt) {
   }
   config::save_points(opt.file, points);
   if (opt.json) {
-    Json out = point_json(point);
+    Json out = taught_point_json(point);
     out["replaced"] = replaced;
     print_json(out);
   } else {
     std::printf("%s %s in %s\n", replaced ? "replaced" : "saved", opt.name.c_str(),
                 opt.file.c_str());
-    print_point(point, opt.degrees);
+    print_taught_point(point, opt.degrees);
   }
   return kExitOk;
 }
@@ -161,7 +161,7 @@ int run_points_list(const PointsOptions& opt) {
   if (opt.json) {
     Json list = Json::array();
     for (const config::TaughtPoint& p : points) {
-      list.push_back(point_json(p));
+      list.push_back(taught_point_json(p));
     }
     print_json(Json{{"points", std::move(list)}});
     return kExitOk;
@@ -170,7 +170,7 @@ int run_points_list(const PointsOptions& opt) {
     std::printf("no points in %s\n", opt.file.c_str());
   }
   for (const config::TaughtPoint& p : points) {
-    print_point(p, opt.degrees);
+    print_taught_point(p, opt.degrees);
   }
   return kExitOk;
 }
@@ -179,9 +179,9 @@ int run_points_show(const PointsOptions& opt) {
   for (const config::TaughtPoint& p : config::load_points(opt.file)) {
     if (p.name == opt.name) {
       if (opt.json) {
-        print_json(point_json(p));
+        print_json(taught_point_json(p));
       } else {
-        print_point(p, opt.degrees);
+        print_taught_point(p, opt.degrees);
       }
       return kExitOk;
     }

@@ -39,7 +39,7 @@ struct ProgramOptions {
 };
 
 /// What one step planned to.
-struct StepResult {
+struct ProgramStepResult {
   int step = 0;
   std::string kind;
   motion::PlanStatus status = motion::PlanStatus::ok;
@@ -48,7 +48,7 @@ struct StepResult {
   kinematics::JointVector end_q = kinematics::JointVector::Zero();
 };
 
-kinematics::Pose read_pose(const config::YamlNode& step, const char* xyz_key,
+kinematics::Pose program_pose(const config::YamlNode& step, const char* xyz_key,
                            const char* rpy_key) {
   const auto xyz = step[xyz_key].items(3);
   const auto rpy = step[rpy_key].items(3);
@@ -63,7 +63,7 @@ kinematics::Pose read_pose(const config::YamlNode& step, const char* xyz_key,
   return pose;
 }
 
-const config::TaughtPoint& find_point(const std::vector<config::TaughtPoint>& points,
+const config::TaughtPoint& program_point(const std::vector<config::TaughtPoint>& points,
                                       const config::YamlNode& node, const std::string& file) {
   const std::string name = node.as_string();
   for (const config::TaughtPoint& p : points) {
@@ -75,13 +75,13 @@ const config::TaughtPoint& find_point(const std::vector<config::TaughtPoint>& po
 }
 
 /// Plans one step from `q` (at rest). Throws ConfigError for a malformed step.
-StepResult plan_step(const config::YamlNode& step, int number, const kinematics::JointVector& q,
+ProgramStepResult plan_program_step(const config::YamlNode& step, int number, const kinematics::JointVector& q,
                      const ProgramOptions& opt, const config::RobotConfig& robot,
                      const config::FramesConfig& frames,
                      const std::vector<config::TaughtPoint>& points) {
   step.expect_keys({"move", "joints_rad", "point", "xyz_m", "rpy_rad", "via_m", "tool", "base",
                     "speed_pct", "tcp_speed_m_s"});
-  StepResult r;
+  ProgramStepResult r;
   r.step = number;
   r.kind = step["move"].as_choice({"ptp", "lin", "circ"});
   r.end_q = q;
@@ -89,7 +89,7 @@ StepResult plan_step(const config::YamlNode& step, int number, const kinematics:
   const kinematics::RobotModel& model = robot.model;
   const std::optional<config::YamlNode> point_node = step.get("point");
   const config::TaughtPoint* point =
-      point_node ? &find_point(points, *point_node, opt.points_file) : nullptr;
+      point_node ? &program_point(points, *point_node, opt.points_file) : nullptr;
   motion::Trajectory traj;
   if (r.kind == "ptp") {
     kinematics::JointVector target;
@@ -124,7 +124,7 @@ StepResult plan_step(const config::YamlNode& step, int number, const kinematics:
                          : (step.has("base") ? step["base"].as_string() : std::string(opt.frames.base));
     const config::ToolBase tb = config::select_frames(frames, robot, tool, base);
     const kinematics::Pose target = config::tcp_in_robot(
-        tb, point != nullptr ? point->pose : read_pose(step, "xyz_m", "rpy_rad"));
+        tb, point != nullptr ? point->pose : program_pose(step, "xyz_m", "rpy_rad"));
     motion::LinLimits limits;
     double speed = speed_pct / 100.0;
     if (step.has("tcp_speed_m_s")) {
@@ -168,12 +168,12 @@ int run_program_check(const ProgramOptions& opt) {
   const config::YamlNode program = root["program"];
   program.expect_keys({"steps"});
   const auto steps = program["steps"].items();
-  std::vector<StepResult> results;
+  std::vector<ProgramStepResult> results;
   std::optional<int> unchecked_from;
   double total_s = 0.0;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const int number = static_cast<int>(i) + 1;
-    StepResult r = plan_step(steps[i], number, q, opt, robot, frames, points);
+    ProgramStepResult r = plan_program_step(steps[i], number, q, opt, robot, frames, points);
     const bool ok = r.status == motion::PlanStatus::ok;
     total_s += r.duration_s;
     q = r.end_q;
@@ -189,7 +189,7 @@ int run_program_check(const ProgramOptions& opt) {
                       (results.empty() || results.back().status == motion::PlanStatus::ok);
   if (opt.json) {
     Json list = Json::array();
-    for (const StepResult& r : results) {
+    for (const ProgramStepResult& r : results) {
       const bool ok = r.status == motion::PlanStatus::ok;
       list.push_back(Json{{"step", r.step},
                           {"kind", r.kind},
@@ -202,7 +202,7 @@ int run_program_check(const ProgramOptions& opt) {
                     {"steps", std::move(list)},
                     {"unchecked_from", unchecked_from ? Json(*unchecked_from) : Json(nullptr)}});
   } else {
-    for (const StepResult& r : results) {
+    for (const ProgramStepResult& r : results) {
       if (r.status == motion::PlanStatus::ok) {
         std::printf("step %d %-4s %8.3f s\n", r.step, r.kind.c_str(), r.duration_s);
       } else {

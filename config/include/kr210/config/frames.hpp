@@ -22,9 +22,18 @@ namespace kr210::config {
 inline constexpr const char* kDefaultTool = "gripper";
 inline constexpr const char* kDefaultBase = "robot";
 
+/// What a tool carries (KRL $LOAD, RAPID loaddata): mass, centre of gravity in the flange (link_6)
+/// and the principal moments of inertia about it along link_6's axes. Zero mass: no load.
+struct Payload {
+  double mass_kg = 0.0;
+  Eigen::Vector3d cog_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d inertia_diag_kg_m2 = Eigen::Vector3d::Zero();
+};
+
 struct NamedFrame {
   std::string name;
   kinematics::Pose pose = kinematics::Pose::Identity();
+  Payload payload;  ///< tools only (optional key `payload`); bases carry none
 };
 
 struct FramesConfig {
@@ -38,7 +47,8 @@ struct FramesConfig {
 /// The built-in frames only: tool `gripper` (gripper_joint's origin in link_6), base `robot`.
 [[nodiscard]] FramesConfig default_frames(const RobotConfig& robot);
 /// The built-in frames plus those of a frames file (top-level key `frames:` with `tools:` and
-/// `bases:` lists of {name, xyz_m: [x, y, z], rpy_deg: [roll, pitch, yaw]}). A name used twice,
+/// `bases:` lists of {name, xyz_m: [x, y, z], rpy_deg: [roll, pitch, yaw]}; a tool may add
+/// payload: {mass_kg, cog_m: [x, y, z], inertia_diag_kg_m2: [ixx, iyy, izz]}). A name used twice,
 /// or a file that redefines `gripper` or `robot`, is a ConfigError.
 [[nodiscard]] FramesConfig load_frames(const std::string& path, const RobotConfig& robot);
 [[nodiscard]] FramesConfig load_frames_from_string(const std::string& text,
