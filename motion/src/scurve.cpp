@@ -3,7 +3,8 @@
 // pieces (jerk, hold, jerk). A move to rest is "change to a peak velocity vp, cruise at vp, change
 // to zero". The fastest move is the fastest of every such profile: a cruise at +-v_max, or no
 // cruise and vp a root of the displacement equation (several roots when the axis starts moving;
-// see fastest_peak). Stretched moves search vp between 0 and the fastest peak.
+// see fastest_peak), and of the profiles without any zero-acceleration point that a braking start
+// has (see lead_in). Stretched moves search vp between 0 and the fastest peak.
 #include "kr210/motion/scurve.hpp"
 
 #include <algorithm>
@@ -232,8 +233,10 @@ bool finite_state(const AxisState& s) noexcept {
   return std::isfinite(s.p) && std::isfinite(s.v) && std::isfinite(s.a);
 }
 
-/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak).
+/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak), or (lead.t > 0) the
+/// profile without a zero-acceleration point: the lead piece, then `up` to rest (see lead_in).
 struct Candidate {
+  Piece lead{};  ///< before `up`; zero for the peak-velocity family
   VelocityChange up;
   VelocityChange down;
   double residual = 0.0;  ///< displacement the cruise must cover
@@ -279,8 +282,9 @@ Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double v
 [[gnu::flatten]] void build(const AxisState& start, double target, const Candidate& c,
                             double cruise_s, double vp, AxisProfile& out) noexcept {
   // Three pieces up, a cruise, three down: push() cannot run out of room.
-  static_assert(AxisProfile::kMaxSegments >= 7);
+  static_assert(AxisProfile::kMaxSegments >= 8);
   out.reset(start);
+  out.push(c.lead.t, c.lead.j);
   for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }
@@ -433,6 +437,69 @@ bool inside(const Candidate& c, double cruise_s, const AxisState& start, double 
   return lo >= range.lower - kRangeTolerance && hi <= range.upper + kRangeTolerance;
 }
 
+/// The time-optimal profiles without a zero-acceleration point (issue 30): a start whose
+/// acceleration brakes it (a0 against v0) but not enough to stop with a taken straight to zero
+/// (v_stop keeps the sign of v0) can keep a on its sign until the end: jerk towards zero for t1 <
+/// |a0| / j (a0 -> a1, same sign), then the stop from there whose acceleration first grows away
+/// from zero (jerk, hold at the limit, jerk back). Along the lead piece v_stop stays constant, so
+/// that stop exists for every t1; t1 = 0 is the plain stop, t1 = |a0| / j the family profile
+/// through vp = v_stop. The displacement grows monotonically between the two (checked over 7,000
+/// random starts at 200 points each), so one root in t1 covers every distance between them; the
+/// profile is monotone in position (inside any range that holds start and target). False where
+/// the start has no such profile to `distance`; else c (lead, up = the stop) and its duration.
+bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
+             double& duration_s) noexcept {
+  if (start.a == 0.0) {
+    return false;
+  }
+  const double s = start.a > 0.0 ? 1.0 : -1.0;
+  const double j = limits.jerk;
+  const double v_stop = start.v + 0.5 * start.a * std::fabs(start.a) / j;
+  if (!(-s * v_stop > 0.0)) {
+    return false;
+  }
+  const double t_max = std::fabs(start.a) / j;
+  // Displacement after the lead piece of t1 and the stop from there, minus the distance.
+  auto excess = [&](double t1, VelocityChange& stop) {
+    const double jl = -s * j;
+    const double a1 = t1 >= t_max ? 0.0 : start.a + jl * t1;
+    const double v1 = start.v + t1 * (start.a + 0.5 * jl * t1);
+    const double p1 = t1 * (start.v + t1 * (0.5 * start.a + t1 * (jl / 6.0)));
+    stop = velocity_change(v1, a1, 0.0, limits.acceleration, j);
+    return p1 + stop.displacement - distance;
+  };
+  VelocityChange stop;
+  const double f0 = excess(0.0, stop);
+  VelocityChange stop_max;
+  const double f1 = excess(t_max, stop_max);
+  if ((f0 > 0.0 && f1 > 0.0) || (f0 < 0.0 && f1 < 0.0)) {
+    return false;
+  }
+  double t1 = 0.0;
+  if (f0 == 0.0) {
+    t1 = 0.0;
+  } else if (f1 == 0.0) {
+    t1 = t_max;
+  } else {
+    // Orient so that f(neg) < 0 < f(pos).
+    double neg = f0 < 0.0 ? 0.0 : t_max;
+    double f_neg = f0 < 0.0 ? f0 : f1;
+    double pos = f0 < 0.0 ? t_max : 0.0;
+    double f_pos = f0 < 0.0 ? f1 : f0;
+    VelocityChange scratch;
+    narrow([&](double t) { return excess(t, scratch); }, neg, f_neg, pos, f_pos);
+    t1 = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
+  }
+  excess(t1, stop);
+  c = Candidate{};
+  c.lead = {t1, -s * j};
+  c.up = stop;
+  c.down = VelocityChange{};
+  c.residual = 0.0;
+  duration_s = t1 + stop.duration_s;
+  return true;
+}
+
 /// The fastest accelerate-(cruise)-decelerate move over every peak velocity vp in [-vmax, vmax]:
 /// a cruise at +-vmax where the distance leaves room for one, and every root of the no-cruise
 /// excess g(vp) = up + down displacement - distance. g rises with vp except between 0 and the
@@ -466,6 +533,20 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       c = cc;
     }
   };
+  // The profile without a zero-acceleration point, where there is one: often the fastest, so
+  // found first it prunes the refinements below. Its peak velocity for stretching is v_stop, the
+  // family profile it joins.
+  {
+    Candidate lc;
+    double t_lead = 0.0;
+    if (lead_in(limits, start, distance, lc, t_lead) &&
+        (range == nullptr || inside(lc, 0.0, start, distance, *range))) {
+      best_t = t_lead;
+      best_vp = start.v + 0.5 * start.a * std::fabs(start.a) / limits.jerk;
+      best_cruise = 0.0;
+      c = lc;
+    }
+  }
   // Cruise at a limit: the residual must have the sign of the velocity.
   const Eval at_max = evaluate(limits, start, distance, vmax);
   if (at_max.residual >= 0.0) {
@@ -1030,6 +1111,7 @@ double hardest_brake(const AxisLimits& l, const AxisState& s, AxisProfile& out,
 
 /// Appends the family profile through peak vp (cruise cruise_s) from the end of `out` to target.
 void append_family(const Candidate& c, double cruise_s, double target, AxisProfile& out) noexcept {
+  out.push(c.lead.t, c.lead.j);
   for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }

@@ -33,6 +33,7 @@ struct Segment {
 
 /// Constant-jerk segments back to back from t = 0; after the last one the axis rests at `end`.
 /// Fixed capacity: copying allocates nothing. The planners here need at most 9 segments (a
+/// lead piece and a stop of three where the acceleration keeps its sign; else a
 /// hardest brake of two pieces where nothing else stays within the position range; then jerk,
 /// hold, jerk to the peak velocity; cruise; jerk, hold, jerk to rest).
 class AxisProfile {
@@ -123,8 +124,10 @@ enum class ScurveStatus : std::uint8_t {
 /// which the acceleration runs out, v + a|a|/2j, within v_max) to rest at `target`: the fastest
 /// of every "velocity change to a peak vp, cruise at vp, velocity change to rest" profile, i.e.
 /// the cruise at +-v_max where it fits and every no-cruise root in vp (a moving start can have
-/// several; the fastest is taken, not the first). tests/motion/scurve_optimal_test.cpp holds it
-/// to an independent optimum.
+/// several; the fastest is taken, not the first), and of the profiles in which the acceleration
+/// of a braking start keeps its sign to the end (no zero-acceleration point, so no peak vp).
+/// tests/motion/scurve_optimal_test.cpp holds it to independent optima, one of them a scan of
+/// the bang-bang switching times.
 [[nodiscard]] ScurveStatus plan_axis_fastest(const AxisLimits& limits, const AxisState& start,
                                              double target, AxisProfile& out) noexcept;
 /// The same, fastest among the profiles that stay within `range` (a reversing move brakes at
