@@ -1,11 +1,13 @@
 // Synchronised PTP from random moving starts: no false refusals (judged against the room a
-// hardest braking needs in either direction, computed here on its own), every refusal names its
-// joint, and every axis arrives with the slowest.
+// hardest braking needs in either direction, computed here on its own, in closed form and by a
+// time-discretised reachability check), every refusal names its joint, every accepted plan keeps
+// the limits at every sample, and every axis arrives with the slowest.
 #include "kr210/kinematics/model.hpp"
 #include "kr210/motion/motion.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -50,6 +52,56 @@ double braking_extent(double p, double v, double a, double A, double J, double s
   return p + sigma * best;
 }
 
+/// The same extent by a direct time-discretised reachability check, sharing nothing with the
+/// closed form above nor with the planner: of all trajectories within |a| <= A, |j| <= J the one
+/// with the least velocity towards sigma at every instant is jerk -sigma J while a > -sigma A,
+/// then a held at -sigma A (a(t), and so v(t), is pointwise smallest); every trajectory's
+/// position towards sigma is at least its position up to where its velocity turns away for good
+/// (v <= 0 and a <= 0 towards sigma), so no trajectory can stay nearer than its furthest point.
+/// Integrated in steps of dt (exactly per step: the jerk is constant within one, split where a
+/// reaches the limit), the furthest point taken where v crosses zero inside a step. Nothing
+/// here asks for a = 0: a reversing move needs only v to reach 0.
+double discretised_extent(double p, double v, double a, double A, double J, double sigma) {
+  double x = 0.0;
+  double vv = sigma * v;
+  double aa = sigma * a;
+  double best = 0.0;
+  constexpr double kDt = 1e-3;
+  auto advance = [&](double t, double j) {
+    // Furthest point inside the piece: where v = vv + aa s + j s^2 / 2 falls through zero.
+    if (j != 0.0) {
+      const double disc = aa * aa - 2.0 * j * vv;
+      if (disc >= 0.0) {
+        for (const double r : {(-aa + std::sqrt(disc)) / j, (-aa - std::sqrt(disc)) / j}) {
+          if (r > 0.0 && r < t) {
+            best = std::max(best, x + r * (vv + r * (aa / 2.0 + r * j / 6.0)));
+          }
+        }
+      }
+    } else if (aa != 0.0) {
+      const double r = -vv / aa;
+      if (r > 0.0 && r < t) {
+        best = std::max(best, x + r * (vv + r * aa / 2.0));
+      }
+    }
+    x += t * (vv + t * (aa / 2.0 + t * j / 6.0));
+    vv += t * (aa + t * j / 2.0);
+    aa += t * j;
+    best = std::max(best, x);
+  };
+  for (int k = 0; k < 1000000 && !(vv <= 0.0 && aa <= 0.0); ++k) {
+    const double to_limit = (aa + A) / J;  // time until a = -A at jerk -J
+    if (to_limit >= kDt) {
+      advance(kDt, -J);
+    } else {
+      advance(std::max(0.0, to_limit), -J);
+      aa = -A;
+      advance(kDt - std::max(0.0, to_limit), 0.0);
+    }
+  }
+  return p + sigma * best;
+}
+
 // Set KR210_VERBOSE_PTP=1 to list every false refusal and early arrival as a failure.
 #define ADD_FAILURE_IF_VERBOSE()                   \
   if (std::getenv("KR210_VERBOSE_PTP") != nullptr) \
@@ -66,6 +118,7 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
   int joint_misnamed = 0;
   int early = 0;
   int planned = 0;
+  int sampled_violations = 0;
   const int n_cases = 20000 / kPtpMovingCaseDivisor;
   for (int n = 0; n < n_cases; ++n) {
     JointState start;
@@ -95,8 +148,11 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
       start.qdd[i] = a;
       target[i] = l.lower_rad[i] + u01(rng) * (l.upper_rad[i] - l.lower_rad[i]);
       // Both directions: a start moving up while accelerating down must also have room below.
-      const double up = braking_extent(q, v, a, A, J, 1.0);
-      const double down = braking_extent(q, v, a, A, J, -1.0);
+      const double up = discretised_extent(q, v, a, A, J, 1.0);
+      const double down = discretised_extent(q, v, a, A, J, -1.0);
+      // The closed form agrees (a check of both references).
+      EXPECT_NEAR(braking_extent(q, v, a, A, J, 1.0), up, 1e-9);
+      EXPECT_NEAR(braking_extent(q, v, a, A, J, -1.0), down, 1e-9);
       // 1e-9 rad of rounding either way is left undecided.
       if (up > l.upper_rad[i] + 1e-9 || down < l.lower_rad[i] - 1e-9) {
         if (truth_feasible) {
@@ -149,6 +205,31 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
       EXPECT_GE(lo, l.lower_rad[i] - 1e-9) << "case " << n;
       EXPECT_LE(hi, l.upper_rad[i] + 1e-9) << "case " << n;
     }
+    // The accepted plan sampled at the 4 ms cycle and at every piece boundary of every axis:
+    // position, velocity and acceleration within their limits.
+    bool violates = false;
+    auto check = [&](double t) {
+      JointState x;
+      traj.sample(t, x);
+      for (int i = 0; i < kNumJoints; ++i) {
+        violates = violates || x.q[i] < l.lower_rad[i] - 1e-9 || x.q[i] > l.upper_rad[i] + 1e-9 ||
+                   std::fabs(x.qd[i]) > l.velocity_rad_s[i] * (1.0 + 1e-9) ||
+                   std::fabs(x.qdd[i]) > l.acceleration_rad_s2[i] * (1.0 + 1e-9);
+      }
+    };
+    for (double t = 0.0; t < traj.duration_s(); t += 0.004) {
+      check(t);
+    }
+    for (int i = 0; i < kNumJoints; ++i) {
+      for (int k = 0; k < traj.axis(i).segment_count(); ++k) {
+        check(traj.axis(i).segment(k).t0_s);
+      }
+    }
+    check(traj.duration_s());
+    if (violates) {
+      ++sampled_violations;
+      ADD_FAILURE() << "case " << n << ": a sample leaves a limit";
+    }
     JointState end;
     traj.sample(traj.duration_s(), end);
     EXPECT_EQ(end.q, target);
@@ -160,10 +241,61 @@ TEST(PtpMoving, NoFalseRefusalsAndEveryAxisArrivesTogether) {
   EXPECT_EQ(early, 0);
   EXPECT_GT(refused, n_cases / 50);  // the near-limit starts do produce right refusals
   EXPECT_GT(planned, n_cases / 2);
-  std::printf("cases %d planned %d refused %d false %d early %d\n", n_cases, planned, refused,
-              false_refusals, early);
+  EXPECT_EQ(sampled_violations, 0);
+  std::printf(
+      "moving starts %d: planned %d refused %d, false refusals %d (against the time-discretised "
+      "reachability of the position extremes), early arrivals %d, accepted plans with a sample "
+      "beyond a limit %d\n",
+      n_cases, planned, refused, false_refusals, early, sampled_violations);
   RecordProperty("refused", refused);
   RecordProperty("early", early);
+}
+
+// Issue 30's example (joint 2 rushing up towards its upper limit while accelerating): even the
+// hardest braking passes 1.4835 rad (it reaches 1.48813; a Ruckig trajectory from this start,
+// sampled, reaches the same 1.48813, though its get_position_extrema() reports 1.4382), so the
+// refusal is right. 6 mrad lower the same start fits only by reversing with a != 0 where v = 0
+// (a stop to v = 0 and a = 0 would reach 1.4922): accepted, and inside at every sample.
+TEST(PtpMoving, AReversalNeedsOnlyTheVelocityToReachZeroInside) {
+  const kinematics::RobotModel model = kinematics::kr210_defaults();
+  const JointLimits& l = model.limits;
+  const int j = 1;
+  const double A = l.acceleration_rad_s2[j];
+  const double J = l.jerk_rad_s3[j];
+  JointState start;
+  start.q[j] = 1.0228;
+  start.qd[j] = 1.0722;
+  start.qdd[j] = 4.2552;
+  JointVector target = JointVector::Zero();
+  target[j] = -0.1277;
+  EXPECT_NEAR(discretised_extent(start.q[j], start.qd[j], start.qdd[j], A, J, 1.0), 1.48813, 1e-5);
+  EXPECT_GT(discretised_extent(start.q[j], start.qd[j], start.qdd[j], A, J, 1.0), l.upper_rad[j]);
+  Trajectory traj;
+  PtpRefusal why;
+  EXPECT_EQ(plan_ptp(l, start, target, PtpOptions{}, traj, &why), PlanStatus::out_of_limits);
+  EXPECT_EQ(why.joint, j);
+  start.q[j] -= 0.006;
+  AxisProfile stop;
+  ASSERT_EQ(
+      plan_axis_stop({l.velocity_rad_s[j], A, J}, {start.q[j], start.qd[j], start.qdd[j]}, stop),
+      ScurveStatus::ok);
+  EXPECT_GT(stop.end().p, l.upper_rad[j]);  // a full stop does not fit ...
+  ASSERT_EQ(plan_ptp(l, start, target, PtpOptions{}, traj, &why), PlanStatus::ok) << why.reason;
+  double peak = -1e9;
+  double a_at_peak = 0.0;
+  for (double t = 0.0; t <= traj.duration_s(); t += 1e-5) {
+    JointState x;
+    traj.sample(t, x);
+    ASSERT_LE(x.q[j], l.upper_rad[j] + 1e-9) << "t " << t;
+    if (x.q[j] > peak) {
+      peak = x.q[j];
+      a_at_peak = x.qdd[j];
+    }
+  }
+  EXPECT_LT(a_at_peak, -0.5 * A);  // ... the reversal turns with the acceleration at work
+  JointState end;
+  traj.sample(traj.duration_s(), end);
+  EXPECT_EQ(end.q, target);
 }
 
 TEST(PtpOptions, MinimumDurationStretchesEveryAxisToIt) {
