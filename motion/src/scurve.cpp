@@ -233,10 +233,10 @@ bool finite_state(const AxisState& s) noexcept {
   return std::isfinite(s.p) && std::isfinite(s.v) && std::isfinite(s.a);
 }
 
-/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak), or (lead.t > 0) the
-/// profile without a zero-acceleration point: the lead piece, then `up` to rest (see lead_in).
+/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak). The searches below
+/// also hand back a lead piece: where it lasts (lead_in), the profile is that piece and `up`
+/// (to rest), with no cruise and `down` empty.
 struct Candidate {
-  Piece lead{};  ///< before `up`; zero for the peak-velocity family
   VelocityChange up;
   VelocityChange down;
   double residual = 0.0;  ///< displacement the cruise must cover
@@ -282,9 +282,8 @@ Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double v
 [[gnu::flatten]] void build(const AxisState& start, double target, const Candidate& c,
                             double cruise_s, double vp, AxisProfile& out) noexcept {
   // Three pieces up, a cruise, three down: push() cannot run out of room.
-  static_assert(AxisProfile::kMaxSegments >= 8);
+  static_assert(AxisProfile::kMaxSegments >= 7);
   out.reset(start);
-  out.push(c.lead.t, c.lead.j);
   for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }
@@ -292,6 +291,21 @@ Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double v
   (void)vp;
   out.push(cruise_s, 0.0);
   for (const Piece& piece : c.down.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  out.finish({target, 0.0, 0.0});
+}
+
+/// build(), or where `lead` lasts the lead piece and c.up to rest (see lead_in).
+void build_move(const AxisState& start, double target, const Piece& lead, const Candidate& c,
+                double cruise_s, double vp, AxisProfile& out) noexcept {
+  if (!(lead.t > 0.0)) {
+    build(start, target, c, cruise_s, vp, out);
+    return;
+  }
+  out.reset(start);
+  out.push(lead.t, lead.j);
+  for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }
   out.finish({target, 0.0, 0.0});
@@ -426,11 +440,11 @@ ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
 
 namespace {
 
-/// Whether the profile of candidate `c` with `cruise_s` stays within `range`.
+/// Whether the profile of candidate `c` with `cruise_s` (after `lead`) stays within `range`.
 bool inside(const Candidate& c, double cruise_s, const AxisState& start, double distance,
-            const AxisRange& range) noexcept {
+            const AxisRange& range, const Piece& lead = {}) noexcept {
   AxisProfile p;
-  build(start, start.p + distance, c, cruise_s, 0.0, p);
+  build_move(start, start.p + distance, lead, c, cruise_s, 0.0, p);
   double lo = 0.0;
   double hi = 0.0;
   p.position_range(lo, hi);
@@ -446,18 +460,16 @@ bool inside(const Candidate& c, double cruise_s, const AxisState& start, double 
 /// through vp = v_stop. The displacement grows monotonically between the two (checked over 7,000
 /// random starts at 200 points each), so one root in t1 covers every distance between them; the
 /// profile is monotone in position (inside any range that holds start and target). False where
-/// the start has no such profile to `distance`; else c (lead, up = the stop) and its duration.
-bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-             double& duration_s) noexcept {
-  if (start.a == 0.0) {
+/// the start has no such profile to `distance`; else the lead piece, c.up = the stop, and the
+/// duration. f0 and f1: the excess (displacement - distance) at t1 = 0 and t1 = |a0| / j, the
+/// no-cruise excess of the family at vp = 0 and vp = v_stop (search_peak samples both anyway).
+bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, double f0,
+             double f1, Piece& lead, Candidate& c, double& duration_s) noexcept {
+  if ((f0 > 0.0 && f1 > 0.0) || (f0 < 0.0 && f1 < 0.0)) {
     return false;
   }
   const double s = start.a > 0.0 ? 1.0 : -1.0;
   const double j = limits.jerk;
-  const double v_stop = start.v + 0.5 * start.a * std::fabs(start.a) / j;
-  if (!(-s * v_stop > 0.0)) {
-    return false;
-  }
   const double t_max = std::fabs(start.a) / j;
   // Displacement after the lead piece of t1 and the stop from there, minus the distance.
   auto excess = [&](double t1, VelocityChange& stop) {
@@ -469,12 +481,6 @@ bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, 
     return p1 + stop.displacement - distance;
   };
   VelocityChange stop;
-  const double f0 = excess(0.0, stop);
-  VelocityChange stop_max;
-  const double f1 = excess(t_max, stop_max);
-  if ((f0 > 0.0 && f1 > 0.0) || (f0 < 0.0 && f1 < 0.0)) {
-    return false;
-  }
   double t1 = 0.0;
   if (f0 == 0.0) {
     t1 = 0.0;
@@ -491,8 +497,7 @@ bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, 
     t1 = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
   }
   excess(t1, stop);
-  c = Candidate{};
-  c.lead = {t1, -s * j};
+  lead = {t1, -s * j};
   c.up = stop;
   c.down = VelocityChange{};
   c.residual = 0.0;
@@ -514,8 +519,9 @@ bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, 
 /// profile there from below; brackets are refined in the order of that bound and skipped once it
 /// reaches the best time.
 double search_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-                   double& cruise, bool& found, const AxisRange* range) noexcept {
+                   Piece& lead, double& cruise, bool& found, const AxisRange* range) noexcept {
   const double vmax = limits.velocity;
+  lead = {};
   double best_t = std::numeric_limits<double>::infinity();
   double best_vp = 0.0;
   double best_cruise = 0.0;
@@ -531,22 +537,9 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       best_vp = vp;
       best_cruise = cruise_s;
       c = cc;
+      lead = {};
     }
   };
-  // The profile without a zero-acceleration point, where there is one: often the fastest, so
-  // found first it prunes the refinements below. Its peak velocity for stretching is v_stop, the
-  // family profile it joins.
-  {
-    Candidate lc;
-    double t_lead = 0.0;
-    if (lead_in(limits, start, distance, lc, t_lead) &&
-        (range == nullptr || inside(lc, 0.0, start, distance, *range))) {
-      best_t = t_lead;
-      best_vp = start.v + 0.5 * start.a * std::fabs(start.a) / limits.jerk;
-      best_cruise = 0.0;
-      c = lc;
-    }
-  }
   // Cruise at a limit: the residual must have the sign of the velocity.
   const Eval at_max = evaluate(limits, start, distance, vmax);
   if (at_max.residual >= 0.0) {
@@ -592,6 +585,30 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     }
   }
   push(vmax, at_max);
+  // The profile without a zero-acceleration point (lead_in), where the start brakes without
+  // stopping at a = 0 (v_stop strictly inside, on the side of v0): its ends are the samples at 0
+  // and v_stop, so only a sign change between them costs a search. Found before the refinements
+  // below, it prunes them. Monotone in position: inside a range that holds start and target.
+  // (v_stop is not clamped where both samples are inside; the acceleration is against it.)
+  if (lo_mixed > -vmax && hi_mixed < vmax && start.a * v_stop < 0.0) {
+    const int i_hi = kInner + 2;  // samples: -vmax, lo_mixed, kInner inner, hi_mixed, vmax
+    const double f0 = v_stop > 0.0 ? gs[1] : gs[i_hi];
+    const double f1 = v_stop > 0.0 ? gs[i_hi] : gs[1];
+    Piece lp;
+    Candidate lc;
+    double t_lead = 0.0;
+    if (!(f0 > 0.0 && f1 > 0.0) && !(f0 < 0.0 && f1 < 0.0) &&
+        lead_in(limits, start, distance, f0, f1, lp, lc, t_lead) && t_lead < best_t &&
+        (range == nullptr ||
+         (std::min(start.p, start.p + distance) >= range->lower - kRangeTolerance &&
+          std::max(start.p, start.p + distance) <= range->upper + kRangeTolerance))) {
+      best_t = t_lead;
+      best_vp = v_stop;  // the family profile it joins, for stretching
+      best_cruise = 0.0;
+      c = lc;
+      lead = lp;
+    }
+  }
   // Lower bound of the no-cruise time over [xs[i], xs[i+1]].
   auto bound = [&](int i) { return std::min(tu[i], tu[i + 1]) + std::min(td[i], td[i + 1]); };
 
@@ -840,12 +857,13 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
 /// searched first and, when it stays inside (the common case), is also the fastest inside; only
 /// otherwise is every candidate checked against the range.
 double fastest_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-                    double& cruise, bool& found, const AxisRange* range = nullptr) noexcept {
-  const double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
-  if (range == nullptr || (found && inside(c, cruise, start, distance, *range))) {
+                    Piece& lead, double& cruise, bool& found,
+                    const AxisRange* range = nullptr) noexcept {
+  const double vp = search_peak(limits, start, distance, c, lead, cruise, found, nullptr);
+  if (range == nullptr || (found && inside(c, cruise, start, distance, *range, lead))) {
     return vp;
   }
-  return search_peak(limits, start, distance, c, cruise, found, range);
+  return search_peak(limits, start, distance, c, lead, cruise, found, range);
 }
 
 }  // namespace
@@ -1110,8 +1128,9 @@ double hardest_brake(const AxisLimits& l, const AxisState& s, AxisProfile& out,
 }
 
 /// Appends the family profile through peak vp (cruise cruise_s) from the end of `out` to target.
-void append_family(const Candidate& c, double cruise_s, double target, AxisProfile& out) noexcept {
-  out.push(c.lead.t, c.lead.j);
+void append_family(const Piece& lead, const Candidate& c, double cruise_s, double target,
+                   AxisProfile& out) noexcept {
+  out.push(lead.t, lead.j);
   for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }
@@ -1171,20 +1190,21 @@ ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, do
   // fastest inside the range when it stays inside (the common case); otherwise every candidate
   // is checked against the range.
   Candidate c;
+  Piece lead;
   double cruise = 0.0;
   bool found = false;
-  double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
+  double vp = search_peak(limits, start, distance, c, lead, cruise, found, nullptr);
   if (found) {
-    build(start, target, c, cruise, vp, out.fastest);
+    build_move(start, target, lead, c, cruise, vp, out.fastest);
     if (!is_bounded || within(out.fastest, range)) {
       out.peak_velocity = vp;
       return ScurveStatus::ok;
     }
   }
   if (is_bounded) {
-    vp = search_peak(limits, start, distance, c, cruise, found, &range);
+    vp = search_peak(limits, start, distance, c, lead, cruise, found, &range);
     if (found) {
-      build(start, target, c, cruise, vp, out.fastest);
+      build_move(start, target, lead, c, cruise, vp, out.fastest);
       out.peak_velocity = vp;
       return ScurveStatus::ok;
     }
@@ -1201,11 +1221,11 @@ ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, do
     return ScurveStatus::out_of_range;
   }
   const double rest_distance = target - resume.p;
-  const double vp2 = fastest_peak(limits, resume, rest_distance, c, cruise, found, &range);
+  const double vp2 = fastest_peak(limits, resume, rest_distance, c, lead, cruise, found, &range);
   if (!found) {
     return ScurveStatus::out_of_range;
   }
-  append_family(c, cruise, target, out.fastest);
+  append_family(lead, c, cruise, target, out.fastest);
   if (!within(out.fastest, range)) {
     return ScurveStatus::out_of_range;
   }
@@ -1238,9 +1258,11 @@ double brake_first_peak(const AxisMove& move, const AxisState& resume) noexcept 
     return move.peak_velocity;
   }
   Candidate c;
+  Piece lead;
   double cruise = 0.0;
   bool found = false;
-  const double vp = fastest_peak(move.limits, resume, move.target - resume.p, c, cruise, found);
+  const double vp =
+      fastest_peak(move.limits, resume, move.target - resume.p, c, lead, cruise, found);
   return found ? vp : 0.0;
 }
 
@@ -1337,11 +1359,12 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
     const double brake_s = hardest_brake(move.limits, move.start, p, resume);
     const double d = move.target - resume.p;
     Candidate c;
+    Piece lead;
     double cruise = 0.0;
     bool found = false;
-    const double vp = fastest_peak(move.limits, resume, d, c, cruise, found);
+    const double vp = fastest_peak(move.limits, resume, d, c, lead, cruise, found);
     const double times[2] = {
-        found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
+        found ? brake_s + lead.t + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
           const double e = other_branch_edge(move.limits, resume, d);
           Eval ce;
           const double te = e != 0.0 ? candidate_time(move.limits, resume, d, e, ce) : -1.0;

@@ -365,5 +365,30 @@ TEST(Ptp, PlanningSamplingAndCopyAllocateNothing) {
   EXPECT_EQ(copy.end_state().q, target);
 }
 
+// The profile without a zero-acceleration point (issue 30: joint 2 braking at a0 = -5.27 rad/s^2
+// towards a target just beyond its stop) is planned without allocating, and it is what joint 2
+// takes: the acceleration keeps its sign from start to end.
+TEST(Ptp, ABrakingStartKeepsItsAccelerationSignWithoutAllocating) {
+  const JointLimits l = limits();
+  JointState start;
+  start.q[1] = 0.2;
+  start.qd[1] = 1.0717;
+  start.qdd[1] = -5.2718;
+  JointVector target = start.q;
+  target[1] += 0.1287;
+  target[0] = 0.005;  // a short move of joint 1 (0.18 s), stretched to joint 2's time
+  Trajectory traj;
+  kr210::testing::AllocGuard guard;
+  const PlanStatus status = plan_ptp(l, start, target, 1.0, traj);
+  EXPECT_EQ(guard.allocations(), 0u);
+  ASSERT_EQ(status, PlanStatus::ok);
+  EXPECT_NEAR(traj.duration_s(), 0.3064, 5e-4);  // the old peak-velocity family: 0.3925 s
+  const AxisProfile& p = traj.axis(1);
+  for (int k = 0; k < p.segment_count(); ++k) {
+    EXPECT_LT(p.segment(k).start.a, 0.0) << "piece " << k;
+  }
+  EXPECT_EQ(traj.end_state().q, target);
+}
+
 }  // namespace
 }  // namespace kr210::motion
