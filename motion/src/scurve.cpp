@@ -1285,6 +1285,127 @@ bool timed_brake_first(const AxisMove& move, double T, AxisProfile& out) noexcep
   return true;
 }
 
+/// A moving start stretched to T by braking at a lower, held acceleration (the shape Ruckig's
+/// time-synchronised step takes where the peak-velocity family has a gap above a braking start's
+/// fastest profile): in the frame where the axis moves up (u = +1), jerk -j for t1 (clipped at
+/// -a_max and held), jerk +j to a plateau a_p in [a1, 0), hold, jerk +j to rest. For a given t1
+/// the plateau follows from T in closed form (the velocity left after a ramp straight to zero,
+/// v1 - a1^2 / 2j, is braked off at |a_p| in the remaining time); the end position is then a
+/// function of t1 alone, whose sign changes are found on samples and refined. Both frames tried.
+bool timed_plateau(const AxisLimits& l, const AxisState& start, double target, double T,
+                   AxisProfile& out) noexcept {
+  const double J = l.jerk;
+  const double A = l.acceleration;
+  for (const double u : {1.0, -1.0}) {
+    const double v0 = u * start.v;
+    const double a0 = u * start.a;
+    const double t_sat = (a0 + A) / J;          // a reaches -A
+    const double t_lo = std::max(0.0, a0 / J);  // a1 <= 0 from here on
+    // State after t1 (frame u) and the end position offset; false where the shape does not
+    // exist for T.
+    auto shape = [&](double t1, double& a1, double& v1, double& p1, double& ap) {
+      const double tj = std::min(t1, t_sat);
+      a1 = a0 - J * tj;
+      v1 = v0 + tj * (a0 - 0.5 * J * tj);
+      p1 = tj * (v0 + tj * (0.5 * a0 - tj * (J / 6.0)));
+      if (t1 > t_sat) {
+        const double th = t1 - t_sat;
+        a1 = -A;
+        p1 += th * (v1 - 0.5 * A * th);
+        v1 -= A * th;
+      }
+      const double v_rest = v1 - 0.5 * a1 * a1 / J;
+      const double left = T - t1 + a1 / J;  // T - t1 - |a1| / j
+      if (!(v_rest >= 0.0 && left > 0.0 && a1 <= 0.0)) {
+        return false;
+      }
+      ap = -v_rest / left;
+      return ap >= a1 && ap < 0.0;
+    };
+    auto end_excess = [&](double t1, bool& ok) {
+      double a1 = 0.0;
+      double v1 = 0.0;
+      double p1 = 0.0;
+      double ap = 0.0;
+      ok = shape(t1, a1, v1, p1, ap);
+      if (!ok) {
+        return 0.0;
+      }
+      // Jerk +j from a1 to ap, hold at ap, jerk +j from ap to 0.
+      const double t2 = (ap - a1) / J;
+      const double p2 = p1 + t2 * (v1 + t2 * (0.5 * a1 + t2 * (J / 6.0)));
+      const double v2 = v1 + t2 * (a1 + 0.5 * J * t2);
+      const double t4 = -ap / J;
+      const double th = T - t1 - t2 - t4;
+      const double p3 = p2 + th * (v2 + 0.5 * ap * th);
+      const double v3 = v2 + ap * th;
+      const double p4 = p3 + t4 * (v3 + t4 * (0.5 * ap + t4 * (J / 6.0)));
+      return p4 - u * (target - start.p);
+    };
+    const double t_hi = std::min(T, t_sat + std::max(0.0, v0) / A + A / J);
+    if (!(t_hi > t_lo)) {
+      continue;
+    }
+    constexpr int kSamples = 24;
+    double x_prev = 0.0;
+    double f_prev = 0.0;
+    bool have = false;
+    for (int k = 0; k <= kSamples; ++k) {
+      const double x = t_lo + (t_hi - t_lo) * k / kSamples;
+      bool ok = false;
+      const double f = end_excess(x, ok);
+      if (!ok) {
+        have = false;
+        continue;
+      }
+      if (have && (f <= 0.0) != (f_prev <= 0.0)) {
+        double neg = f_prev < f ? x_prev : x;
+        double f_neg = std::min(f_prev, f);
+        double pos = f_prev < f ? x : x_prev;
+        double f_pos = std::max(f_prev, f);
+        if (f_neg < 0.0 && f_pos > 0.0) {
+          narrow(
+              [&](double t) {
+                bool okk = false;
+                const double r = end_excess(t, okk);
+                return okk ? r : (t < 0.5 * (neg + pos) ? f_neg : f_pos);
+              },
+              neg, f_neg, pos, f_pos);
+        }
+        const double t1 = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
+        double a1 = 0.0;
+        double v1 = 0.0;
+        double p1 = 0.0;
+        double ap = 0.0;
+        if (!shape(t1, a1, v1, p1, ap)) {
+          return false;
+        }
+        const double tj = std::min(t1, t_sat);
+        const double t2 = (ap - a1) / J;
+        const double t4 = -ap / J;
+        out.reset(start);
+        out.push(tj, -u * J);
+        out.push(t1 - tj, 0.0);
+        out.push(t2, u * J);
+        out.push(T - t1 - t2 - t4, 0.0);
+        out.push(t4, u * J);
+        const AxisState e = out.end();
+        const double tol = 1e-7 * (1.0 + std::fabs(target - start.p));
+        if (std::fabs(e.p - target) > tol || std::fabs(e.v) > 1e-7 * l.velocity ||
+            std::fabs(out.duration_s() - T) > 1e-9 * T + 1e-12) {
+          return false;
+        }
+        out.finish({target, 0.0, 0.0});
+        return true;
+      }
+      have = true;
+      x_prev = x;
+      f_prev = f;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s, AxisProfile& out) noexcept {
@@ -1309,6 +1430,12 @@ ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s, AxisProfil
     return ScurveStatus::ok;
   }
   const bool moving = move.start.v != 0.0 || move.start.a != 0.0;
+  // A braking start whose family has a gap here: brake at a held lower acceleration instead.
+  if (moving && move.brake_s == 0.0 &&
+      timed_plateau(move.limits, move.start, move.target, duration_s, out) &&
+      (!is_bounded || within(out, move.range))) {
+    return ScurveStatus::ok;
+  }
   if (moving && (move.brake_s > 0.0 || is_bounded) && timed_brake_first(move, duration_s, out) &&
       (!is_bounded || within(out, move.range))) {
     return ScurveStatus::ok;

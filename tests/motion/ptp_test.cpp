@@ -390,5 +390,35 @@ TEST(Ptp, ABrakingStartKeepsItsAccelerationSignWithoutAllocating) {
   EXPECT_EQ(traj.end_state().q, target);
 }
 
+// The same braking joint 2 next to a slower joint 1 (a 0.05 rad move from rest, 0.3764 s): joint 2
+// is stretched to exactly that by braking hard and then at a held lower deceleration (the
+// peak-velocity family has no profile between 0.3064 s and 0.3926 s here, which made the whole
+// move 0.3926 s).
+TEST(Ptp, ABrakingStartStretchesToTheSlowerAxis) {
+  const JointLimits l = limits();
+  JointState start;
+  start.q[1] = 0.2;
+  start.qd[1] = 1.0717;
+  start.qdd[1] = -5.2718;
+  JointVector target = start.q;
+  target[1] += 0.1287;
+  target[0] = 0.05;
+  AxisProfile joint1;
+  ASSERT_EQ(plan_axis_fastest({l.velocity_rad_s[0], l.acceleration_rad_s2[0], l.jerk_rad_s3[0]},
+                              {0.0, 0.0, 0.0}, 0.05, joint1),
+            ScurveStatus::ok);
+  Trajectory traj;
+  ASSERT_EQ(plan_ptp(l, start, target, 1.0, traj), PlanStatus::ok);
+  EXPECT_NEAR(traj.duration_s(), joint1.duration_s(), 1e-9);
+  EXPECT_NEAR(traj.axis(1).duration_s(), traj.duration_s(), 1e-9);
+  for (double t = 0.0; t <= traj.duration_s(); t += 1e-4) {
+    JointState x;
+    traj.sample(t, x);
+    ASSERT_LE(std::fabs(x.qdd[1]), l.acceleration_rad_s2[1] * (1.0 + 1e-9));
+    ASSERT_LE(std::fabs(x.qd[1]), l.velocity_rad_s[1] * (1.0 + 1e-9));
+  }
+  EXPECT_EQ(traj.end_state().q, target);
+}
+
 }  // namespace
 }  // namespace kr210::motion
