@@ -1406,6 +1406,140 @@ bool timed_plateau(const AxisLimits& l, const AxisState& start, double target, d
   return false;
 }
 
+/// The other order of timed_plateau: glide at a held weak deceleration a_g first, then the
+/// fastest stop (jerk -j, hold at -a_max where needed, jerk +j), in the frame where the axis
+/// moves up: jerk from a0 to a_g, hold th1, stop. For a given a_g the hold follows from T in
+/// closed form (the stop's time is linear in the velocity where it holds at the limit, a root
+/// of a quadratic in its peak acceleration otherwise); the end position is a function of a_g
+/// alone, whose sign changes in (-a_max, 0) are found on samples and refined.
+bool timed_glide(const AxisLimits& l, const AxisState& start, double target, double T,
+                 AxisProfile& out) noexcept {
+  const double J = l.jerk;
+  const double A = l.acceleration;
+  for (const double u : {1.0, -1.0}) {
+    const double v0 = u * start.v;
+    const double a0 = u * start.a;
+    const double dist = u * (target - start.p);
+    // Arcs for a glide at ag; false where the shape does not last exactly T.
+    struct Shape {
+      double ta, ja, th1, tb, thb, tc, p_end;
+    };
+    auto shape = [&](double ag, Shape& sh) {
+      sh.ta = std::fabs(ag - a0) / J;
+      sh.ja = ag >= a0 ? J : -J;
+      const double p1 = sh.ta * (v0 + sh.ta * (0.5 * a0 + sh.ta * (sh.ja / 6.0)));
+      const double v1 = v0 + sh.ta * (0.5 * (a0 + ag));
+      const double g = -ag;           // > 0
+      const double rest = T - sh.ta;  // th1 + stop time
+      // Stop from (w, ag) at its limit hold: time (A - g) / J + (w - (2A^2 - g^2) / 2J) / A + A /
+      // J. th1 = (v1 - w) / g. Linear in w.
+      double w = 0.0;
+      {
+        const double c0 = (A - g) / J + A / J - (2.0 * A * A - g * g) / (2.0 * J * A);
+        // rest = (v1 - w) / g + c0 + w / A  ->  w (1/A - 1/g) = rest - c0 - v1 / g
+        const double k = 1.0 / A - 1.0 / g;
+        w = k != 0.0 ? (rest - c0 - v1 / g) / k : -1.0;
+        const double p2 = (g * g + 2.0 * J * w) / 2.0;
+        if (!(w >= 0.0 && p2 >= A * A)) {
+          // No hold: stop time (2y - g) / J with y^2 = (g^2 + 2 J w) / 2, w = (2y^2 - g^2) / 2J:
+          // rest = (v1 - w) / g + (2y - g) / J, a quadratic in y; the larger root (y >= g).
+          const double qa = -1.0 / (J * g);
+          const double qb = 2.0 / J;
+          const double qc = v1 / g - g / (2.0 * J) - rest;
+          const double disc = qb * qb - 4.0 * qa * qc;
+          if (disc < 0.0) {
+            return false;
+          }
+          const double r = std::sqrt(disc);
+          const double y1 = (-qb + r) / (2.0 * qa);
+          const double y2 = (-qb - r) / (2.0 * qa);
+          double y = -1.0;
+          for (const double c : {y1, y2}) {
+            if (c >= g && c <= A && (y < 0.0 || c < y)) {
+              const double wc = (2.0 * c * c - g * g) / (2.0 * J);
+              if (wc <= v1 + 1e-12) {
+                y = c;
+              }
+            }
+          }
+          if (y < 0.0) {
+            return false;
+          }
+          w = (2.0 * y * y - g * g) / (2.0 * J);
+          sh.tb = (y - g) / J;
+          sh.thb = 0.0;
+          sh.tc = y / J;
+        } else {
+          sh.tb = (A - g) / J;
+          sh.thb = (w - (2.0 * A * A - g * g) / (2.0 * J)) / A;
+          sh.tc = A / J;
+        }
+      }
+      sh.th1 = (v1 - w) / g;
+      if (!(sh.th1 >= 0.0 && sh.thb >= 0.0)) {
+        return false;
+      }
+      // Integrate: hold at ag, jerk -J for tb, hold at -peak, jerk +J for tc.
+      AxisState x{p1, v1, ag};
+      x = integrate(x, 0.0, sh.th1);
+      x = integrate(x, -J, sh.tb);
+      x = integrate(x, 0.0, sh.thb);
+      x = integrate(x, J, sh.tc);
+      sh.p_end = x.p - dist;
+      return true;
+    };
+    constexpr int kSamples = 24;
+    double x_prev = 0.0;
+    double f_prev = 0.0;
+    bool have = false;
+    for (int k = 1; k < kSamples; ++k) {
+      const double ag = -A * k / kSamples;
+      Shape sh{};
+      if (!shape(ag, sh)) {
+        have = false;
+        continue;
+      }
+      const double f = sh.p_end;
+      if (have && (f <= 0.0) != (f_prev <= 0.0)) {
+        double neg = f_prev < f ? x_prev : ag;
+        double f_neg = std::min(f_prev, f);
+        double pos = f_prev < f ? ag : x_prev;
+        double f_pos = std::max(f_prev, f);
+        if (f_neg < 0.0 && f_pos > 0.0) {
+          narrow(
+              [&](double x) {
+                Shape s2{};
+                return shape(x, s2) ? s2.p_end : (x < 0.5 * (neg + pos) ? f_neg : f_pos);
+              },
+              neg, f_neg, pos, f_pos);
+        }
+        const double ag_root = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
+        if (!shape(ag_root, sh)) {
+          return false;
+        }
+        out.reset(start);
+        out.push(sh.ta, u * sh.ja);
+        out.push(sh.th1, 0.0);
+        out.push(sh.tb, -u * J);
+        out.push(sh.thb, 0.0);
+        out.push(sh.tc, u * J);
+        const AxisState e = out.end();
+        const double tol = 1e-7 * (1.0 + std::fabs(target - start.p));
+        if (std::fabs(e.p - target) > tol || std::fabs(e.v) > 1e-7 * l.velocity ||
+            std::fabs(e.a) > 1e-7 * A || std::fabs(out.duration_s() - T) > 1e-9 * T + 1e-12) {
+          return false;
+        }
+        out.finish({target, 0.0, 0.0});
+        return true;
+      }
+      have = true;
+      x_prev = ag;
+      f_prev = f;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s, AxisProfile& out) noexcept {
@@ -1433,6 +1567,11 @@ ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s, AxisProfil
   // A braking start whose family has a gap here: brake at a held lower acceleration instead.
   if (moving && move.brake_s == 0.0 &&
       timed_plateau(move.limits, move.start, move.target, duration_s, out) &&
+      (!is_bounded || within(out, move.range))) {
+    return ScurveStatus::ok;
+  }
+  if (moving && move.brake_s == 0.0 &&
+      timed_glide(move.limits, move.start, move.target, duration_s, out) &&
       (!is_bounded || within(out, move.range))) {
     return ScurveStatus::ok;
   }

@@ -298,6 +298,67 @@ TEST(PtpMoving, AReversalNeedsOnlyTheVelocityToReachZeroInside) {
   EXPECT_EQ(end.q, target);
 }
 
+// Moving starts near their targets (each axis up to twice its stop distance away, either side):
+// the synchronised move lasts as long as its slowest axis alone wherever the other axes can be
+// stretched to that time. Where the peak-velocity family cannot (a braking start near its
+// target), a hard-then-held or a held-then-hard braking does (issue 30: 109 of 1,969 such
+// moves were longer than Ruckig's before, up to 1.27x; 10 after, up to 1.08x, in a side-by-side
+// comparison outside the repository). The count is printed; the bound guards the figure.
+TEST(PtpMoving, NearTargetMovesLastAsLongAsTheirSlowestAxis) {
+  const kinematics::RobotModel model = kinematics::kr210_defaults();
+  const JointLimits& l = model.limits;
+  std::mt19937_64 rng(30);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const int n_cases = 2000 / kPtpMovingCaseDivisor;
+  int planned = 0;
+  int longer = 0;
+  double worst = 1.0;
+  for (int n = 0; n < n_cases; ++n) {
+    JointState start;
+    JointVector target;
+    double slowest = 0.0;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const AxisLimits al{l.velocity_rad_s[i], l.acceleration_rad_s2[i], l.jerk_rad_s3[i]};
+      double v = 0.0;
+      double a = 0.0;
+      do {
+        v = u(rng) * al.velocity;
+        a = u(rng) * al.acceleration;
+      } while (std::fabs(v + a * std::fabs(a) / (2.0 * al.jerk)) > al.velocity);
+      const double q = l.lower_rad[i] + (0.2 + 0.6 * u01(rng)) * (l.upper_rad[i] - l.lower_rad[i]);
+      AxisProfile stop;
+      ASSERT_EQ(plan_axis_stop(al, {q, v, a}, stop), ScurveStatus::ok);
+      const double t =
+          std::clamp(q + (stop.end().p - q) * 2.0 * u01(rng), l.lower_rad[i], l.upper_rad[i]);
+      start.q[i] = q;
+      start.qd[i] = v;
+      start.qdd[i] = a;
+      target[i] = t;
+      AxisProfile fastest;
+      if (plan_axis_fastest(al, {q, v, a}, t, {l.lower_rad[i], l.upper_rad[i]}, fastest) ==
+          ScurveStatus::ok) {
+        slowest = std::max(slowest, fastest.duration_s());
+      }
+    }
+    Trajectory traj;
+    if (plan_ptp(l, start, target, PtpOptions{}, traj) != PlanStatus::ok) {
+      continue;
+    }
+    ++planned;
+    EXPECT_GE(traj.duration_s(), slowest * (1.0 - 1e-9));
+    const double ratio = traj.duration_s() / slowest;
+    worst = std::max(worst, ratio);
+    longer += ratio > 1.001 ? 1 : 0;
+  }
+  std::printf(
+      "near-target moving starts %d: planned %d, longer than the slowest axis by > 0.1%% "
+      "%d, worst ratio %.4f\n",
+      n_cases, planned, longer, worst);
+  EXPECT_GT(planned, n_cases * 9 / 10);
+  EXPECT_LE(longer, planned / 100);
+}
+
 TEST(PtpOptions, MinimumDurationStretchesEveryAxisToIt) {
   const kinematics::RobotModel model = kinematics::kr210_defaults();
   JointState start;
