@@ -5,6 +5,11 @@
 // time on this machine with the same limits: 2.8 us from rest, 6.3 us moving, 62 ns per sample
 // (quiet machine). The labels name it; compare side by side in one process (the machine's speed
 // swings up to 2x), never against a figure from another run.
+//
+// Issue 30, side by side with Ruckig (pantor/ruckig at 53f42b3, built RelWithDebInfo outside the
+// repository; same limits and cases as below, one process, 15 alternating rounds, thread CPU
+// time, median ours/Ruckig with the range): from rest 0.96 (0.91-1.04), from moving 0.89-0.90
+// (0.86-0.97), sample at random times 0.82 (0.78-0.89), sample every 4 ms 0.96 (0.88-1.23).
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/motion/motion.hpp"
 
