@@ -160,9 +160,10 @@ struct AxisMove {
                                           double target, const AxisRange& range,
                                           AxisMove& out) noexcept;
 
-/// `move` stretched to last `duration_s` (>= its fastest duration), within its range; infeasible
-/// when no profile of the family lasts exactly that long inside it (see
-/// axis_next_feasible_duration), and `out` is then `move.fastest`.
+/// `move` stretched to last `duration_s` (>= its fastest duration), within its range: the family
+/// with a lower peak velocity, or where that has a gap (a braking start near its target) a brake
+/// hard-then-held or held-then-hard at a lower deceleration; infeasible when none lasts exactly
+/// that long inside it (see axis_next_feasible_duration), and `out` is then `move.fastest`.
 [[nodiscard]] ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s,
                                            AxisProfile& out) noexcept;
 
