@@ -3,7 +3,8 @@
 // pieces (jerk, hold, jerk). A move to rest is "change to a peak velocity vp, cruise at vp, change
 // to zero". The fastest move is the fastest of every such profile: a cruise at +-v_max, or no
 // cruise and vp a root of the displacement equation (several roots when the axis starts moving;
-// see fastest_peak). Stretched moves search vp between 0 and the fastest peak.
+// see fastest_peak), and of the profiles without any zero-acceleration point that a braking start
+// has (see lead_in). Stretched moves search vp between 0 and the fastest peak.
 #include "kr210/motion/scurve.hpp"
 
 #include <algorithm>
@@ -232,7 +233,9 @@ bool finite_state(const AxisState& s) noexcept {
   return std::isfinite(s.p) && std::isfinite(s.v) && std::isfinite(s.a);
 }
 
-/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak).
+/// Accelerate-cruise-decelerate through peak velocity vp (a = 0 at the peak). The searches below
+/// also hand back a lead piece: where it lasts (lead_in), the profile is that piece and `up`
+/// (to rest), with no cruise and `down` empty.
 struct Candidate {
   VelocityChange up;
   VelocityChange down;
@@ -288,6 +291,21 @@ Eval evaluate(const AxisLimits& l, const AxisState& s, double distance, double v
   (void)vp;
   out.push(cruise_s, 0.0);
   for (const Piece& piece : c.down.pieces) {
+    out.push(piece.t, piece.j);
+  }
+  out.finish({target, 0.0, 0.0});
+}
+
+/// build(), or where `lead` lasts the lead piece and c.up to rest (see lead_in).
+void build_move(const AxisState& start, double target, const Piece& lead, const Candidate& c,
+                double cruise_s, double vp, AxisProfile& out) noexcept {
+  if (!(lead.t > 0.0)) {
+    build(start, target, c, cruise_s, vp, out);
+    return;
+  }
+  out.reset(start);
+  out.push(lead.t, lead.j);
+  for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }
   out.finish({target, 0.0, 0.0});
@@ -422,15 +440,69 @@ ScurveStatus plan_axis_stop(const AxisLimits& limits, const AxisState& start,
 
 namespace {
 
-/// Whether the profile of candidate `c` with `cruise_s` stays within `range`.
+/// Whether the profile of candidate `c` with `cruise_s` (after `lead`) stays within `range`.
 bool inside(const Candidate& c, double cruise_s, const AxisState& start, double distance,
-            const AxisRange& range) noexcept {
+            const AxisRange& range, const Piece& lead = {}) noexcept {
   AxisProfile p;
-  build(start, start.p + distance, c, cruise_s, 0.0, p);
+  build_move(start, start.p + distance, lead, c, cruise_s, 0.0, p);
   double lo = 0.0;
   double hi = 0.0;
   p.position_range(lo, hi);
   return lo >= range.lower - kRangeTolerance && hi <= range.upper + kRangeTolerance;
+}
+
+/// The time-optimal profiles without a zero-acceleration point (issue 30): a start whose
+/// acceleration brakes it (a0 against v0) but not enough to stop with a taken straight to zero
+/// (v_stop keeps the sign of v0) can keep a on its sign until the end: jerk towards zero for t1 <
+/// |a0| / j (a0 -> a1, same sign), then the stop from there whose acceleration first grows away
+/// from zero (jerk, hold at the limit, jerk back). Along the lead piece v_stop stays constant, so
+/// that stop exists for every t1; t1 = 0 is the plain stop, t1 = |a0| / j the family profile
+/// through vp = v_stop. The displacement grows monotonically between the two (checked over 7,000
+/// random starts at 200 points each), so one root in t1 covers every distance between them; the
+/// profile is monotone in position (inside any range that holds start and target). False where
+/// the start has no such profile to `distance`; else the lead piece, c.up = the stop, and the
+/// duration. f0 and f1: the excess (displacement - distance) at t1 = 0 and t1 = |a0| / j, the
+/// no-cruise excess of the family at vp = 0 and vp = v_stop (search_peak samples both anyway).
+bool lead_in(const AxisLimits& limits, const AxisState& start, double distance, double f0,
+             double f1, Piece& lead, Candidate& c, double& duration_s) noexcept {
+  if ((f0 > 0.0 && f1 > 0.0) || (f0 < 0.0 && f1 < 0.0)) {
+    return false;
+  }
+  const double s = start.a > 0.0 ? 1.0 : -1.0;
+  const double j = limits.jerk;
+  const double t_max = std::fabs(start.a) / j;
+  // Displacement after the lead piece of t1 and the stop from there, minus the distance.
+  auto excess = [&](double t1, VelocityChange& stop) {
+    const double jl = -s * j;
+    const double a1 = t1 >= t_max ? 0.0 : start.a + jl * t1;
+    const double v1 = start.v + t1 * (start.a + 0.5 * jl * t1);
+    const double p1 = t1 * (start.v + t1 * (0.5 * start.a + t1 * (jl / 6.0)));
+    stop = velocity_change(v1, a1, 0.0, limits.acceleration, j);
+    return p1 + stop.displacement - distance;
+  };
+  VelocityChange stop;
+  double t1 = 0.0;
+  if (f0 == 0.0) {
+    t1 = 0.0;
+  } else if (f1 == 0.0) {
+    t1 = t_max;
+  } else {
+    // Orient so that f(neg) < 0 < f(pos).
+    double neg = f0 < 0.0 ? 0.0 : t_max;
+    double f_neg = f0 < 0.0 ? f0 : f1;
+    double pos = f0 < 0.0 ? t_max : 0.0;
+    double f_pos = f0 < 0.0 ? f1 : f0;
+    VelocityChange scratch;
+    narrow([&](double t) { return excess(t, scratch); }, neg, f_neg, pos, f_pos);
+    t1 = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
+  }
+  excess(t1, stop);
+  lead = {t1, -s * j};
+  c.up = stop;
+  c.down = VelocityChange{};
+  c.residual = 0.0;
+  duration_s = t1 + stop.duration_s;
+  return true;
 }
 
 /// The fastest accelerate-(cruise)-decelerate move over every peak velocity vp in [-vmax, vmax]:
@@ -447,8 +519,9 @@ bool inside(const Candidate& c, double cruise_s, const AxisState& start, double 
 /// profile there from below; brackets are refined in the order of that bound and skipped once it
 /// reaches the best time.
 double search_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-                   double& cruise, bool& found, const AxisRange* range) noexcept {
+                   Piece& lead, double& cruise, bool& found, const AxisRange* range) noexcept {
   const double vmax = limits.velocity;
+  lead = {};
   double best_t = std::numeric_limits<double>::infinity();
   double best_vp = 0.0;
   double best_cruise = 0.0;
@@ -464,6 +537,7 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
       best_vp = vp;
       best_cruise = cruise_s;
       c = cc;
+      lead = {};
     }
   };
   // Cruise at a limit: the residual must have the sign of the velocity.
@@ -511,6 +585,30 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
     }
   }
   push(vmax, at_max);
+  // The profile without a zero-acceleration point (lead_in), where the start brakes without
+  // stopping at a = 0 (v_stop strictly inside, on the side of v0): its ends are the samples at 0
+  // and v_stop, so only a sign change between them costs a search. Found before the refinements
+  // below, it prunes them. Monotone in position: inside a range that holds start and target.
+  // (v_stop is not clamped where both samples are inside; the acceleration is against it.)
+  if (lo_mixed > -vmax && hi_mixed < vmax && start.a * v_stop < 0.0) {
+    const int i_hi = kInner + 2;  // samples: -vmax, lo_mixed, kInner inner, hi_mixed, vmax
+    const double f0 = v_stop > 0.0 ? gs[1] : gs[i_hi];
+    const double f1 = v_stop > 0.0 ? gs[i_hi] : gs[1];
+    Piece lp;
+    Candidate lc;
+    double t_lead = 0.0;
+    if (!(f0 > 0.0 && f1 > 0.0) && !(f0 < 0.0 && f1 < 0.0) &&
+        lead_in(limits, start, distance, f0, f1, lp, lc, t_lead) && t_lead < best_t &&
+        (range == nullptr ||
+         (std::min(start.p, start.p + distance) >= range->lower - kRangeTolerance &&
+          std::max(start.p, start.p + distance) <= range->upper + kRangeTolerance))) {
+      best_t = t_lead;
+      best_vp = v_stop;  // the family profile it joins, for stretching
+      best_cruise = 0.0;
+      c = lc;
+      lead = lp;
+    }
+  }
   // Lower bound of the no-cruise time over [xs[i], xs[i+1]].
   auto bound = [&](int i) { return std::min(tu[i], tu[i + 1]) + std::min(td[i], td[i + 1]); };
 
@@ -759,12 +857,13 @@ double search_peak(const AxisLimits& limits, const AxisState& start, double dist
 /// searched first and, when it stays inside (the common case), is also the fastest inside; only
 /// otherwise is every candidate checked against the range.
 double fastest_peak(const AxisLimits& limits, const AxisState& start, double distance, Candidate& c,
-                    double& cruise, bool& found, const AxisRange* range = nullptr) noexcept {
-  const double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
-  if (range == nullptr || (found && inside(c, cruise, start, distance, *range))) {
+                    Piece& lead, double& cruise, bool& found,
+                    const AxisRange* range = nullptr) noexcept {
+  const double vp = search_peak(limits, start, distance, c, lead, cruise, found, nullptr);
+  if (range == nullptr || (found && inside(c, cruise, start, distance, *range, lead))) {
     return vp;
   }
-  return search_peak(limits, start, distance, c, cruise, found, range);
+  return search_peak(limits, start, distance, c, lead, cruise, found, range);
 }
 
 }  // namespace
@@ -1029,7 +1128,9 @@ double hardest_brake(const AxisLimits& l, const AxisState& s, AxisProfile& out,
 }
 
 /// Appends the family profile through peak vp (cruise cruise_s) from the end of `out` to target.
-void append_family(const Candidate& c, double cruise_s, double target, AxisProfile& out) noexcept {
+void append_family(const Piece& lead, const Candidate& c, double cruise_s, double target,
+                   AxisProfile& out) noexcept {
+  out.push(lead.t, lead.j);
   for (const Piece& piece : c.up.pieces) {
     out.push(piece.t, piece.j);
   }
@@ -1089,20 +1190,21 @@ ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, do
   // fastest inside the range when it stays inside (the common case); otherwise every candidate
   // is checked against the range.
   Candidate c;
+  Piece lead;
   double cruise = 0.0;
   bool found = false;
-  double vp = search_peak(limits, start, distance, c, cruise, found, nullptr);
+  double vp = search_peak(limits, start, distance, c, lead, cruise, found, nullptr);
   if (found) {
-    build(start, target, c, cruise, vp, out.fastest);
+    build_move(start, target, lead, c, cruise, vp, out.fastest);
     if (!is_bounded || within(out.fastest, range)) {
       out.peak_velocity = vp;
       return ScurveStatus::ok;
     }
   }
   if (is_bounded) {
-    vp = search_peak(limits, start, distance, c, cruise, found, &range);
+    vp = search_peak(limits, start, distance, c, lead, cruise, found, &range);
     if (found) {
-      build(start, target, c, cruise, vp, out.fastest);
+      build_move(start, target, lead, c, cruise, vp, out.fastest);
       out.peak_velocity = vp;
       return ScurveStatus::ok;
     }
@@ -1119,11 +1221,11 @@ ScurveStatus plan_axis_move(const AxisLimits& limits, const AxisState& start, do
     return ScurveStatus::out_of_range;
   }
   const double rest_distance = target - resume.p;
-  const double vp2 = fastest_peak(limits, resume, rest_distance, c, cruise, found, &range);
+  const double vp2 = fastest_peak(limits, resume, rest_distance, c, lead, cruise, found, &range);
   if (!found) {
     return ScurveStatus::out_of_range;
   }
-  append_family(c, cruise, target, out.fastest);
+  append_family(lead, c, cruise, target, out.fastest);
   if (!within(out.fastest, range)) {
     return ScurveStatus::out_of_range;
   }
@@ -1156,9 +1258,11 @@ double brake_first_peak(const AxisMove& move, const AxisState& resume) noexcept 
     return move.peak_velocity;
   }
   Candidate c;
+  Piece lead;
   double cruise = 0.0;
   bool found = false;
-  const double vp = fastest_peak(move.limits, resume, move.target - resume.p, c, cruise, found);
+  const double vp =
+      fastest_peak(move.limits, resume, move.target - resume.p, c, lead, cruise, found);
   return found ? vp : 0.0;
 }
 
@@ -1179,6 +1283,261 @@ bool timed_brake_first(const AxisMove& move, double T, AxisProfile& out) noexcep
   }
   out.finish({move.target, 0.0, 0.0});
   return true;
+}
+
+/// A moving start stretched to T by braking at a lower, held acceleration (the shape Ruckig's
+/// time-synchronised step takes where the peak-velocity family has a gap above a braking start's
+/// fastest profile): in the frame where the axis moves up (u = +1), jerk -j for t1 (clipped at
+/// -a_max and held), jerk +j to a plateau a_p in [a1, 0), hold, jerk +j to rest. For a given t1
+/// the plateau follows from T in closed form (the velocity left after a ramp straight to zero,
+/// v1 - a1^2 / 2j, is braked off at |a_p| in the remaining time); the end position is then a
+/// function of t1 alone, whose sign changes are found on samples and refined. Both frames tried.
+bool timed_plateau(const AxisLimits& l, const AxisState& start, double target, double T,
+                   AxisProfile& out) noexcept {
+  const double J = l.jerk;
+  const double A = l.acceleration;
+  for (const double u : {1.0, -1.0}) {
+    const double v0 = u * start.v;
+    const double a0 = u * start.a;
+    const double t_sat = (a0 + A) / J;          // a reaches -A
+    const double t_lo = std::max(0.0, a0 / J);  // a1 <= 0 from here on
+    // State after t1 (frame u) and the end position offset; false where the shape does not
+    // exist for T.
+    auto shape = [&](double t1, double& a1, double& v1, double& p1, double& ap) {
+      const double tj = std::min(t1, t_sat);
+      a1 = a0 - J * tj;
+      v1 = v0 + tj * (a0 - 0.5 * J * tj);
+      p1 = tj * (v0 + tj * (0.5 * a0 - tj * (J / 6.0)));
+      if (t1 > t_sat) {
+        const double th = t1 - t_sat;
+        a1 = -A;
+        p1 += th * (v1 - 0.5 * A * th);
+        v1 -= A * th;
+      }
+      const double v_rest = v1 - 0.5 * a1 * a1 / J;
+      const double left = T - t1 + a1 / J;  // T - t1 - |a1| / j
+      if (!(v_rest >= 0.0 && left > 0.0 && a1 <= 0.0)) {
+        return false;
+      }
+      ap = -v_rest / left;
+      return ap >= a1 && ap < 0.0;
+    };
+    auto end_excess = [&](double t1, bool& ok) {
+      double a1 = 0.0;
+      double v1 = 0.0;
+      double p1 = 0.0;
+      double ap = 0.0;
+      ok = shape(t1, a1, v1, p1, ap);
+      if (!ok) {
+        return 0.0;
+      }
+      // Jerk +j from a1 to ap, hold at ap, jerk +j from ap to 0.
+      const double t2 = (ap - a1) / J;
+      const double p2 = p1 + t2 * (v1 + t2 * (0.5 * a1 + t2 * (J / 6.0)));
+      const double v2 = v1 + t2 * (a1 + 0.5 * J * t2);
+      const double t4 = -ap / J;
+      const double th = T - t1 - t2 - t4;
+      const double p3 = p2 + th * (v2 + 0.5 * ap * th);
+      const double v3 = v2 + ap * th;
+      const double p4 = p3 + t4 * (v3 + t4 * (0.5 * ap + t4 * (J / 6.0)));
+      return p4 - u * (target - start.p);
+    };
+    const double t_hi = std::min(T, t_sat + std::max(0.0, v0) / A + A / J);
+    if (!(t_hi > t_lo)) {
+      continue;
+    }
+    constexpr int kSamples = 24;
+    double x_prev = 0.0;
+    double f_prev = 0.0;
+    bool have = false;
+    for (int k = 0; k <= kSamples; ++k) {
+      const double x = t_lo + (t_hi - t_lo) * k / kSamples;
+      bool ok = false;
+      const double f = end_excess(x, ok);
+      if (!ok) {
+        have = false;
+        continue;
+      }
+      if (have && (f <= 0.0) != (f_prev <= 0.0)) {
+        double neg = f_prev < f ? x_prev : x;
+        double f_neg = std::min(f_prev, f);
+        double pos = f_prev < f ? x : x_prev;
+        double f_pos = std::max(f_prev, f);
+        if (f_neg < 0.0 && f_pos > 0.0) {
+          narrow(
+              [&](double t) {
+                bool okk = false;
+                const double r = end_excess(t, okk);
+                return okk ? r : (t < 0.5 * (neg + pos) ? f_neg : f_pos);
+              },
+              neg, f_neg, pos, f_pos);
+        }
+        const double t1 = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
+        double a1 = 0.0;
+        double v1 = 0.0;
+        double p1 = 0.0;
+        double ap = 0.0;
+        if (!shape(t1, a1, v1, p1, ap)) {
+          return false;
+        }
+        const double tj = std::min(t1, t_sat);
+        const double t2 = (ap - a1) / J;
+        const double t4 = -ap / J;
+        out.reset(start);
+        out.push(tj, -u * J);
+        out.push(t1 - tj, 0.0);
+        out.push(t2, u * J);
+        out.push(T - t1 - t2 - t4, 0.0);
+        out.push(t4, u * J);
+        const AxisState e = out.end();
+        const double tol = 1e-7 * (1.0 + std::fabs(target - start.p));
+        if (std::fabs(e.p - target) > tol || std::fabs(e.v) > 1e-7 * l.velocity ||
+            std::fabs(out.duration_s() - T) > 1e-9 * T + 1e-12) {
+          return false;
+        }
+        out.finish({target, 0.0, 0.0});
+        return true;
+      }
+      have = true;
+      x_prev = x;
+      f_prev = f;
+    }
+  }
+  return false;
+}
+
+/// The other order of timed_plateau: glide at a held weak deceleration a_g first, then the
+/// fastest stop (jerk -j, hold at -a_max where needed, jerk +j), in the frame where the axis
+/// moves up: jerk from a0 to a_g, hold th1, stop. For a given a_g the hold follows from T in
+/// closed form (the stop's time is linear in the velocity where it holds at the limit, a root
+/// of a quadratic in its peak acceleration otherwise); the end position is a function of a_g
+/// alone, whose sign changes in (-a_max, 0) are found on samples and refined.
+bool timed_glide(const AxisLimits& l, const AxisState& start, double target, double T,
+                 AxisProfile& out) noexcept {
+  const double J = l.jerk;
+  const double A = l.acceleration;
+  for (const double u : {1.0, -1.0}) {
+    const double v0 = u * start.v;
+    const double a0 = u * start.a;
+    const double dist = u * (target - start.p);
+    // Arcs for a glide at ag; false where the shape does not last exactly T.
+    struct Shape {
+      double ta, ja, th1, tb, thb, tc, p_end;
+    };
+    auto shape = [&](double ag, Shape& sh) {
+      sh.ta = std::fabs(ag - a0) / J;
+      sh.ja = ag >= a0 ? J : -J;
+      const double p1 = sh.ta * (v0 + sh.ta * (0.5 * a0 + sh.ta * (sh.ja / 6.0)));
+      const double v1 = v0 + sh.ta * (0.5 * (a0 + ag));
+      const double g = -ag;           // > 0
+      const double rest = T - sh.ta;  // th1 + stop time
+      // Stop from (w, ag) at its limit hold: time (A - g) / J + (w - (2A^2 - g^2) / 2J) / A + A /
+      // J. th1 = (v1 - w) / g. Linear in w.
+      double w = 0.0;
+      {
+        const double c0 = (A - g) / J + A / J - (2.0 * A * A - g * g) / (2.0 * J * A);
+        // rest = (v1 - w) / g + c0 + w / A  ->  w (1/A - 1/g) = rest - c0 - v1 / g
+        const double k = 1.0 / A - 1.0 / g;
+        w = k != 0.0 ? (rest - c0 - v1 / g) / k : -1.0;
+        const double p2 = (g * g + 2.0 * J * w) / 2.0;
+        if (!(w >= 0.0 && p2 >= A * A)) {
+          // No hold: stop time (2y - g) / J with y^2 = (g^2 + 2 J w) / 2, w = (2y^2 - g^2) / 2J:
+          // rest = (v1 - w) / g + (2y - g) / J, a quadratic in y; the larger root (y >= g).
+          const double qa = -1.0 / (J * g);
+          const double qb = 2.0 / J;
+          const double qc = v1 / g - g / (2.0 * J) - rest;
+          const double disc = qb * qb - 4.0 * qa * qc;
+          if (disc < 0.0) {
+            return false;
+          }
+          const double r = std::sqrt(disc);
+          const double y1 = (-qb + r) / (2.0 * qa);
+          const double y2 = (-qb - r) / (2.0 * qa);
+          double y = -1.0;
+          for (const double c : {y1, y2}) {
+            if (c >= g && c <= A && (y < 0.0 || c < y)) {
+              const double wc = (2.0 * c * c - g * g) / (2.0 * J);
+              if (wc <= v1 + 1e-12) {
+                y = c;
+              }
+            }
+          }
+          if (y < 0.0) {
+            return false;
+          }
+          w = (2.0 * y * y - g * g) / (2.0 * J);
+          sh.tb = (y - g) / J;
+          sh.thb = 0.0;
+          sh.tc = y / J;
+        } else {
+          sh.tb = (A - g) / J;
+          sh.thb = (w - (2.0 * A * A - g * g) / (2.0 * J)) / A;
+          sh.tc = A / J;
+        }
+      }
+      sh.th1 = (v1 - w) / g;
+      if (!(sh.th1 >= 0.0 && sh.thb >= 0.0)) {
+        return false;
+      }
+      // Integrate: hold at ag, jerk -J for tb, hold at -peak, jerk +J for tc.
+      AxisState x{p1, v1, ag};
+      x = integrate(x, 0.0, sh.th1);
+      x = integrate(x, -J, sh.tb);
+      x = integrate(x, 0.0, sh.thb);
+      x = integrate(x, J, sh.tc);
+      sh.p_end = x.p - dist;
+      return true;
+    };
+    constexpr int kSamples = 24;
+    double x_prev = 0.0;
+    double f_prev = 0.0;
+    bool have = false;
+    for (int k = 1; k < kSamples; ++k) {
+      const double ag = -A * k / kSamples;
+      Shape sh{};
+      if (!shape(ag, sh)) {
+        have = false;
+        continue;
+      }
+      const double f = sh.p_end;
+      if (have && (f <= 0.0) != (f_prev <= 0.0)) {
+        double neg = f_prev < f ? x_prev : ag;
+        double f_neg = std::min(f_prev, f);
+        double pos = f_prev < f ? ag : x_prev;
+        double f_pos = std::max(f_prev, f);
+        if (f_neg < 0.0 && f_pos > 0.0) {
+          narrow(
+              [&](double x) {
+                Shape s2{};
+                return shape(x, s2) ? s2.p_end : (x < 0.5 * (neg + pos) ? f_neg : f_pos);
+              },
+              neg, f_neg, pos, f_pos);
+        }
+        const double ag_root = std::fabs(f_neg) < std::fabs(f_pos) ? neg : pos;
+        if (!shape(ag_root, sh)) {
+          return false;
+        }
+        out.reset(start);
+        out.push(sh.ta, u * sh.ja);
+        out.push(sh.th1, 0.0);
+        out.push(sh.tb, -u * J);
+        out.push(sh.thb, 0.0);
+        out.push(sh.tc, u * J);
+        const AxisState e = out.end();
+        const double tol = 1e-7 * (1.0 + std::fabs(target - start.p));
+        if (std::fabs(e.p - target) > tol || std::fabs(e.v) > 1e-7 * l.velocity ||
+            std::fabs(e.a) > 1e-7 * A || std::fabs(out.duration_s() - T) > 1e-9 * T + 1e-12) {
+          return false;
+        }
+        out.finish({target, 0.0, 0.0});
+        return true;
+      }
+      have = true;
+      x_prev = ag;
+      f_prev = f;
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -1205,6 +1564,17 @@ ScurveStatus plan_axis_timed(const AxisMove& move, double duration_s, AxisProfil
     return ScurveStatus::ok;
   }
   const bool moving = move.start.v != 0.0 || move.start.a != 0.0;
+  // A braking start whose family has a gap here: brake at a held lower acceleration instead.
+  if (moving && move.brake_s == 0.0 &&
+      timed_plateau(move.limits, move.start, move.target, duration_s, out) &&
+      (!is_bounded || within(out, move.range))) {
+    return ScurveStatus::ok;
+  }
+  if (moving && move.brake_s == 0.0 &&
+      timed_glide(move.limits, move.start, move.target, duration_s, out) &&
+      (!is_bounded || within(out, move.range))) {
+    return ScurveStatus::ok;
+  }
   if (moving && (move.brake_s > 0.0 || is_bounded) && timed_brake_first(move, duration_s, out) &&
       (!is_bounded || within(out, move.range))) {
     return ScurveStatus::ok;
@@ -1255,11 +1625,12 @@ double axis_next_feasible_duration(const AxisMove& move, double at_least_s) noex
     const double brake_s = hardest_brake(move.limits, move.start, p, resume);
     const double d = move.target - resume.p;
     Candidate c;
+    Piece lead;
     double cruise = 0.0;
     bool found = false;
-    const double vp = fastest_peak(move.limits, resume, d, c, cruise, found);
+    const double vp = fastest_peak(move.limits, resume, d, c, lead, cruise, found);
     const double times[2] = {
-        found ? brake_s + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
+        found ? brake_s + lead.t + c.up.duration_s + c.down.duration_s + cruise : -1.0, [&] {
           const double e = other_branch_edge(move.limits, resume, d);
           Eval ce;
           const double te = e != 0.0 ? candidate_time(move.limits, resume, d, e, ce) : -1.0;
