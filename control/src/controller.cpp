@@ -181,6 +181,13 @@ class Controller::Impl {
           " backend cannot engage brakes and disable its drives; turn hold_with_brake off or "
           "use a backend with brakes (can, with `brake:` on the joints)");
     }
+    if (const auto paced = hw_.paced_period().count(); paced != 0 && paced != period_ns_) {
+      throw std::invalid_argument(
+          std::string("configure ") + hw_.name() + ": the backend clocks the loop every " +
+          std::to_string(static_cast<double>(paced) * 1e-6) + " ms, the controller runs at " +
+          std::to_string(config_.rate_hz) + " Hz; set rate_hz to " +
+          std::to_string(1e9 / static_cast<double>(paced)) + " (the backend's cycle)");
+    }
     standstill_.configure(hold_after_s);
     configured_ = true;
     publish_status();
@@ -354,6 +361,9 @@ class Controller::Impl {
     }
     r.wakeup = summarize(stats_.wakeup);
     r.compute = summarize(stats_.compute);
+    r.paced = hw_.paced_period().count() != 0 && mode_ == ClockMode::realtime;
+    r.interval = summarize(stats_.interval);
+    r.receive_to_send = summarize(stats_.receive_to_send);
     r.histogram_bin_us = config_.stats.histogram_bin_us;
     r.wakeup_histogram = linear_histogram(stats_.wakeup, config_.stats.histogram_bin_us,
                                           config_.stats.histogram_max_us);
@@ -400,6 +410,10 @@ class Controller::Impl {
     while (!go_.load(std::memory_order_acquire)) {
       std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
+    if (hw_.paced_period().count() != 0) {
+      paced_main();
+      return;
+    }
     const std::int64_t origin = monotonic_now_ns() + period_ns_;
     std::int64_t deadline = origin;
     std::int64_t previous_time = -period_ns_;
@@ -415,6 +429,38 @@ class Controller::Impl {
                                          std::memory_order_relaxed);
       }
       deadline = next.deadline_ns;
+    }
+  }
+
+  // The backend is the clock (hal::HardwareInterface::paced_period): wait for its cycle, run
+  // one cycle at once, and let its write() answer within it. A wait that times out still runs a
+  // cycle, so read() reports the silence and a stop or shutdown goes on.
+  void paced_main() {
+    const hal::Duration timeout{2 * period_ns_};
+    std::int64_t origin = 0;
+    std::int64_t previous_time = -period_ns_;
+    std::int64_t previous_begin = 0;
+    while (running_.load(std::memory_order_relaxed)) {
+      std::int64_t begin = 0;
+      const bool ready = hw_.wait_cycle(timeout, begin);
+      if (!ready || begin == 0) {
+        begin = monotonic_now_ns();
+      }
+      if (origin == 0) {
+        origin = begin;
+      }
+      const std::int64_t time_ns = begin - origin;
+      run_cycle(time_ns, time_ns - previous_time, begin, begin + period_ns_);
+      previous_time = time_ns;
+      if (ready) {
+        if (previous_begin != 0) {
+          stats_.interval.record(begin - previous_begin);
+        }
+        stats_.receive_to_send.record(write_end_ns_ - begin);
+        previous_begin = begin;
+      } else {
+        previous_begin = 0;
+      }
     }
   }
 
@@ -501,6 +547,7 @@ class Controller::Impl {
     out.velocity_ff_rad_s = setpoint.qd;
     hw_.gripper_command() = gripper_cmd_;
     const hal::ReturnType write = hw_.write(time, period);
+    write_end_ns_ = monotonic_now_ns();
     if (write != hal::ReturnType::ok) {
       latch({FaultReason::backend_write_error, -1, 0.0, 0.0}, hw_.error_message());
     }
@@ -970,6 +1017,7 @@ class Controller::Impl {
   const config::ControllerConfig config_;
   hal::HardwareInterface& hw_;
   const std::int64_t period_ns_;
+  std::int64_t write_end_ns_ = 0;  ///< end of the last hw.write (control thread)
   SafetySupervisor safety_;
 
   // Rings and shared state.

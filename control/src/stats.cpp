@@ -128,6 +128,8 @@ void LoopStats::reset() noexcept {
   last_wake_ns.store(0);
   wakeup.reset();
   compute.reset();
+  interval.reset();
+  receive_to_send.reset();
 }
 
 namespace {
@@ -159,8 +161,13 @@ std::string StatsReport::to_json() const {
                 static_cast<unsigned long long>(max_consecutive_overruns),
                 static_cast<unsigned long long>(telemetry_dropped),
                 static_cast<unsigned long long>(events_dropped), period_us, mean_period_us);
+  std::string paced_json;
+  if (paced) {
+    paced_json = ",\"paced\":true,\"interval_us\":" + summary_json(interval) +
+                 ",\"receive_to_send_us\":" + summary_json(receive_to_send);
+  }
   return std::string(head) + "\"wakeup_latency_us\":" + summary_json(wakeup) +
-         ",\"compute_us\":" + summary_json(compute) + tail;
+         ",\"compute_us\":" + summary_json(compute) + paced_json + tail;
 }
 
 std::string StatsReport::to_text() const {
@@ -176,6 +183,10 @@ std::string StatsReport::to_text() const {
   out += "  [us]                     min       p50       p99     p99.9       max      mean\n";
   out += summary_row("wake-up latency", wakeup);
   out += summary_row("compute", compute);
+  if (paced) {
+    out += summary_row("cycle interval", interval);
+    out += summary_row("receive to send", receive_to_send);
+  }
   out += "  histogram [us]      wake-up    compute\n";
   const std::size_t bins = std::max(wakeup_histogram.size(), compute_histogram.size());
   for (std::size_t i = 0; i < bins; ++i) {

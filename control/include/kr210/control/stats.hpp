@@ -77,6 +77,10 @@ struct LoopStats {
   std::atomic<std::int64_t> last_wake_ns{0};
   LatencyHistogram wakeup;   ///< actual wake-up minus deadline (0 in stepped mode)
   LatencyHistogram compute;  ///< wake-up to end of hw.write
+  /// Paced by the backend (hal::HardwareInterface::paced_period): the cycle as the robot sees
+  /// it, start of one cycle to the next (its packets' receipt), and receipt to end of hw.write.
+  LatencyHistogram interval;
+  LatencyHistogram receive_to_send;
 
   void reset() noexcept;
 };
@@ -93,6 +97,9 @@ struct StatsReport {
   double mean_period_us = 0;  ///< measured between the first and the last wake-up
   LatencySummary wakeup;
   LatencySummary compute;
+  bool paced = false;               ///< the backend clocked the loop (then the two below count)
+  LatencySummary interval;          ///< start to start of the backend's cycles
+  LatencySummary receive_to_send;   ///< the backend's cycle start to the end of hw.write
   std::int64_t histogram_bin_us = 10;
   std::vector<std::uint64_t> wakeup_histogram;  ///< linear bins, last = overflow
   std::vector<std::uint64_t> compute_histogram;

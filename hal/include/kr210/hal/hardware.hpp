@@ -136,6 +136,22 @@ class HardwareInterface {
   /// measured position and the backend holds there until the next command.
   [[nodiscard]] virtual HoldState hold_state() const noexcept { return HoldState::released; }
 
+  // Pacing: a backend whose hardware keeps the clock (RSI: the KR C4 sends every 4 or 12 ms and
+  // expects the answer within that cycle) clocks the loop instead of clock_nanosleep. The other
+  // backends keep these defaults and the loop keeps its own fixed rate.
+
+  /// The backend's cycle [ns] when it paces the loop; 0 (the default) when it does not. The
+  /// controller's period must equal it. Any thread, after configure().
+  [[nodiscard]] virtual Duration paced_period() const noexcept { return Duration{0}; }
+  /// Blocks the control thread until the backend's next cycle begins (a packet came) or
+  /// `timeout` passed; `begin_ns` is CLOCK_MONOTONIC at the cycle's start (its receipt). The only
+  /// blocking call of the interface; read() and write() of that cycle follow at once, and write()
+  /// answers within the cycle. Returns false on timeout (the loop then still runs a cycle, so
+  /// read() can report the silence). No allocation.
+  [[nodiscard]] virtual bool wait_cycle(Duration /*timeout*/, std::int64_t& /*begin_ns*/) noexcept {
+    return false;
+  }
+
   /// Collision detection of the backend, updated by read(); inactive where the backend has
   /// none (loopback). Control thread.
   [[nodiscard]] const CollisionReport& collision() const noexcept { return collision_; }
