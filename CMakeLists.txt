@@ -38,7 +38,7 @@ find_package(fcl REQUIRED)  # Debian libfcl-dev: the imported target `fcl`
 include(cmake/kr210.cmake)
 
 # Modules in dependency order; each is one library target kr210::<name>.
-foreach(module IN ITEMS kinematics motion config collision hal planning control streaming server sim_backend can_backend)
+foreach(module IN ITEMS kinematics motion config collision hal planning control streaming server sim_backend can_backend rsi_backend)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
