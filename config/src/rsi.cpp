@@ -8,9 +8,10 @@
 namespace kr210::config {
 namespace {
 
-constexpr std::string_view kRsiKeys[] = {"listen",        "sentype",      "cycle_ms",
-                                         "ak_reference",  "axiscorr",     "missed_cycle",
-                                         "silence_timeout_s", "first_packet_timeout_s", "kuka_axes"};
+constexpr std::string_view kRsiKeys[] = {
+    "listen",   "sentype",      "cycle_ms",          "ak_reference",
+    "axiscorr", "missed_cycle", "silence_timeout_s", "first_packet_timeout_s",
+    "kuka_axes"};
 
 std::array<double, 6> six(const YamlNode& node, double min, double max) {
   std::array<double, 6> out{};
@@ -31,7 +32,8 @@ RsiConfig read_rsi(const YamlNode& root) {
   const YamlNode sentype = root["sentype"];
   c.sentype = sentype.as_string();
   if (c.sentype.empty() || c.sentype.size() > 32 ||
-      c.sentype.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.") !=
+      c.sentype.find_first_not_of(
+          "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.") !=
           std::string::npos) {
     sentype.fail("'" + c.sentype + "'", "1 to 32 letters, digits, '_', '-' or '.'");
   }
@@ -40,9 +42,8 @@ RsiConfig read_rsi(const YamlNode& root) {
   if (c.cycle_ms != 4 && c.cycle_ms != 12) {
     cycle.fail(std::to_string(c.cycle_ms), "4 (RSI_ON #IPO_FAST) or 12 (#IPO)");
   }
-  c.reference = root["ak_reference"].as_choice({"aspos", "aipos"}) == "aipos"
-                    ? RsiReference::aipos
-                    : RsiReference::aspos;
+  c.reference = root["ak_reference"].as_choice({"aspos", "aipos"}) == "aipos" ? RsiReference::aipos
+                                                                              : RsiReference::aspos;
   const YamlNode corr = root["axiscorr"];
   corr.expect_keys({"lower_deg", "upper_deg"});
   c.axiscorr_lower_deg = six(corr["lower_deg"], -360.0, 0.0);
@@ -79,6 +80,8 @@ RsiConfig parse_rsi_config(const std::string& text, const std::string& name) {
   return read_rsi(YamlNode::load_string(text, name, std::span<const std::string_view>(kRsiKeys)));
 }
 
-std::string default_rsi_config_path() { return default_config_dir() + "/rsi.yaml"; }
+std::string default_rsi_config_path() {
+  return default_config_dir() + "/rsi.yaml";
+}
 
 }  // namespace kr210::config

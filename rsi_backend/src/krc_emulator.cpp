@@ -8,12 +8,18 @@ namespace kr210::rsi {
 
 const char* to_string(KrcStop s) noexcept {
   switch (s) {
-    case KrcStop::running: return "running";
-    case KrcStop::timeout: return "timeout";
-    case KrcStop::axiscorrmon: return "axiscorrmon";
-    case KrcStop::stop_requested: return "stop_requested";
-    case KrcStop::cycles: return "cycles";
-    case KrcStop::silence: return "silence";
+    case KrcStop::running:
+      return "running";
+    case KrcStop::timeout:
+      return "timeout";
+    case KrcStop::axiscorrmon:
+      return "axiscorrmon";
+    case KrcStop::stop_requested:
+      return "stop_requested";
+    case KrcStop::cycles:
+      return "cycles";
+    case KrcStop::silence:
+      return "silence";
   }
   return "unknown";
 }
@@ -111,7 +117,8 @@ void KrcModel::on_reply(std::string_view text) noexcept {
 std::string KrcModel::stop_message() const {
   char text[256];
   switch (stop_) {
-    case KrcStop::running: return {};
+    case KrcStop::running:
+      return {};
     case KrcStop::timeout:
       std::snprintf(text, sizeof text,
                     "KSS29002 Signal flow (running): Object ETHERNET1 returns error RSITimeout "
@@ -124,9 +131,12 @@ std::string KrcModel::stop_message() const {
                     monitor_axis_ + 1, monitor_value_, monitor_axis_ + 1,
                     options_.axiscorrmon_max_deg[static_cast<std::size_t>(monitor_axis_)]);
       return text;
-    case KrcStop::stop_requested: return "RSI_MOVECORR() ended by <Stop>1</Stop>";
-    case KrcStop::cycles: return "cycle count reached";
-    case KrcStop::silence: return "stopped sending (injected silence)";
+    case KrcStop::stop_requested:
+      return "RSI_MOVECORR() ended by <Stop>1</Stop>";
+    case KrcStop::cycles:
+      return "cycle count reached";
+    case KrcStop::silence:
+      return "stopped sending (injected silence)";
   }
   return {};
 }

@@ -127,7 +127,8 @@ KrcModel run_krc(const KrcRunOptions& options, const std::atomic<bool>& quit) {
         break;
       }
       pollfd p{sock.fd(), POLLIN, 0};
-      timespec ts{static_cast<time_t>(left / 1'000'000'000), static_cast<long>(left % 1'000'000'000)};
+      timespec ts{static_cast<time_t>(left / 1'000'000'000),
+                  static_cast<long>(left % 1'000'000'000)};
       if (ppoll(&p, 1, &ts, nullptr) <= 0) {
         break;
       }

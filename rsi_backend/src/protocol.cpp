@@ -8,17 +8,28 @@ namespace kr210::rsi {
 
 const char* to_string(ParseError e) noexcept {
   switch (e) {
-    case ParseError::none: return "none";
-    case ParseError::empty: return "empty";
-    case ParseError::too_long: return "too_long";
-    case ParseError::bad_root: return "bad_root";
-    case ParseError::bad_syntax: return "bad_syntax";
-    case ParseError::too_many: return "too_many";
-    case ParseError::duplicate: return "duplicate";
-    case ParseError::bad_number: return "bad_number";
-    case ParseError::missing_attribute: return "missing_attribute";
-    case ParseError::missing_ipoc: return "missing_ipoc";
-    case ParseError::trailing_data: return "trailing_data";
+    case ParseError::none:
+      return "none";
+    case ParseError::empty:
+      return "empty";
+    case ParseError::too_long:
+      return "too_long";
+    case ParseError::bad_root:
+      return "bad_root";
+    case ParseError::bad_syntax:
+      return "bad_syntax";
+    case ParseError::too_many:
+      return "too_many";
+    case ParseError::duplicate:
+      return "duplicate";
+    case ParseError::bad_number:
+      return "bad_number";
+    case ParseError::missing_attribute:
+      return "missing_attribute";
+    case ParseError::missing_ipoc:
+      return "missing_ipoc";
+    case ParseError::trailing_data:
+      return "trailing_data";
   }
   return "unknown";
 }
@@ -42,7 +53,9 @@ struct Element {
   std::string_view text;
 };
 
-bool is_space(char c) noexcept { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+bool is_space(char c) noexcept {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n';
+}
 bool is_name_char(char c) noexcept {
   return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
          c == '-' || c == '.';
@@ -114,8 +127,8 @@ ParseError read_attributes(Cursor& c, Element& e, bool& self_closing) noexcept {
   e.attribute_count = 0;
   for (;;) {
     const bool had_space = [&] {
-      const bool before = c.starts_with(" ") || c.starts_with("\t") || c.starts_with("\r") ||
-                          c.starts_with("\n");
+      const bool before =
+          c.starts_with(" ") || c.starts_with("\t") || c.starts_with("\r") || c.starts_with("\n");
       c.skip_space();
       return before;
     }();
@@ -320,16 +333,20 @@ ParseError parse_rob(std::string_view text, RobPacket& out) noexcept {
     ParseError r = ParseError::none;
     if (e.name == "RIst") {
       r = once(out.has_rist);
-      if (r == ParseError::none) r = read_six(e, kFrameNames, out.rist);
+      if (r == ParseError::none)
+        r = read_six(e, kFrameNames, out.rist);
     } else if (e.name == "RSol") {
       r = once(out.has_rsol);
-      if (r == ParseError::none) r = read_six(e, kFrameNames, out.rsol);
+      if (r == ParseError::none)
+        r = read_six(e, kFrameNames, out.rsol);
     } else if (e.name == "AIPos") {
       r = once(out.has_aipos);
-      if (r == ParseError::none) r = read_six(e, kAxisNames, out.aipos_deg);
+      if (r == ParseError::none)
+        r = read_six(e, kAxisNames, out.aipos_deg);
     } else if (e.name == "ASPos") {
       r = once(out.has_aspos);
-      if (r == ParseError::none) r = read_six(e, kAxisNames, out.aspos_deg);
+      if (r == ParseError::none)
+        r = read_six(e, kAxisNames, out.aspos_deg);
     } else if (e.name == "Delay") {
       r = once(out.has_delay);
       if (r == ParseError::none) {
@@ -392,7 +409,8 @@ ParseError parse_sen(std::string_view text, SenPacket& out) noexcept {
     ParseError r = ParseError::none;
     if (e.name == "AK") {
       r = once(out.has_ak);
-      if (r == ParseError::none) r = read_six(e, kAxisNames, out.ak_deg);
+      if (r == ParseError::none)
+        r = read_six(e, kAxisNames, out.ak_deg);
     } else if (e.name == "IPOC") {
       r = once(has_ipoc);
       if (r == ParseError::none && !to_u64(e.text, out.ipoc)) {
@@ -509,10 +527,14 @@ std::size_t write_sen(std::span<char> out, std::string_view type, const Axes& ak
 std::size_t write_rob(std::span<char> out, const RobPacket& p) noexcept {
   Writer w(out);
   w.text("<Rob TYPE=\"KUKA\">");
-  if (p.has_rist) w.six("RIst", kFrameNames, p.rist, 4);
-  if (p.has_rsol) w.six("RSol", kFrameNames, p.rsol, 4);
-  if (p.has_aipos) w.six("AIPos", kAxisNames, p.aipos_deg, 4);
-  if (p.has_aspos) w.six("ASPos", kAxisNames, p.aspos_deg, 4);
+  if (p.has_rist)
+    w.six("RIst", kFrameNames, p.rist, 4);
+  if (p.has_rsol)
+    w.six("RSol", kFrameNames, p.rsol, 4);
+  if (p.has_aipos)
+    w.six("AIPos", kAxisNames, p.aipos_deg, 4);
+  if (p.has_aspos)
+    w.six("ASPos", kAxisNames, p.aspos_deg, 4);
   if (p.has_delay) {
     w.text("<Delay D=\"");
     w.integer(p.delay);

@@ -47,15 +47,19 @@ bool find_ipoc(std::string_view text, std::uint64_t& ipoc) noexcept {
   const char* first = text.data() + open + 6;
   const char* last = text.data() + text.size();
   const auto [end, ec] = std::from_chars(first, last, ipoc);
-  return ec == std::errc() && end != first && std::string_view(end, last - end).starts_with("</IPOC>");
+  return ec == std::errc() && end != first &&
+         std::string_view(end, last - end).starts_with("</IPOC>");
 }
 
-std::string errno_text() { return std::strerror(errno); }
+std::string errno_text() {
+  return std::strerror(errno);
+}
 
 }  // namespace
 
 RsiHardware::RsiHardware(config::RsiConfig config)
-    : config_(std::move(config)), period_ns_(static_cast<std::int64_t>(config_.cycle_ms) * 1'000'000) {}
+    : config_(std::move(config)),
+      period_ns_(static_cast<std::int64_t>(config_.cycle_ms) * 1'000'000) {}
 
 RsiHardware::~RsiHardware() {
   stop_keeper();
@@ -64,7 +68,9 @@ RsiHardware::~RsiHardware() {
   }
 }
 
-hal::Duration RsiHardware::paced_period() const noexcept { return hal::Duration{period_ns_}; }
+hal::Duration RsiHardware::paced_period() const noexcept {
+  return hal::Duration{period_ns_};
+}
 
 hal::Status RsiHardware::configure() {
   if (fd_ >= 0) {
@@ -113,7 +119,8 @@ hal::Status RsiHardware::activate() {
     if (left <= 0) {
       return hal::Status::failure(
           "rsi: no <Rob> packet from the KRC on " + config_.listen_address + ":" +
-          std::to_string(bound_port_) + " within " + std::to_string(config_.first_packet_timeout_s) +
+          std::to_string(bound_port_) + " within " +
+          std::to_string(config_.first_packet_timeout_s) +
           " s (is the KRL program at RSI_ON? is the ethernet XML's IP/PORT this PC's? "
           "see docs/rsi.md, First day with a KR C4)");
     }
@@ -283,8 +290,9 @@ hal::ReturnType RsiHardware::read(hal::Duration time, hal::Duration /*period*/) 
   }
   if (config_.missed_cycle == config::RsiMissedCycle::fault &&
       missed_in_row_ >= config_.max_missed_consecutive) {
-    set_error("rsi_missed: %d KRC cycles in a row without a reply (missed_cycle.max_consecutive %d)",
-              missed_in_row_, config_.max_missed_consecutive);
+    set_error(
+        "rsi_missed: %d KRC cycles in a row without a reply (missed_cycle.max_consecutive %d)",
+        missed_in_row_, config_.max_missed_consecutive);
     return hal::ReturnType::error;
   }
   return hal::ReturnType::ok;
@@ -341,8 +349,8 @@ bool RsiHardware::send_reply(std::uint64_t ipoc, bool stop) noexcept {
   if (n == 0 || !have_peer_) {
     return false;
   }
-  const ssize_t sent = ::sendto(fd_, tx_.data(), n, 0, reinterpret_cast<const sockaddr*>(peer_.data()),
-                                sizeof(sockaddr_in));
+  const ssize_t sent = ::sendto(
+      fd_, tx_.data(), n, 0, reinterpret_cast<const sockaddr*>(peer_.data()), sizeof(sockaddr_in));
   if (now_ns() - pending_ns_ > period_ns_) {
     counters_.late.fetch_add(1, std::memory_order_relaxed);
   }

@@ -1,8 +1,8 @@
 // KUKA's axis convention against the model: docs/rsi.md "KUKA's axis convention" names the facts.
+#include "kr210/rsi_backend/axes.hpp"
 #include "kr210/config/rsi.hpp"
 #include "kr210/config/yaml_reader.hpp"
 #include "kr210/kinematics/kinematics.hpp"
-#include "kr210/rsi_backend/axes.hpp"
 #include "shipped_config.hpp"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
-#include "alloc_guard.hpp"
 #include "kr210/rsi_backend/protocol.hpp"
+#include "alloc_guard.hpp"
 
 #include <gtest/gtest.h>
 
@@ -99,7 +99,8 @@ TEST(RsiProtocol, RefusesMalformedPacketsNamingWhy) {
       {"<Sen Type=\"x\"><IPOC>1</IPOC></Sen>", ParseError::bad_root},
       {"<Rob TYPE=\"KUKA\">" + aipos + "</Rob>", ParseError::missing_ipoc},
       {"<Rob TYPE=\"KUKA\">" + aipos + aipos + "<IPOC>1</IPOC></Rob>", ParseError::duplicate},
-      {"<Rob TYPE=\"KUKA\"><AIPos A1=\"0\" A2=\"0\" A3=\"0\" A4=\"0\" A5=\"0\"/><IPOC>1</IPOC></Rob>",
+      {"<Rob TYPE=\"KUKA\"><AIPos A1=\"0\" A2=\"0\" A3=\"0\" A4=\"0\" "
+       "A5=\"0\"/><IPOC>1</IPOC></Rob>",
        ParseError::missing_attribute},
       {"<Rob TYPE=\"KUKA\"><AIPos A1=\"1.0x\" A2=\"0\" A3=\"0\" A4=\"0\" A5=\"0\" A6=\"0\"/>"
        "<IPOC>1</IPOC></Rob>",
@@ -156,9 +157,15 @@ TEST(RsiProtocol, RandomMutationsNeverCrashAndValidOnesStayFinite) {
     for (int e = 0; e < edits; ++e) {
       const std::size_t at = rng() % text.size();
       switch (rng() % 3) {
-        case 0: text[at] = alphabet[rng() % alphabet.size()]; break;
-        case 1: text.erase(at, 1 + rng() % 8); break;
-        default: text.insert(at, 1, alphabet[rng() % alphabet.size()]); break;
+        case 0:
+          text[at] = alphabet[rng() % alphabet.size()];
+          break;
+        case 1:
+          text.erase(at, 1 + rng() % 8);
+          break;
+        default:
+          text.insert(at, 1, alphabet[rng() % alphabet.size()]);
+          break;
       }
       if (text.empty()) {
         text = "<";

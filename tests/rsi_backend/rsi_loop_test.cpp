@@ -110,7 +110,8 @@ hal::JointVector target_a() {
   return q;
 }
 
-void expect_on_target(const KrcModel& krc, const config::RsiConfig& rsi, const hal::JointVector& q) {
+void expect_on_target(const KrcModel& krc, const config::RsiConfig& rsi,
+                      const hal::JointVector& q) {
   const Axes want = joints_to_kuka(rsi.axes, q);
   for (std::size_t i = 0; i < 6; ++i) {
     EXPECT_NEAR(krc.aipos()[i], want[i], 1e-3) << "A" << i + 1;
@@ -137,7 +138,8 @@ void ptp_and_lin(int cycle_ms) {
   EXPECT_TRUE(stats.paced);
   EXPECT_GT(stats.interval.count, 100U);
   EXPECT_NEAR(stats.interval.p50_us, cycle_ms * 1000.0, 500.0);
-  EXPECT_FALSE(rig.controller().status().fault.latched()) << rig.controller().status().fault.message.data();
+  EXPECT_FALSE(rig.controller().status().fault.latched())
+      << rig.controller().status().fault.message.data();
   const KrcModel krc = rig.finish();
   EXPECT_EQ(krc.stopped(), KrcStop::stop_requested) << krc.stop_message();
   expect_on_target(krc, rsi, end);
@@ -145,8 +147,12 @@ void ptp_and_lin(int cycle_ms) {
   EXPECT_LT((kinematics::forward(model, end).translation() - pose.translation()).norm(), 1e-6);
 }
 
-TEST(RsiLoop, PtpAndLinAt4msEndOnTarget) { ptp_and_lin(4); }
-TEST(RsiLoop, PtpAndLinAt12msEndOnTarget) { ptp_and_lin(12); }
+TEST(RsiLoop, PtpAndLinAt4msEndOnTarget) {
+  ptp_and_lin(4);
+}
+TEST(RsiLoop, PtpAndLinAt12msEndOnTarget) {
+  ptp_and_lin(12);
+}
 
 TEST(RsiLoop, InjectedLossJitterDuplicatesAndMalformedAreCounted) {
   KrcRunOptions run;

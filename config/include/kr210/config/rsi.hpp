@@ -24,18 +24,18 @@ struct KukaAxisMap {
 };
 
 struct RsiConfig {
-  std::string listen_address = "0.0.0.0";  ///< IPv4 address to bind (the RSI interface's)
-  int listen_port = 49152;                  ///< the ethernet XML's <PORT>
-  std::string sentype = "KR210CTL";         ///< the ethernet XML's <SENTYPE>
-  int cycle_ms = 4;                         ///< 4 (#IPO_FAST) or 12 (#IPO)
+  std::string listen_address = "0.0.0.0";        ///< IPv4 address to bind (the RSI interface's)
+  int listen_port = 49152;                       ///< the ethernet XML's <PORT>
+  std::string sentype = "KR210CTL";              ///< the ethernet XML's <SENTYPE>
+  int cycle_ms = 4;                              ///< 4 (#IPO_FAST) or 12 (#IPO)
   RsiReference reference = RsiReference::aspos;  ///< AK = command - first ASPos (or AIPos)
   /// The RSI context's AXISCORR window [deg], relative to the start position; a correction
   /// outside it is refused before it is sent.
   std::array<double, 6> axiscorr_lower_deg{-90, -90, -90, -90, -90, -90};
   std::array<double, 6> axiscorr_upper_deg{90, 90, 90, 90, 90, 90};
   RsiMissedCycle missed_cycle = RsiMissedCycle::count;
-  int max_missed_consecutive = 10;  ///< policy fault: this many missed cycles in a row latch
-  double silence_timeout_s = 0.03;  ///< no <Rob> for this long latches rsi_silent
+  int max_missed_consecutive = 10;       ///< policy fault: this many missed cycles in a row latch
+  double silence_timeout_s = 0.03;       ///< no <Rob> for this long latches rsi_silent
   double first_packet_timeout_s = 10.0;  ///< activate waits this long for the KRC's first packet
   KukaAxisMap axes;
 };

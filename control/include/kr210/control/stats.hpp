@@ -97,9 +97,9 @@ struct StatsReport {
   double mean_period_us = 0;  ///< measured between the first and the last wake-up
   LatencySummary wakeup;
   LatencySummary compute;
-  bool paced = false;               ///< the backend clocked the loop (then the two below count)
-  LatencySummary interval;          ///< start to start of the backend's cycles
-  LatencySummary receive_to_send;   ///< the backend's cycle start to the end of hw.write
+  bool paced = false;              ///< the backend clocked the loop (then the two below count)
+  LatencySummary interval;         ///< start to start of the backend's cycles
+  LatencySummary receive_to_send;  ///< the backend's cycle start to the end of hw.write
   std::int64_t histogram_bin_us = 10;
   std::vector<std::uint64_t> wakeup_histogram;  ///< linear bins, last = overflow
   std::vector<std::uint64_t> compute_histogram;

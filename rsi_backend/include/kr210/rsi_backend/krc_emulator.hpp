@@ -23,18 +23,25 @@ struct KrcOptions {
   Axes axiscorr_upper_deg{90, 90, 90, 90, 90, 90};
   Axes axiscorrmon_max_deg{90, 90, 90, 90, 90, 90};  ///< |AK| beyond: RSI stops
   Axes speed_deg_s{123, 115, 112, 179, 172, 219};    ///< KR 210 axis speeds
-  double servo_lag_s = 0.008;  ///< first-order lag of AIPos behind ASPos
-  int timeout = 100;           ///< ETHERNET object's Timeout: late replies that stop RSI
+  double servo_lag_s = 0.008;                        ///< first-order lag of AIPos behind ASPos
+  int timeout = 100;  ///< ETHERNET object's Timeout: late replies that stop RSI
 };
 
 /// Why the emulated RSI stopped sending.
-enum class KrcStop : std::uint8_t { running, timeout, axiscorrmon, stop_requested, cycles, silence };
+enum class KrcStop : std::uint8_t {
+  running,
+  timeout,
+  axiscorrmon,
+  stop_requested,
+  cycles,
+  silence
+};
 [[nodiscard]] const char* to_string(KrcStop s) noexcept;
 
 struct KrcCounters {
-  std::uint64_t sent = 0;          ///< <Rob> packets (including duplicates and malformed)
-  std::uint64_t replies = 0;       ///< <Sen> accepted (right IPOC within the cycle)
-  std::uint64_t late = 0;          ///< cycles whose reply did not come in time (Delay D)
+  std::uint64_t sent = 0;           ///< <Rob> packets (including duplicates and malformed)
+  std::uint64_t replies = 0;        ///< <Sen> accepted (right IPOC within the cycle)
+  std::uint64_t late = 0;           ///< cycles whose reply did not come in time (Delay D)
   std::uint64_t ipoc_mismatch = 0;  ///< replies carrying another IPOC
   std::uint64_t wrong_type = 0;     ///< replies whose Type is not SENTYPE
   std::uint64_t bad_replies = 0;    ///< replies the parser refused (count as lost)

@@ -30,10 +30,10 @@ using Axes = std::array<double, 6>;                   ///< A1..A6 [deg] (or X Y 
 struct RobPacket {
   bool has_rist = false, has_rsol = false, has_aipos = false, has_aspos = false;
   bool has_delay = false;
-  Axes rist{};       ///< Cartesian actual: X Y Z [mm], A B C [deg]
-  Axes rsol{};       ///< Cartesian setpoint
-  Axes aipos_deg{};  ///< axis actual A1..A6 [deg]
-  Axes aspos_deg{};  ///< axis setpoint A1..A6 [deg]
+  Axes rist{};              ///< Cartesian actual: X Y Z [mm], A B C [deg]
+  Axes rsol{};              ///< Cartesian setpoint
+  Axes aipos_deg{};         ///< axis actual A1..A6 [deg]
+  Axes aspos_deg{};         ///< axis setpoint A1..A6 [deg]
   std::uint64_t delay = 0;  ///< the KRC's count of late packets (Delay D)
   std::uint64_t ipoc = 0;   ///< cycle stamp, to be echoed
 };
@@ -50,12 +50,12 @@ struct SenPacket {
 enum class ParseError : std::uint8_t {
   none,
   empty,
-  too_long,         ///< over kMaxPacketBytes
-  bad_root,         ///< not <Rob ...> (or <Sen ...>), or not closed
-  bad_syntax,       ///< a tag, attribute or text that is not well formed
-  too_many,         ///< over kMaxElements children
-  duplicate,        ///< a known element twice
-  bad_number,       ///< an attribute or text that is not one finite number
+  too_long,           ///< over kMaxPacketBytes
+  bad_root,           ///< not <Rob ...> (or <Sen ...>), or not closed
+  bad_syntax,         ///< a tag, attribute or text that is not well formed
+  too_many,           ///< over kMaxElements children
+  duplicate,          ///< a known element twice
+  bad_number,         ///< an attribute or text that is not one finite number
   missing_attribute,  ///< a known element without one of its attributes
   missing_ipoc,
   trailing_data,  ///< something after the root's end tag

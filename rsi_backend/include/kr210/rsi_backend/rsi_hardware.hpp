@@ -29,12 +29,12 @@ namespace kr210::rsi {
 
 /// A snapshot of the wire counters (any thread).
 struct RsiCounters {
-  std::uint64_t packets = 0;     ///< <Rob> received (valid ones)
-  std::uint64_t replies = 0;     ///< <Sen> sent
-  std::uint64_t malformed = 0;   ///< <Rob> refused by the parser
-  std::uint64_t duplicates = 0;  ///< a packet whose IPOC is not newer than the last one
-  std::uint64_t missed = 0;      ///< cycles the KRC sent that got no reply (stale or absent)
-  std::uint64_t late = 0;        ///< replies sent more than one cycle after their packet came
+  std::uint64_t packets = 0;          ///< <Rob> received (valid ones)
+  std::uint64_t replies = 0;          ///< <Sen> sent
+  std::uint64_t malformed = 0;        ///< <Rob> refused by the parser
+  std::uint64_t duplicates = 0;       ///< a packet whose IPOC is not newer than the last one
+  std::uint64_t missed = 0;           ///< cycles the KRC sent that got no reply (stale or absent)
+  std::uint64_t late = 0;             ///< replies sent more than one cycle after their packet came
   std::uint64_t delay_increases = 0;  ///< the KRC's Delay D grew
   std::uint64_t krc_delay = 0;        ///< the last Delay D
   std::uint64_t refused = 0;          ///< corrections refused (outside AXISCORR)
