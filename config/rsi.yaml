@@ -11,11 +11,14 @@ cycle_ms: 4          # 4: RSI_ON(#ABSOLUTE, #IPO_FAST); 12: RSI_ON(#ABSOLUTE, #I
 ak_reference: aspos  # AK = command - the first packet's ASPos (aspos) or AIPos (aipos)
 
 # The RSI context's AXISCORR window [deg, relative to the start position]: a correction outside it
-# is refused before it is sent (a fault here, not a KRC stop). Keep these inside the context's
-# LowerLimA*/UpperLimA* and AXISCORRMON MaxA*.
+# is refused before it is sent (a fault here, not a KRC stop). Keep these equal to the context's
+# LowerLimA*/UpperLimA* (config/rsi/kr210ctl.rsix) and within its AXISCORRMON MaxA*. Shipped:
+# KUKA's axis ranges (A1 +-185, A2 -140..-5, A3 -120..155, A4 +-350, A5 +-125, A6 +-350) seen
+# from HOME {0, -90, 90, 0, 0, 0}, the start pose of config/rsi/kr210ctl_rsi.src. Narrow both
+# files for a first day (docs/rsi.md).
 axiscorr:
-  lower_deg: [-90, -90, -90, -90, -90, -90]
-  upper_deg: [90, 90, 90, 90, 90, 90]
+  lower_deg: [-185, -50, -210, -350, -125, -350]
+  upper_deg: [185, 85, 65, 350, 125, 350]
 
 # A reply that misses its cycle is always counted; `fault` also latches a fault after
 # max_consecutive missed cycles in a row (the KRC itself stops at its Timeout, 100 by default).

@@ -140,6 +140,17 @@ KrcModel run_krc(const KrcRunOptions& options, const std::atomic<bool>& quit) {
       log("rx", reply);
       model.on_reply(reply);
     }
+    // Replies already in the socket when the emulator looks (it runs without a real-time
+    // guarantee of its own; a KRC would have taken them in time).
+    for (;;) {
+      const ssize_t got = ::recv(sock.fd(), buffer.data(), buffer.size(), MSG_DONTWAIT);
+      if (got < 0) {
+        break;
+      }
+      const std::string_view reply(buffer.data(), static_cast<std::size_t>(got));
+      log("rx", reply);
+      model.on_reply(reply);
+    }
     tick = next;
     if (model.stopped() != KrcStop::running) {
       break;

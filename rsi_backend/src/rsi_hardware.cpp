@@ -299,14 +299,18 @@ hal::ReturnType RsiHardware::read(hal::Duration time, hal::Duration /*period*/) 
 }
 
 hal::ReturnType RsiHardware::write(hal::Duration /*time*/, hal::Duration /*period*/) noexcept {
-  // No gripper I/O over RSI: every action is counted and reported done at once.
-  if (gripper_command_.action != last_gripper_) {
-    last_gripper_ = gripper_command_.action;
-    if (last_gripper_ != hal::GripperAction::hold) {
-      counters_.gripper_actions.fetch_add(1, std::memory_order_relaxed);
-      gripper_state_.holding = last_gripper_ == hal::GripperAction::close;
-    }
+  // No gripper I/O over RSI: a new open/close is counted (reported), busy for one cycle, then
+  // done, a close "holding" (as an ideal gripper would), so a sequence's gripper steps complete.
+  const hal::GripperAction action = gripper_command_.action;
+  if (action == hal::GripperAction::hold) {
     gripper_state_.done = true;
+  } else if (action != last_gripper_) {
+    last_gripper_ = action;
+    counters_.gripper_actions.fetch_add(1, std::memory_order_relaxed);
+    gripper_state_.done = false;
+  } else {
+    gripper_state_.done = true;
+    gripper_state_.holding = action == hal::GripperAction::close;
   }
   if (pending_ == Pending::none) {
     return hal::ReturnType::ok;  // nothing to answer (read reports the silence)

@@ -10,6 +10,16 @@ std::map<std::string, BackendFactory>& backend_registry() {
   return factories;
 }
 
+std::map<std::string, std::function<double()>>& backend_rates() {
+  static std::map<std::string, std::function<double()>> rates;
+  return rates;
+}
+
+double backend_rate_hz(const std::string& name, double fallback) {
+  const auto it = backend_rates().find(name);
+  return it == backend_rates().end() ? fallback : it->second();
+}
+
 std::unique_ptr<hal::HardwareInterface> make_backend(const std::string& name,
                                                      const BackendContext& context) {
   const auto& factories = backend_registry();

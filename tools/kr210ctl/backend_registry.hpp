@@ -38,6 +38,13 @@ struct BackendRegistrar {
   }
 };
 
+/// Backends that clock the loop themselves (hal::HardwareInterface::paced_period, e.g. rsi)
+/// name the loop rate they impose, registered beside their factory.
+std::map<std::string, std::function<double()>>& backend_rates();
+/// The rate [Hz] the named backend imposes on the loop, or `fallback` (the controller file's)
+/// when it keeps the fixed-rate loop. May read the backend's configuration file (throws).
+double backend_rate_hz(const std::string& name, double fallback);
+
 /// Builds the named backend; throws UsageError naming the known backends if unknown (a bad
 /// --backend or `backend:` value is bad input).
 std::unique_ptr<hal::HardwareInterface> make_backend(const std::string& name,

@@ -201,16 +201,22 @@ inline Json stats_json(const control::StatsReport& s) {
     return Json{{"min", l.min_us},   {"p50", l.p50_us}, {"p99", l.p99_us},
                 {"p999", l.p999_us}, {"max", l.max_us}, {"mean", l.mean_us}};
   };
-  return Json{{"cycles", s.cycles},
-              {"overruns", s.overruns},
-              {"wakeup_latency_us", summary(s.wakeup)},
-              {"compute_us", summary(s.compute)},
-              {"skipped_periods", s.skipped_periods},
-              {"max_consecutive_overruns", s.max_consecutive_overruns},
-              {"telemetry_dropped", s.telemetry_dropped},
-              {"events_dropped", s.events_dropped},
-              {"period_us", s.period_us},
-              {"mean_period_us", s.mean_period_us}};
+  Json out{{"cycles", s.cycles},
+           {"overruns", s.overruns},
+           {"wakeup_latency_us", summary(s.wakeup)},
+           {"compute_us", summary(s.compute)},
+           {"skipped_periods", s.skipped_periods},
+           {"max_consecutive_overruns", s.max_consecutive_overruns},
+           {"telemetry_dropped", s.telemetry_dropped},
+           {"events_dropped", s.events_dropped},
+           {"period_us", s.period_us},
+           {"mean_period_us", s.mean_period_us}};
+  if (s.paced) {  // the backend clocked the loop (rsi): the cycle as the robot sees it
+    out["paced"] = true;
+    out["interval_us"] = summary(s.interval);
+    out["receive_to_send_us"] = summary(s.receive_to_send);
+  }
+  return out;
 }
 
 /// Three lines: counters, and min/p50/p99/max of wake-up latency and compute time (the full table
@@ -229,7 +235,17 @@ inline std::string stats_summary(const control::StatsReport& s) {
                 static_cast<unsigned long long>(s.telemetry_dropped), s.wakeup.min_us,
                 s.wakeup.p50_us, s.wakeup.p99_us, s.wakeup.max_us, s.compute.min_us,
                 s.compute.p50_us, s.compute.p99_us, s.compute.max_us);
-  return buffer;
+  std::string out = buffer;
+  if (s.paced) {
+    std::snprintf(buffer, sizeof buffer,
+                  "cycle interval [us]:  min %.1f  p50 %.1f  p99 %.1f  max %.1f\n"
+                  "receive to send [us]: min %.1f  p50 %.1f  p99 %.1f  max %.1f\n",
+                  s.interval.min_us, s.interval.p50_us, s.interval.p99_us, s.interval.max_us,
+                  s.receive_to_send.min_us, s.receive_to_send.p50_us, s.receive_to_send.p99_us,
+                  s.receive_to_send.max_us);
+    out += buffer;
+  }
+  return out;
 }
 
 }  // namespace kr210::cli

@@ -150,9 +150,9 @@ int run(const PickPlaceCli& opt) {
   if (choices > 1) {
     throw UsageError("choose one of --spawn (--target), --target-xyz and --all");
   }
-  if (opt.backend == "can" && opt.clock != "realtime") {
-    throw UsageError(
-        "--backend can needs --clock realtime: the drives on the bus run in real time");
+  if ((opt.backend == "can" || opt.backend == "rsi") && opt.clock != "realtime") {
+    throw UsageError("--backend " + opt.backend +
+                     " needs --clock realtime: the drives (or the KR C4) run in real time");
   }
   if (opt.remove_object_at_s >= 0.0 && opt.backend != "sim") {
     throw UsageError("--remove-object-at needs --backend sim");
@@ -165,6 +165,7 @@ int run(const PickPlaceCli& opt) {
   const config::SceneConfig scene = config::load_scene(opt.scene_path, robot);
   config::ControllerConfig cfg = config::load_controller(opt.controller_path);
   cfg.backend = opt.backend;
+  cfg.rate_hz = backend_rate_hz(cfg.backend, cfg.rate_hz);  // rsi: the KRC's cycle
   if (opt.campaign.random != 0) {
     if (choices > 0 || !opt.telemetry.empty()) {
       throw UsageError(
@@ -381,8 +382,8 @@ const Registrar cmd_pick_place_registrar(
     "pick-place", "pick the target cylinder from the shelf and drop it into the bin",
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<PickPlaceCli>();
-      app.add_option("--backend", opt->backend, "sim | loopback | can")
-          ->check(CLI::IsMember({"sim", "loopback", "can"}))
+      app.add_option("--backend", opt->backend, "sim | loopback | can | rsi")
+          ->check(CLI::IsMember({"sim", "loopback", "can", "rsi"}))
           ->capture_default_str();
       app.add_option("--clock", opt->clock, "stepped | realtime")
           ->check(CLI::IsMember({"stepped", "realtime"}))

@@ -74,6 +74,7 @@ int run_run(const RunOptions& opt) {
   if (!opt.backend.empty()) {
     cfg.backend = opt.backend;
   }
+  cfg.rate_hz = backend_rate_hz(cfg.backend, cfg.rate_hz);  // rsi: the KRC's cycle
   cfg.telemetry.enabled = !opt.telemetry.empty();
   if (cfg.telemetry.enabled) {
     cfg.telemetry.path = opt.telemetry;
@@ -83,9 +84,9 @@ int run_run(const RunOptions& opt) {
   const kinematics::JointVector target = joints_from(opt.joints, opt.degrees, "--joints");
   check_joint_limits(robot.model, target, opt.degrees, "--joints");
   const double speed = opt.speed_pct / 100.0;
-  if (cfg.backend == "can" && stepped) {
-    throw UsageError(
-        "--backend can needs --clock realtime: the drives on the bus run in real time");
+  if ((cfg.backend == "can" || cfg.backend == "rsi") && stepped) {
+    throw UsageError("--backend " + cfg.backend +
+                     " needs --clock realtime: the drives (or the KR C4) run in real time");
   }
 
   BackendContext context;
@@ -214,7 +215,8 @@ const Registrar cmd_run_registrar(
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<RunOptions>();
       opt->controller_path = config::default_controller_path();
-      app.add_option("--backend", opt->backend, "sim | can | loopback (default: the config's)");
+      app.add_option("--backend", opt->backend,
+                     "sim | can | loopback | rsi (default: the config's)");
       app.add_option("--controller", opt->controller_path, "controller file")
           ->capture_default_str();
       add_robot_config(app, opt->robot_path);

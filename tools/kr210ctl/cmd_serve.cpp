@@ -74,6 +74,7 @@ int run_serve(const ServeOptions& opt) {
   if (!opt.backend.empty()) {
     cfg.backend = opt.backend;
   }
+  cfg.rate_hz = backend_rate_hz(cfg.backend, cfg.rate_hz);  // rsi: the KRC's cycle
   if (opt.rate_hz > 0.0) {
     cfg.rate_hz = opt.rate_hz;
   }
@@ -193,7 +194,8 @@ const Registrar cmd_serve_registrar(
     [](CLI::App& app) -> Runner {
       auto opt = std::make_shared<ServeOptions>();
       opt->controller_path = config::default_controller_path();
-      app.add_option("--backend", opt->backend, "sim | can | loopback (default: the config's)");
+      app.add_option("--backend", opt->backend,
+                     "sim | can | loopback | rsi (default: the config's)");
       app.add_option("--listen", opt->listen,
                      "ADDR:PORT to serve on (not loopback: a bearer token is required; port 0: "
                      "a free port)")

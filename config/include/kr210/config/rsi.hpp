@@ -30,9 +30,9 @@ struct RsiConfig {
   int cycle_ms = 4;                              ///< 4 (#IPO_FAST) or 12 (#IPO)
   RsiReference reference = RsiReference::aspos;  ///< AK = command - first ASPos (or AIPos)
   /// The RSI context's AXISCORR window [deg], relative to the start position; a correction
-  /// outside it is refused before it is sent.
-  std::array<double, 6> axiscorr_lower_deg{-90, -90, -90, -90, -90, -90};
-  std::array<double, 6> axiscorr_upper_deg{90, 90, 90, 90, 90, 90};
+  /// outside it is refused before it is sent. Default: KUKA's axis ranges seen from HOME.
+  std::array<double, 6> axiscorr_lower_deg{-185, -50, -210, -350, -125, -350};
+  std::array<double, 6> axiscorr_upper_deg{185, 85, 65, 350, 125, 350};
   RsiMissedCycle missed_cycle = RsiMissedCycle::count;
   int max_missed_consecutive = 10;       ///< policy fault: this many missed cycles in a row latch
   double silence_timeout_s = 0.03;       ///< no <Rob> for this long latches rsi_silent

@@ -19,11 +19,13 @@ struct KrcOptions {
   int cycle_ms = 4;
   std::string sentype = "KR210CTL";
   Axes start_deg{0, -90, 90, 0, 0, 0};  ///< where RSI starts (KUKA HOME by default)
-  Axes axiscorr_lower_deg{-90, -90, -90, -90, -90, -90};
-  Axes axiscorr_upper_deg{90, 90, 90, 90, 90, 90};
-  Axes axiscorrmon_max_deg{90, 90, 90, 90, 90, 90};  ///< |AK| beyond: RSI stops
-  Axes speed_deg_s{123, 115, 112, 179, 172, 219};    ///< KR 210 axis speeds
-  double servo_lag_s = 0.008;                        ///< first-order lag of AIPos behind ASPos
+  /// AXISCORR (AK is clamped into it) and AXISCORRMON (|AK| beyond: RSI stops), as the shipped
+  /// context config/rsi/kr210ctl.rsix sets them: KUKA's axis ranges seen from HOME.
+  Axes axiscorr_lower_deg{-185, -50, -210, -350, -125, -350};
+  Axes axiscorr_upper_deg{185, 85, 65, 350, 125, 350};
+  Axes axiscorrmon_max_deg{185, 85, 210, 350, 125, 350};
+  Axes speed_deg_s{123, 115, 112, 179, 172, 219};  ///< KR 210 axis speeds
+  double servo_lag_s = 0.008;                      ///< first-order lag of AIPos behind ASPos
   int timeout = 100;  ///< ETHERNET object's Timeout: late replies that stop RSI
 };
 

@@ -42,7 +42,7 @@ struct RsiCounters {
   std::uint64_t last_ipoc = 0;
 };
 
-class RsiHardware final : public hal::HardwareInterface {
+class RsiHardware : public hal::HardwareInterface {
  public:
   explicit RsiHardware(config::RsiConfig config);
   ~RsiHardware() override;
