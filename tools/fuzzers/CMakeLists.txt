@@ -73,3 +73,12 @@ add_executable(kr210_fuzz_request ${PROJECT_SOURCE_DIR}/fuzz/request_fuzz.cpp)
 target_compile_options(kr210_fuzz_request PRIVATE ${fuzz_flags})
 target_link_options(kr210_fuzz_request PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(kr210_fuzz_request PRIVATE kr210_fuzz_request_lib kr210_warnings)
+
+# The RSI packet parsers (rsi_backend/src/protocol.cpp has no dependency beyond the standard
+# library).
+add_executable(kr210_fuzz_rsi ${PROJECT_SOURCE_DIR}/fuzz/rsi_fuzz.cpp
+                              ${PROJECT_SOURCE_DIR}/rsi_backend/src/protocol.cpp)
+target_include_directories(kr210_fuzz_rsi PRIVATE ${PROJECT_SOURCE_DIR}/rsi_backend/include)
+target_compile_options(kr210_fuzz_rsi PRIVATE ${fuzz_flags})
+target_link_options(kr210_fuzz_rsi PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(kr210_fuzz_rsi PRIVATE kr210_warnings)
