@@ -1,5 +1,7 @@
-// kr210ctl --backend rsi against kr210-krc, both as processes on 127.0.0.1: pick-place completes
-// the motion of a spawn target, and the emulated KRC ends on the <Stop>1</Stop> of its reply.
+// kr210ctl --backend rsi against kr210-krc, both as processes on 127.0.0.1 (label timing: real
+// time, both clocks running; skipped where the emulator tool is not built, as under ASan):
+// pick-place completes the motion of a spawn target, and the emulated KRC ends on the
+// <Stop>1</Stop> of its reply.
 #include "child_process.hpp"
 
 #include <gtest/gtest.h>
@@ -17,7 +19,10 @@ namespace {
 
 using namespace std::chrono_literals;
 
-TEST(RsiCli, PickPlaceAgainstTheEmulatedKrcCompletesTheMotion) {
+TEST(RsiCliTiming, PickPlaceAgainstTheEmulatedKrcCompletesTheMotion) {
+#ifndef KR210_HAVE_KRC_TOOL
+  GTEST_SKIP() << "kr210-krc is not built here (KR210_BUILD_EMULATOR_TOOL=OFF)";
+#endif
   const auto dir = std::filesystem::path(KR210_BINARY_DIR) / "tests" / "rsi_backend" /
                    ("scratch-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);

@@ -1,13 +1,14 @@
 // The RSI backend clocking the controller against the emulated KR C4 (run_krc), on 127.0.0.1:
 // PTP and LIN at 4 and 12 ms end on target in the emulator's AIPos; injected loss, jitter,
 // duplicates and malformed packets are counted; silence latches rsi_silent; a correction beyond
-// AXISCORR is refused before it is sent.
+// AXISCORR is refused before it is sent. Suite *Timing (label timing): real time on two threads.
 #include "kr210/control/controller.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/rsi_backend/rsi.hpp"
 #include "shipped_config.hpp"
 
 #include <gtest/gtest.h>
+#include <pthread.h>
 
 #include <chrono>
 #include <cstring>
@@ -34,8 +35,9 @@ config::RsiConfig rsi_config(int cycle_ms) {
 config::ControllerConfig controller_config(int cycle_ms) {
   config::ControllerConfig c = testing::shipped::controller_config();
   c.rate_hz = 1000.0 / cycle_ms;
-  c.realtime.lock_memory = false;  // tests run unprivileged beside others
-  c.realtime.fifo_priority = 0;
+  // Best effort, as shipped: SCHED_FIFO where granted (logged and carried on where refused), so
+  // a busy machine does not stall the answering thread; no mlockall beside other tests.
+  c.realtime.lock_memory = false;
   return c;
 }
 
@@ -51,7 +53,12 @@ class Rig {
     run.target_address = "127.0.0.1";
     run.target_port = hw_.bound_port();
     run.krc.cycle_ms = cycle_ms;
-    krc_ = std::async(std::launch::async, [run, this] { return run_krc(run, quit_); });
+    krc_ = std::async(std::launch::async, [run, this] {
+      sched_param p{};
+      p.sched_priority = 90;  // the KRC is a real-time system; best effort here
+      (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
+      return run_krc(run, quit_);
+    });
     controller_.activate();
     controller_.start_realtime();
   }
@@ -147,14 +154,14 @@ void ptp_and_lin(int cycle_ms) {
   EXPECT_LT((kinematics::forward(model, end).translation() - pose.translation()).norm(), 1e-6);
 }
 
-TEST(RsiLoop, PtpAndLinAt4msEndOnTarget) {
+TEST(RsiLoopTiming, PtpAndLinAt4msEndOnTarget) {
   ptp_and_lin(4);
 }
-TEST(RsiLoop, PtpAndLinAt12msEndOnTarget) {
+TEST(RsiLoopTiming, PtpAndLinAt12msEndOnTarget) {
   ptp_and_lin(12);
 }
 
-TEST(RsiLoop, InjectedLossJitterDuplicatesAndMalformedAreCounted) {
+TEST(RsiLoopTiming, InjectedLossJitterDuplicatesAndMalformedAreCounted) {
   KrcRunOptions run;
   run.loss_every = 50;
   run.duplicate_every = 41;
@@ -184,7 +191,7 @@ TEST(RsiLoop, InjectedLossJitterDuplicatesAndMalformedAreCounted) {
   expect_on_target(krc, rsi, target_a());
 }
 
-TEST(RsiLoop, SilenceLatchesRsiSilentAndStops) {
+TEST(RsiLoopTiming, SilenceLatchesRsiSilentAndStops) {
   KrcRunOptions run;
   run.silence_after = 150;  // 0.6 s, then the KRC stops sending
   const config::RsiConfig rsi = rsi_config(4);
@@ -212,7 +219,7 @@ TEST(RsiLoop, SilenceLatchesRsiSilentAndStops) {
   EXPECT_EQ(krc.stopped(), KrcStop::silence);
 }
 
-TEST(RsiLoop, CorrectionBeyondAxiscorrIsRefusedBeforeSending) {
+TEST(RsiLoopTiming, CorrectionBeyondAxiscorrIsRefusedBeforeSending) {
   config::RsiConfig rsi = rsi_config(4);
   rsi.axiscorr_lower_deg[0] = -10.0;  // A1 may move 10 deg either way from the start
   rsi.axiscorr_upper_deg[0] = 10.0;
