@@ -26,7 +26,7 @@ foreach(module IN ITEMS kinematics motion config collision planning hal control 
           DESTINATION ${KR210_INSTALL_CMAKEDIR} COMPONENT dev)
 endforeach()
 
-foreach(tool IN ITEMS kr210ctl kr210-drives)
+foreach(tool IN ITEMS kr210ctl kr210-drives kr210-krc)
   if(TARGET ${tool})
     install(TARGETS ${tool} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
   endif()
@@ -34,7 +34,11 @@ endforeach()
 
 install(FILES ${PROJECT_SOURCE_DIR}/config/kr210.yaml ${PROJECT_SOURCE_DIR}/config/scene.yaml
               ${PROJECT_SOURCE_DIR}/config/controller.yaml ${PROJECT_SOURCE_DIR}/config/can.yaml
+              ${PROJECT_SOURCE_DIR}/config/rsi.yaml
         DESTINATION ${KR210_INSTALL_CONFIGDIR} COMPONENT runtime)
+# The KRC side of --backend rsi (docs/rsi.md), to copy onto the KR C4.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/rsi DESTINATION ${KR210_INSTALL_CONFIGDIR}
+        COMPONENT runtime)
 if(EXISTS ${PROJECT_SOURCE_DIR}/LICENSE)
   install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
 endif()

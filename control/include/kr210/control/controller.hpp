@@ -17,6 +17,11 @@
 /// - stepped: no thread, no sleeping. step() / run_until() run cycles back to back on the
 ///   caller's thread, the loop clock advancing one period per cycle (deterministic; wake-up
 ///   latency is 0).
+/// - paced (realtime, with a backend whose hal::HardwareInterface::paced_period() is not 0, e.g.
+///   RSI's KR C4): the control thread waits for the backend's cycle instead of a deadline, runs
+///   the cycle at once and the backend answers within it; config.rate_hz must equal the
+///   backend's cycle (configure() throws otherwise). statistics() adds the cycle interval and
+///   the receive-to-send time.
 ///
 /// Typical use (the simulator's pick-and-place, either mode):
 ///
