@@ -1,4 +1,5 @@
-// libFuzzer target: every configuration loader (robot, scene, controller, can) on arbitrary text.
+// libFuzzer target: every configuration loader (robot, scene, controller, can, rsi) on arbitrary
+// text.
 //
 // The first byte picks the loader (the rest is the file's text), so one corpus of the shipped
 // files serves all four. Every input either loads or is refused with a ConfigError whose message
@@ -7,6 +8,7 @@
 #include "kr210/config/can.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
+#include "kr210/config/rsi.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/config/yaml_reader.hpp"
 
@@ -43,7 +45,7 @@ const cfg::RobotConfig& shipped_robot() {
 }
 
 void load(std::uint8_t selector, const std::string& text) {
-  switch (selector % 5) {
+  switch (selector % 6) {
     case 0:
       (void)cfg::load_robot_from_string(text, kName);
       break;
@@ -56,8 +58,11 @@ void load(std::uint8_t selector, const std::string& text) {
     case 3:
       (void)cfg::load_controller_from_string(text, kName);
       break;
-    default:
+    case 4:
       (void)cfg::parse_can_config(text, kName);
+      break;
+    default:
+      (void)cfg::parse_rsi_config(text, kName);
       break;
   }
 }
