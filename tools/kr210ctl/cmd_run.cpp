@@ -1,4 +1,4 @@
-// kr210ctl run [--backend NAME] [--controller FILE] [--joints Q1..Q6 [--deg]] [--speed PCT]
+// kr210ctl run [--backend NAME] [--controller FILE] [--joints Q1..Q6 [--deg|--kuka]] [--speed PCT]
 //              [--repeat N] [--clock stepped|realtime] [--telemetry FILE] [--histogram] [--json]
 //
 // A generic run of the controller: PTP to the joint target and back to where the arm started, N
@@ -27,6 +27,7 @@
 #include "kr210/control/controller.hpp"
 #include "kr210/control/motion.hpp"
 #include "kr210/control/rt_setup.hpp"
+#include "kuka_axes.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -45,7 +46,8 @@ struct RunOptions {
   std::string robot_path;
   std::vector<double> joints = {0.5236, 0.1745, -0.3491, 0.7854, 0.5236, 1.0472};
   bool degrees = false;
-  bool rad = false;  // deprecated no-op (radians are the default)
+  bool kuka = false;  // --joints are KUKA axis angles A1..A6 [deg]
+  bool rad = false;   // deprecated no-op (radians are the default)
   double speed_pct = 50.0;
   int repeat = 1;
   bool stepped = false;  // deprecated alias of --clock stepped
@@ -81,8 +83,13 @@ int run_run(const RunOptions& opt) {
     check_writable(opt.telemetry, "--telemetry");
   }
   // Everything about the input is checked before a backend exists.
-  const kinematics::JointVector target = joints_from(opt.joints, opt.degrees, "--joints");
-  check_joint_limits(robot.model, target, opt.degrees, "--joints");
+  if (opt.kuka && (opt.degrees || opt.rad)) {
+    throw UsageError("--kuka values are KUKA axis angles in degrees: not with --deg or --rad");
+  }
+  const kinematics::JointVector target = opt.kuka
+                                             ? joints_from_kuka(opt.joints, "--joints")
+                                             : joints_from(opt.joints, opt.degrees, "--joints");
+  check_joint_limits(robot.model, target, opt.degrees || opt.kuka, "--joints");
   const double speed = opt.speed_pct / 100.0;
   if ((cfg.backend == "can" || cfg.backend == "rsi") && stepped) {
     throw UsageError("--backend " + cfg.backend +
@@ -189,6 +196,9 @@ int run_run(const RunOptions& opt) {
         {"speed_percent", opt.speed_pct},
         {"clock", stepped ? "stepped" : "realtime"},
         {"backend", cfg.backend}};
+    if (opt.kuka) {
+      out["q_cmd_kuka_deg"] = kuka_from_joints(s.q_cmd);
+    }
     if (s.fault.latched()) {
       out["fault_message"] = s.fault.message.data();
     }
@@ -230,6 +240,9 @@ const Registrar cmd_run_registrar(
       auto* rad = app.add_flag("--rad", opt->rad,
                                "deprecated no-op: --joints are radians unless --deg is given");
       deg->excludes(rad);
+      app.add_flag("--kuka", opt->kuka,
+                   "--joints are KUKA axis angles A1..A6 [deg] as the smartPAD shows them (mapped "
+                   "by rsi.yaml kuka_axes; --json adds q_cmd_kuka_deg)");
       add_speed(app, opt->speed_pct);
       app.add_option("--repeat", opt->repeat, "target-and-back moves (0 = until a signal)")
           ->check(integer_in(0, 1'000'000))
