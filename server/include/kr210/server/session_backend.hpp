@@ -36,6 +36,13 @@ class SessionBackend final : public hal::HardwareInterface {
   [[nodiscard]] bool object_pose(Eigen::Isometry3d& pose) const noexcept override {
     return inner_.object_pose(pose);
   }
+  /// A backend that clocks the loop (rsi) keeps clocking it through the session.
+  [[nodiscard]] hal::Duration paced_period() const noexcept override {
+    return inner_.paced_period();
+  }
+  [[nodiscard]] bool wait_cycle(hal::Duration timeout, std::int64_t& begin_ns) noexcept override {
+    return inner_.wait_cycle(timeout, begin_ns);
+  }
 
   /// The newest ground truth published by read() (one reader thread at a time).
   [[nodiscard]] ObjectTruth object_truth() noexcept;
