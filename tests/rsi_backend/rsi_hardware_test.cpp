@@ -73,16 +73,23 @@ TEST(RsiHardware, CycleEchoesIpocWithoutAllocating) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     krc.send(100, home);
   });
-  ASSERT_TRUE(hw.activate().ok);
+  const bool active = hw.activate().ok;
   first.join();
+  ASSERT_TRUE(active);
   SenPacket s;
   ASSERT_TRUE(krc.reply(s));  // activate answers the first packet at once
   EXPECT_EQ(s.ipoc, 100U);
   EXPECT_STREQ(s.type.data(), "KR210CTL");
-  // The first loop cycle takes over from the set-up thread.
-  krc.send(104, home);
+  // The first loop cycle takes over from the set-up thread (which answers whatever comes
+  // before: the packet is sent once the handover has begun).
+  std::thread second([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    krc.send(104, home);
+  });
   std::int64_t begin = 0;
-  ASSERT_TRUE(hw.wait_cycle(hal::Duration{1'000'000'000}, begin));
+  const bool took_over = hw.wait_cycle(hal::Duration{1'000'000'000}, begin);
+  second.join();
+  ASSERT_TRUE(took_over);
   ASSERT_EQ(hw.read(hal::Duration{0}, hal::Duration{4'000'000}), hal::ReturnType::ok);
   ASSERT_EQ(hw.write(hal::Duration{0}, hal::Duration{4'000'000}), hal::ReturnType::ok);
   ASSERT_TRUE(krc.reply(s));
