@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 
@@ -135,6 +136,10 @@ Json parse_body(std::string_view body, std::size_t max_bytes) {
   if (body.find_first_not_of(" \t\r\n") == std::string_view::npos) {
     return Json::object();
   }
+  if (!valid_utf8(body)) {
+    throw RequestError(400, "the body is not valid UTF-8");
+  }
+  check_nesting(body);  // before the parser: depth costs it stack and its destructor recursion
   Json parsed = Json::parse(body, nullptr, false);
   if (parsed.is_discarded()) {
     throw RequestError(400, "the body is not valid JSON");
@@ -273,8 +278,8 @@ bool is_loopback(std::string_view a) {
 }
 
 Access check_access(std::string_view peer, std::string_view authorization,
-                    std::string_view query_token, std::string_view token) {
-  if (is_loopback(peer)) {
+                    std::string_view query_token, std::string_view token, AuthMode mode) {
+  if (mode == AuthMode::local && is_loopback(peer)) {
     return Access::granted;
   }
   std::string_view given;
@@ -287,7 +292,7 @@ Access check_access(std::string_view peer, std::string_view authorization,
     return Access::missing_token;
   }
   if (token.empty()) {
-    return Access::wrong_token;  // no token configured: nothing non-local gets in
+    return Access::wrong_token;  // no token configured: nothing that needs one gets in
   }
   // Constant time in the token's length: no early exit on the first differing byte.
   unsigned diff = given.size() == token.size() ? 0U : 1U;
@@ -296,6 +301,250 @@ Access check_access(std::string_view peer, std::string_view authorization,
     diff |= static_cast<unsigned>(static_cast<unsigned char>(g ^ token[i]));
   }
   return diff == 0 ? Access::granted : Access::wrong_token;
+}
+
+bool valid_utf8(std::string_view text) noexcept {
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    std::size_t n = 0;
+    std::uint32_t cp = 0;
+    std::uint32_t min = 0;
+    if ((c & 0xe0) == 0xc0) {
+      n = 1;
+      cp = c & 0x1fU;
+      min = 0x80;
+    } else if ((c & 0xf0) == 0xe0) {
+      n = 2;
+      cp = c & 0x0fU;
+      min = 0x800;
+    } else if ((c & 0xf8) == 0xf0) {
+      n = 3;
+      cp = c & 0x07U;
+      min = 0x10000;
+    } else {
+      return false;  // a continuation byte first, or 0xf8..0xff
+    }
+    if (i + n >= text.size()) {
+      return false;  // truncated
+    }
+    for (std::size_t k = 1; k <= n; ++k) {
+      const auto b = static_cast<unsigned char>(text[i + k]);
+      if ((b & 0xc0) != 0x80) {
+        return false;
+      }
+      cp = (cp << 6) | (b & 0x3fU);
+    }
+    if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) {
+      return false;
+    }
+    i += n + 1;
+  }
+  return true;
+}
+
+void check_nesting(std::string_view body, int max_depth) {
+  int depth = 0;
+  bool in_string = false;
+  bool escaped = false;
+  for (const char c : body) {
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) {
+        throw RequestError(400, "the body nests arrays and objects deeper than " +
+                                    std::to_string(max_depth) + " levels");
+      }
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
+namespace {
+
+char lower(char c) {
+  return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c;
+}
+
+std::string lowered(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(), lower);
+  return out;
+}
+
+std::string_view trimmed(std::string_view text) {
+  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) {
+    text.remove_prefix(1);
+  }
+  while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) {
+    text.remove_suffix(1);
+  }
+  return text;
+}
+
+/// At most 100 bytes of an already validated value, for an error message.
+std::string quote_value(std::string_view text) {
+  std::string out(text.substr(0, 100));
+  while (!out.empty() && !valid_utf8(out)) {
+    out.pop_back();  // do not cut a character in two
+  }
+  return "\"" + out + (text.size() > 100 ? "...\"" : "\"");
+}
+
+/// A dotted quad 127.a.b.c.
+bool loopback_literal(std::string_view name) {
+  if (name == "[::1]") {
+    return true;
+  }
+  int parts = 0;
+  std::size_t i = 0;
+  while (i <= name.size()) {
+    const std::size_t dot = std::min(name.find('.', i), name.size());
+    const std::string_view part = name.substr(i, dot - i);
+    if (part.empty() || part.size() > 3 ||
+        part.find_first_not_of("0123456789") != std::string_view::npos ||
+        std::atoi(std::string(part).c_str()) > 255) {
+      return false;
+    }
+    if (parts == 0 && part != "127") {
+      return false;
+    }
+    ++parts;
+    i = dot + 1;
+  }
+  return parts == 4;
+}
+
+}  // namespace
+
+std::string host_name(std::string_view header) {
+  header = trimmed(header);
+  std::string_view name;
+  std::string_view port;
+  if (!header.empty() && header.front() == '[') {
+    const std::size_t close = header.find(']');
+    if (close == std::string_view::npos) {
+      return {};
+    }
+    name = header.substr(0, close + 1);
+    const std::string_view after = header.substr(close + 1);
+    if (!after.empty()) {
+      if (after.front() != ':') {
+        return {};
+      }
+      port = after.substr(1);
+    }
+  } else {
+    const std::size_t colon = header.find(':');
+    name = header.substr(0, colon);
+    if (colon != std::string_view::npos) {
+      port = header.substr(colon + 1);
+    }
+    if (name.find_first_of("[]/@\\ ") != std::string_view::npos) {
+      return {};
+    }
+  }
+  if (port.find_first_not_of("0123456789") != std::string_view::npos || port.size() > 5) {
+    return {};
+  }
+  return lowered(name);
+}
+
+std::string allowed_cors_origin(std::string_view origin, const AccessPolicy& policy) {
+  const std::string o = lowered(trimmed(origin));
+  for (const std::string& allowed : policy.origins) {
+    if (!o.empty() && lowered(allowed) == o) {
+      return o;
+    }
+  }
+  return {};
+}
+
+void check_request(const RequestHead& r, const AccessPolicy& policy) {
+  for (const std::string_view part : {r.method, r.path, r.query}) {
+    if (!valid_utf8(part)) {
+      throw RequestError(400, "the request line is not valid UTF-8 (after %-decoding)");
+    }
+  }
+  for (const std::string_view header :
+       {r.host, r.origin, r.sec_fetch_site, r.content_type, r.authorization}) {
+    if (!valid_utf8(header)) {
+      throw RequestError(400,
+                         "a header (Host, Origin, Sec-Fetch-Site, Content-Type or "
+                         "Authorization) is not valid UTF-8");
+    }
+  }
+  // Host first: a page on a rebound name reaches nothing, not even the status.
+  const std::string host = host_name(r.host);
+  if (host.empty()) {
+    throw RequestError(400, "a request needs a Host header of the form NAME[:PORT]");
+  }
+  const bool host_known =
+      host == "localhost" || loopback_literal(host) ||
+      std::find(policy.hosts.begin(), policy.hosts.end(), host) != policy.hosts.end();
+  if (!host_known) {
+    throw RequestError(421, "Host " + quote_value(host) +
+                                " is not a name of this server (serve --allow-host NAME to "
+                                "accept it)");
+  }
+  // Origin: the server's own (the scheme and the Host the browser sent) or one allowed.
+  const std::string origin = lowered(trimmed(r.origin));
+  const bool origin_allowed = !allowed_cors_origin(origin, policy).empty();
+  if (!origin.empty() && !origin_allowed) {
+    const std::string own = (policy.tls ? "https://" : "http://") + lowered(trimmed(r.host));
+    if (origin != own) {
+      throw RequestError(403, "Origin " + quote_value(origin) +
+                                  " may not use this server (serve --allow-origin URL to allow "
+                                  "it)");
+    }
+  }
+  if (lowered(trimmed(r.sec_fetch_site)) == "cross-site" && !origin_allowed) {
+    throw RequestError(403, "a cross-site request" +
+                                (origin.empty() ? std::string() : " from " + quote_value(origin)) +
+                                " may not use this server (serve --allow-origin URL to allow it)");
+  }
+  // A state change must say it is JSON: a browser preflights that, and no other form or
+  // "simple" request gets through.
+  const bool reads = r.method == "GET" || r.method == "HEAD";
+  if (!reads && r.method != "OPTIONS") {
+    const std::string_view type = trimmed(r.content_type.substr(0, r.content_type.find(';')));
+    if (lowered(type) != "application/json") {
+      throw RequestError(415, r.content_type.empty()
+                                  ? std::string("a ") + std::string(r.method) +
+                                        " needs \"Content-Type: application/json\""
+                                  : "Content-Type " + quote_value(r.content_type) +
+                                        " refused: send \"Content-Type: application/json\"");
+    }
+  }
+  const std::string query_token = reads ? query_value(r.query, "token") : std::string();
+  const Access access =
+      check_access(r.peer, r.authorization, query_token, policy.token, policy.auth);
+  if (access == Access::missing_token) {
+    throw RequestError(401, policy.auth == AuthMode::always
+                                ? "this server asks every client for \"Authorization: Bearer "
+                                  "<token>\" (serve --auth always; the token file of the serve "
+                                  "host)"
+                                : "a non-local client needs \"Authorization: Bearer <token>\" "
+                                  "(the token file of the serve host)");
+  }
+  if (access == Access::wrong_token) {
+    throw RequestError(401, "wrong token");
+  }
 }
 
 }  // namespace kr210::server

@@ -11,9 +11,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <map>
@@ -22,6 +25,9 @@
 #include <thread>
 #include <vector>
 
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
 #include <sys/stat.h>
 
 namespace kr210::server {
@@ -65,26 +71,79 @@ const char* reason_text(int status) {
       return "Method Not Allowed";
     case 409:
       return "Conflict";
+    case 403:
+      return "Forbidden";
     case 413:
       return "Payload Too Large";
+    case 415:
+      return "Unsupported Media Type";
+    case 421:
+      return "Misdirected Request";
+    case 429:
+      return "Too Many Requests";
     default:
       return status >= 500 ? "Internal Server Error" : "Error";
   }
 }
 
-int send_json(mg_connection* conn, int status, const Json& body, const char* extra = "") {
-  const std::string text = body.dump();
+/// The JSON text of `j`; bytes that are not UTF-8 (none should reach here: the gate refuses
+/// them) become U+FFFD instead of an exception.
+std::string dump(const Json& j) {
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
+// Every answer closes its connection (keep-alive off, civetweb option): a worker thread is not
+// held by an idle client, and a client never reuses a connection the server is closing (the
+// "other side closed" of a fetch that raced civetweb's keep-alive timeout).
+int send_json(mg_connection* conn, int status, const Json& body, const std::string& extra = "") {
+  const std::string text = dump(body);
   mg_printf(conn,
             "HTTP/1.1 %d %s\r\nContent-Type: application/json\r\nContent-Length: %zu\r\n"
-            "Cache-Control: no-store\r\n%s\r\n",
-            status, reason_text(status), text.size(), extra);
+            "Cache-Control: no-store\r\nConnection: close\r\n%s\r\n",
+            status, reason_text(status), text.size(), extra.c_str());
   mg_write(conn, text.data(), text.size());
   return status;
 }
 
 int send_error(mg_connection* conn, int status, const std::string& message,
-               const char* extra = "") {
+               const std::string& extra = "") {
   return send_json(conn, status, Json{{"error", message}}, extra);
+}
+
+/// "HOST" of "HOST:PORT" ("[::1]:0" -> "[::1]").
+std::string listen_host(const std::string& address) {
+  const auto colon = address.rfind(':');
+  return colon == std::string::npos ? std::string() : address.substr(0, colon);
+}
+
+bool loopback_host(const std::string& host) {
+  return host == "localhost" || host == "[::1]" || is_loopback(host);
+}
+
+/// The addresses of this host's interfaces ("192.0.2.7", "[fe80::1]"), for a wildcard listener.
+std::vector<std::string> interface_addresses() {
+  std::vector<std::string> out;
+  ifaddrs* list = nullptr;
+  if (::getifaddrs(&list) != 0) {
+    return out;
+  }
+  for (ifaddrs* a = list; a != nullptr; a = a->ifa_next) {
+    if (a->ifa_addr == nullptr) {
+      continue;
+    }
+    char text[INET6_ADDRSTRLEN] = {0};
+    if (a->ifa_addr->sa_family == AF_INET) {
+      ::inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(a->ifa_addr)->sin_addr, text,
+                  sizeof text);
+      out.emplace_back(text);
+    } else if (a->ifa_addr->sa_family == AF_INET6) {
+      ::inet_ntop(AF_INET6, &reinterpret_cast<sockaddr_in6*>(a->ifa_addr)->sin6_addr, text,
+                  sizeof text);
+      out.push_back("[" + std::string(text) + "]");
+    }
+  }
+  ::freeifaddrs(list);
+  return out;
 }
 
 /// Why a motion ended, from the controller's events.
@@ -126,10 +185,19 @@ struct JobCancelled : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// One stream client with its own bounded queue and sender thread: a client that stops reading
+/// blocks only its sender (civetweb's write gives up after request_timeout_ms) and is dropped
+/// when its queue fills; the streamer, the event pump and disable() never wait for it.
 struct WsClient {
   mg_connection* conn = nullptr;
   double period_s = 0.02;
-  Clock::time_point next{};
+  Clock::time_point next{};  // under Impl::ws_mutex_
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::deque<std::string> queue;  // under mutex
+  bool closing = false;           // under mutex: ws_close, the sender ends
+  bool dropped = false;           // under mutex: the queue filled or a write failed
+  std::thread sender;
 };
 
 }  // namespace
@@ -161,25 +229,71 @@ class Server::Impl {
 
   // ------------------------------------------------------------------ lifecycle (set-up)
   void start() {
-    const std::string host = options_.listen.substr(0, options_.listen.rfind(':'));
-    const bool loopback = host == "localhost" || host == "[::1]" || is_loopback(host);
-    if (options_.listen.rfind(':') == std::string::npos || host.empty()) {
-      throw std::runtime_error("--listen " + options_.listen + ": give ADDR:PORT");
+    // Each listen address on its own: any one that is not loopback needs the token.
+    std::vector<std::string> remote;
+    std::string host;
+    std::size_t from = 0;
+    while (from <= options_.listen.size()) {
+      const std::size_t comma = std::min(options_.listen.find(',', from), options_.listen.size());
+      const std::string address = options_.listen.substr(from, comma - from);
+      const std::string h = listen_host(address);
+      if (h.empty()) {
+        throw std::runtime_error("--listen " + options_.listen + ": give ADDR:PORT[,ADDR:PORT]");
+      }
+      host = host.empty() ? h : host;
+      std::string name = h;
+      std::transform(name.begin(), name.end(), name.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      if (name == "0.0.0.0" || name == "[::]") {
+        const std::vector<std::string> own = interface_addresses();
+        policy_.hosts.insert(policy_.hosts.end(), own.begin(), own.end());
+      } else {
+        policy_.hosts.push_back(name);
+      }
+      if (!loopback_host(name)) {
+        remote.push_back(address);
+      }
+      from = comma + 1;
     }
-    if (!loopback) {
+    for (std::string name : options_.allow_hosts) {
+      std::transform(name.begin(), name.end(), name.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      policy_.hosts.push_back(name);
+    }
+    policy_.origins = options_.allow_origins;
+    policy_.auth = options_.auth;
+    if (!remote.empty() || options_.auth == AuthMode::always) {
       token_ = load_or_create_token(options_.token_file);
       token_path_ = options_.token_file;
-      spdlog::info("serve: non-loopback listener: clients need the bearer token in {}",
-                   token_path_);
+      policy_.token = token_;
+      spdlog::info(
+          "serve: {}: clients need the bearer token in {}",
+          remote.empty() ? std::string("--auth always") : "non-loopback listener " + remote.front(),
+          token_path_);
+    }
+    if (!options_.www_dir.empty()) {
+      char resolved[PATH_MAX];
+      if (::realpath(options_.www_dir.c_str(), resolved) == nullptr) {
+        throw std::runtime_error("serve: the page folder " + options_.www_dir + " is not there");
+      }
+      www_real_ = resolved;
     }
     // Plain HTTP only: Debian 12's civetweb 1.15 loads OpenSSL 3 at run time with the 1.1 ABI
     // and crashes on the first TLS handshake (README "Drive it from outside": TLS in front).
     const std::string ports = options_.listen;
     const std::string threads = std::to_string(std::max(2, options_.threads));
+    // Timeouts: request_timeout_ms bounds reading the head and each body read (a slow client)
+    // and each write (a client that stops reading); keep-alive off, so a connection holds a
+    // worker thread for one request only; a WebSocket client is pinged after 1 s of silence
+    // and closed after 5 pings unanswered (a client that stopped reading).
     std::vector<const char*> opts = {
-        "listening_ports",    ports.c_str(), "num_threads",          threads.c_str(),
-        "request_timeout_ms", "10000",       "enable_keep_alive",    "yes",
-        "max_request_size",   "16384",       "websocket_timeout_ms", "3600000"};
+        "listening_ports", ports.c_str(), "num_threads", threads.c_str(), "request_timeout_ms",
+        "3000", "enable_keep_alive", "no", "max_request_size", "16384", "websocket_timeout_ms",
+        "1000", "enable_websocket_ping_pong", "yes", "tcp_nodelay", "1",
+        // No CORS of civetweb's own (it answers "*"): the gate
+        // and preflight() below decide.
+        "access_control_allow_origin", "", "access_control_allow_methods", "",
+        "access_control_allow_headers", ""};
     opts.push_back(nullptr);
     mg_init_library(0);
     library_ = true;
@@ -187,6 +301,15 @@ class Server::Impl {
     callbacks.log_message = [](const mg_connection*, const char* message) {
       spdlog::warn("serve: civetweb: {}", message);
       return 1;
+    };
+    // What civetweb refuses before any handler (a request line that is not HTTP, a head too
+    // large) is answered in JSON and our own words too.
+    callbacks.http_error = [](mg_connection* conn, int status, const char* /*message*/) {
+      (void)send_error(conn, status,
+                       status >= 500 ? "the server could not answer this request"
+                                     : "the request is not HTTP this server reads (status " +
+                                           std::to_string(status) + ")");
+      return 0;
     };
     char error_text[256] = {0};
     mg_init_data init{};
@@ -296,6 +419,21 @@ class Server::Impl {
     if (ctx_ != nullptr) {
       mg_stop(ctx_);  // closes the WebSockets (ws_close) and joins civetweb's threads
       ctx_ = nullptr;
+    }
+    std::vector<std::shared_ptr<WsClient>> left;  // none expected: ws_close took them
+    {
+      std::lock_guard<std::mutex> lock(ws_mutex_);
+      left.swap(clients_);
+    }
+    for (const auto& c : left) {
+      {
+        std::lock_guard<std::mutex> lock(c->mutex);
+        c->closing = true;
+      }
+      c->cv.notify_all();
+      if (c->sender.joinable()) {
+        c->sender.join();
+      }
     }
     for (std::thread* t : {&pump_, &streamer_, &worker_}) {
       if (t->joinable()) {
@@ -410,49 +548,83 @@ class Server::Impl {
     return static_cast<Impl*>(data)->handle_static(conn);
   }
 
-  /// 0 when granted, else the status sent.
-  int check(mg_connection* conn) {
+  /// The gate (request.hpp check_request) for this request; throws RequestError.
+  void gate(const mg_connection* conn) const {
     const mg_request_info* ri = mg_get_request_info(conn);
-    const char* auth = mg_get_header(conn, "Authorization");
-    const std::string query_token =
-        query_value(ri->query_string != nullptr ? ri->query_string : "", "token");
-    const Access access =
-        check_access(ri->remote_addr, auth != nullptr ? auth : "", query_token, token_);
-    if (access == Access::granted) {
-      return 0;
+    const auto header = [conn](const char* name) {
+      const char* v = mg_get_header(conn, name);
+      return std::string_view(v != nullptr ? v : "");
+    };
+    RequestHead head;
+    head.method = ri->request_method != nullptr ? ri->request_method : "";
+    head.path = ri->local_uri != nullptr ? ri->local_uri : "";
+    head.query = ri->query_string != nullptr ? ri->query_string : "";
+    head.peer = ri->remote_addr;
+    head.host = header("Host");
+    head.origin = header("Origin");
+    head.sec_fetch_site = header("Sec-Fetch-Site");
+    head.content_type = header("Content-Type");
+    head.authorization = header("Authorization");
+    check_request(head, policy_);
+  }
+
+  /// The CORS headers of an answer to an allowed other origin (--allow-origin), else none.
+  std::string cors_headers(const mg_connection* conn) const {
+    const char* origin = mg_get_header(conn, "Origin");
+    const std::string allowed = allowed_cors_origin(origin != nullptr ? origin : "", policy_);
+    return allowed.empty() ? std::string()
+                           : "Access-Control-Allow-Origin: " + allowed + "\r\nVary: Origin\r\n";
+  }
+
+  /// Answers a refused or failed request, and logs what is not the client's fault.
+  int answer_error(mg_connection* conn, const std::string& what, const std::exception& e) {
+    if (const auto* r = dynamic_cast<const RequestError*>(&e); r != nullptr) {
+      std::string extra = cors_headers(conn);
+      if (r->status() == 401) {
+        extra += "WWW-Authenticate: Bearer\r\n";
+      }
+      return send_error(conn, r->status(), r->what(), extra);
     }
-    return send_error(conn, 401,
-                      access == Access::missing_token
-                          ? "a non-local client needs \"Authorization: Bearer <token>\" (the token "
-                            "file of the serve host)"
-                          : "wrong token",
-                      "WWW-Authenticate: Bearer\r\n");
+    spdlog::error("serve: {}: {}", what, e.what());
+    return send_error(conn, 500, "internal error while serving the request (see the serve log)");
+  }
+
+  /// OPTIONS, after the gate: a CORS preflight only for an --allow-origin origin.
+  int preflight(mg_connection* conn) {
+    const std::string cors = cors_headers(conn);
+    mg_printf(conn,
+              "HTTP/1.1 204 No Content\r\nAllow: GET, HEAD, POST, OPTIONS\r\n%s%s"
+              "Content-Length: 0\r\nConnection: close\r\n\r\n",
+              cors.c_str(),
+              cors.empty() ? ""
+                           : "Access-Control-Allow-Methods: GET, POST\r\n"
+                             "Access-Control-Allow-Headers: Content-Type, Authorization\r\n"
+                             "Access-Control-Max-Age: 600\r\n");
+    return 204;
   }
 
   int handle_api(mg_connection* conn) {
-    if (const int denied = check(conn); denied != 0) {
-      return denied;
-    }
     const mg_request_info* ri = mg_get_request_info(conn);
     const std::string method = ri->request_method != nullptr ? ri->request_method : "";
     const std::string path = ri->local_uri != nullptr ? ri->local_uri : "";
     try {
+      gate(conn);
+      if (method == "OPTIONS") {
+        return preflight(conn);
+      }
       std::string id;
       const Route* route = match_route(method, path, id);
       if (route == nullptr) {
-        return send_error(conn, 404, "no resource " + path + " (see docs/api/openapi.yaml)");
+        return send_error(conn, 404, "no resource " + path + " (see docs/api/openapi.yaml)",
+                          cors_headers(conn));
       }
       Json body = Json::object();
       if (method == "POST") {
         body = parse_body(read_body(conn), options_.max_body_bytes);
       }
       return dispatch(conn, route->path, id, body);
-    } catch (const RequestError& e) {
-      return send_error(conn, e.status(), e.what(),
-                        e.status() == 413 ? "Connection: close\r\n" : "");
     } catch (const std::exception& e) {
-      spdlog::error("serve: {} {}: {}", method, path, e.what());
-      return send_error(conn, 500, e.what());
+      return answer_error(conn, method + " " + path, e);
     }
   }
 
@@ -610,12 +782,23 @@ class Server::Impl {
 
   int handle_static(mg_connection* conn) {
     const mg_request_info* ri = mg_get_request_info(conn);
-    std::string path = ri->local_uri != nullptr ? ri->local_uri : "/";
+    const std::string path = ri->local_uri != nullptr ? ri->local_uri : "/";
+    try {
+      gate(conn);
+      return serve_file(conn, path);
+    } catch (const std::exception& e) {
+      return answer_error(conn, "GET " + path, e);
+    }
+  }
+
+  int serve_file(mg_connection* conn, const std::string& path) {
+    const mg_request_info* ri = mg_get_request_info(conn);
     if (path.rfind("/api/", 0) == 0) {
       return send_error(conn, 404, "no resource " + path + " (API v1 is under /api/v1)");
     }
-    if (const int denied = check(conn); denied != 0) {
-      return denied;
+    if (std::strcmp(ri->request_method, "GET") != 0 &&
+        std::strcmp(ri->request_method, "HEAD") != 0) {
+      return send_error(conn, 405, "the page is read with GET");
     }
     if (options_.www_dir.empty()) {
       return send_error(conn, 404, "no pendant page: serve was started without --www");
@@ -631,12 +814,17 @@ class Server::Impl {
     } else {
       file = path;
     }
-    const std::string full = options_.www_dir + file;
+    // Only from inside the page folder: the path resolved (symbolic links followed) must
+    // still be in it, and is what is sent.
+    const std::string full = www_real_ + file;
+    char resolved[PATH_MAX];
     struct stat st {};
-    if (::stat(full.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+    if (::realpath(full.c_str(), resolved) == nullptr ||
+        std::string_view(resolved).substr(0, www_real_.size() + 1) != www_real_ + "/" ||
+        ::stat(resolved, &st) != 0 || !S_ISREG(st.st_mode)) {
       return send_error(conn, 404, "no file " + path);
     }
-    mg_send_file(conn, full.c_str());
+    mg_send_file(conn, resolved);
     return 200;
   }
 
@@ -644,48 +832,140 @@ class Server::Impl {
   static int ws_connect(const mg_connection* conn, void* data) {
     auto* self = static_cast<Impl*>(data);
     const mg_request_info* ri = mg_get_request_info(conn);
-    const std::string query = ri->query_string != nullptr ? ri->query_string : "";
-    const char* auth = mg_get_header(conn, "Authorization");
-    if (check_access(ri->remote_addr, auth != nullptr ? auth : "", query_value(query, "token"),
-                     self->token_) != Access::granted) {
-      spdlog::warn("serve: WebSocket from {} refused: no valid token", ri->remote_addr);
-      return 1;
-    }
     try {
-      (void)parse_stream_rate(query, self->controller_config_.rate_hz);
-    } catch (const RequestError& e) {
-      spdlog::warn("serve: WebSocket from {} refused: {}", ri->remote_addr, e.what());
+      self->gate(conn);
+      (void)parse_stream_rate(ri->query_string != nullptr ? ri->query_string : "",
+                              self->controller_config_.rate_hz);
+    } catch (const std::exception& e) {
+      spdlog::warn("serve: WebSocket from {} refused", ri->remote_addr);
+      // No handshake: the refusal as a plain answer (civetweb closes the connection after).
+      (void)self->answer_error(const_cast<mg_connection*>(conn), "WebSocket", e);
       return 1;
     }
+    // Registered before the handshake's answer goes out, so no event after it is missed; its
+    // queue fills until ws_ready starts the sender. civetweb reuses connection objects: an entry
+    // still holding this one is a leftover of a handshake that failed, and goes.
+    auto client = std::make_shared<WsClient>();
+    client->conn = const_cast<mg_connection*>(conn);
+    client->period_s = 1.0 / parse_stream_rate(ri->query_string != nullptr ? ri->query_string : "",
+                                               self->controller_config_.rate_hz);
+    client->next = Clock::now();
+    std::lock_guard<std::mutex> lock(self->ws_mutex_);
+    std::erase_if(self->clients_,
+                  [conn](const auto& c) { return c->conn == conn && !c->sender.joinable(); });
+    self->clients_.push_back(std::move(client));
     return 0;
   }
 
   static void ws_ready(mg_connection* conn, void* data) {
     auto* self = static_cast<Impl*>(data);
-    const mg_request_info* ri = mg_get_request_info(conn);
-    const double hz = parse_stream_rate(ri->query_string != nullptr ? ri->query_string : "",
-                                        self->controller_config_.rate_hz);
     std::lock_guard<std::mutex> lock(self->ws_mutex_);
-    self->clients_.push_back({conn, 1.0 / hz, Clock::now()});
+    for (const auto& c : self->clients_) {
+      if (c->conn == conn && !c->sender.joinable()) {
+        c->sender = std::thread([self, client = c.get()] { self->sender_main(*client); });
+      }
+    }
   }
 
-  static int ws_data(mg_connection* /*conn*/, int opcode, char* /*data*/, size_t /*len*/,
-                     void* /*cbdata*/) {
-    // Clients only listen; a close frame ends the connection.
-    return (opcode & 0xf) == MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE ? 0 : 1;
+  static int ws_data(mg_connection* conn, int opcode, char* /*data*/, size_t len, void* cbdata) {
+    auto* self = static_cast<Impl*>(cbdata);
+    // Clients only listen; a close frame ends the connection, and so does a frame beyond the
+    // limit (1009, "message too big"; civetweb has buffered it by now, up to its own 2 GB).
+    if ((opcode & 0xf) == MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE) {
+      return 0;
+    }
+    if (len > self->options_.max_ws_frame_bytes) {
+      static constexpr char kTooBig[] =
+          "\x03\xf1"
+          "message too big";
+      (void)mg_websocket_write(conn, MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE, kTooBig,
+                               sizeof kTooBig - 1);
+      return 0;
+    }
+    return 1;
   }
 
   static void ws_close(const mg_connection* conn, void* data) {
     auto* self = static_cast<Impl*>(data);
-    std::lock_guard<std::mutex> lock(self->ws_mutex_);
-    std::erase_if(self->clients_, [conn](const WsClient& c) { return c.conn == conn; });
+    std::shared_ptr<WsClient> client;
+    {
+      std::lock_guard<std::mutex> lock(self->ws_mutex_);
+      const auto it = std::find_if(self->clients_.begin(), self->clients_.end(),
+                                   [conn](const auto& c) { return c->conn == conn; });
+      if (it == self->clients_.end()) {
+        return;
+      }
+      client = *it;
+      self->clients_.erase(it);
+    }
+    spdlog::info("serve: WebSocket client {} closed", mg_get_request_info(conn)->remote_addr);
+    {
+      std::lock_guard<std::mutex> lock(client->mutex);
+      client->closing = true;
+    }
+    client->cv.notify_all();
+    if (client->sender.joinable()) {
+      client->sender.join();  // its write, if blocked, gives up within request_timeout_ms
+    }
+  }
+
+  /// One client's sender: writes its queue; when dropped, a close frame (1008) and nothing more
+  /// (civetweb's unanswered pings then end the connection).
+  void sender_main(WsClient& c) {
+    for (;;) {
+      std::string text;
+      {
+        std::unique_lock<std::mutex> lock(c.mutex);
+        c.cv.wait(lock, [&c] { return c.closing || c.dropped || !c.queue.empty(); });
+        if (c.closing) {
+          return;
+        }
+        if (c.dropped) {
+          c.queue.clear();
+          lock.unlock();
+          static constexpr char kSlow[] =
+              "\x03\xf0"
+              "client too slow: its send queue filled";
+          (void)mg_websocket_write(c.conn, MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE, kSlow,
+                                   sizeof kSlow - 1);
+          lock.lock();
+          c.cv.wait(lock, [&c] { return c.closing; });
+          return;
+        }
+        text = std::move(c.queue.front());
+        c.queue.pop_front();
+      }
+      if (mg_websocket_write(c.conn, MG_WEBSOCKET_OPCODE_TEXT, text.data(), text.size()) <= 0) {
+        std::lock_guard<std::mutex> lock(c.mutex);
+        c.dropped = true;
+      }
+    }
+  }
+
+  /// Queues `text` for `c` without waiting; a full queue drops the client. Under ws_mutex_.
+  void offer(WsClient& c, const std::string& text) {
+    {
+      std::lock_guard<std::mutex> lock(c.mutex);
+      if (c.dropped || c.closing) {
+        return;
+      }
+      if (c.queue.size() >= options_.ws_queue_messages) {
+        c.dropped = true;
+        const mg_request_info* ri = mg_get_request_info(c.conn);
+        spdlog::warn("serve: WebSocket client {} dropped: it stopped reading ({} messages queued)",
+                     ri != nullptr ? ri->remote_addr : "?", c.queue.size());
+      } else {
+        c.queue.push_back(text);
+      }
+    }
+    c.cv.notify_one();
   }
 
   void broadcast_event(const Json& event) {
-    const std::string text = event.dump();
+    const std::string text = dump(event);
     std::lock_guard<std::mutex> lock(ws_mutex_);
-    for (WsClient& c : clients_) {
-      mg_websocket_write(c.conn, MG_WEBSOCKET_OPCODE_TEXT, text.data(), text.size());
+    for (const auto& c : clients_) {
+      offer(*c, text);
     }
   }
 
@@ -695,23 +975,23 @@ class Server::Impl {
       bool due = false;
       {
         std::lock_guard<std::mutex> lock(ws_mutex_);
-        for (const WsClient& c : clients_) {
-          due = due || c.next <= now;
+        for (const auto& c : clients_) {
+          due = due || c->next <= now;
         }
       }
       if (due) {
         Json state = status_json();
         state["type"] = "state";
-        const std::string text = state.dump();
+        const std::string text = dump(state);
         std::lock_guard<std::mutex> lock(ws_mutex_);
-        for (WsClient& c : clients_) {
-          if (c.next <= now) {
-            mg_websocket_write(c.conn, MG_WEBSOCKET_OPCODE_TEXT, text.data(), text.size());
+        for (const auto& c : clients_) {
+          if (c->next <= now) {
+            offer(*c, text);
             // Skip, never burst: a late tick does not send twice.
-            c.next += std::chrono::duration_cast<Clock::duration>(
-                std::chrono::duration<double>(c.period_s));
-            if (c.next < now) {
-              c.next = now;
+            c->next += std::chrono::duration_cast<Clock::duration>(
+                std::chrono::duration<double>(c->period_s));
+            if (c->next < now) {
+              c->next = now;
             }
           }
         }
@@ -823,6 +1103,11 @@ class Server::Impl {
 
   std::uint64_t queue(Job job) {
     std::lock_guard<std::mutex> lock(jobs_mutex_);
+    if (queue_.size() >= options_.max_queued_jobs) {
+      throw RequestError(429, std::to_string(queue_.size()) +
+                                  " jobs are queued, the most there may be: wait for one to "
+                                  "end, or POST /api/v1/stop");
+    }
     job.id = ++next_job_;
     job.created_s = now_s();
     const std::uint64_t id = job.id;
@@ -1153,6 +1438,8 @@ class Server::Impl {
   const Clock::time_point start_;
   std::string token_;
   std::string token_path_;
+  AccessPolicy policy_;
+  std::string www_real_;  // the page folder, resolved
 
   mg_context* ctx_ = nullptr;
   bool library_ = false;
@@ -1183,7 +1470,7 @@ class Server::Impl {
   bool cancel_running_ = false;
 
   std::mutex ws_mutex_;
-  std::vector<WsClient> clients_;
+  std::vector<std::shared_ptr<WsClient>> clients_;
 };
 
 Server::Server(const config::RobotConfig& robot, const config::ControllerConfig& controller,

@@ -146,3 +146,115 @@ TEST(ServerRequest, AccessNeedsTheTokenFromNonLocalPeersOnly) {
 
 }  // namespace
 }  // namespace kr210::server
+
+namespace kr210::server {
+namespace {
+
+TEST(ServerRequest, Utf8AndNesting) {
+  EXPECT_TRUE(valid_utf8(""));
+  EXPECT_TRUE(valid_utf8("plain ascii"));
+  EXPECT_TRUE(valid_utf8("\xc3\xa4\xe2\x82\xac\xf0\x9f\x98\x80"));  // ä € 😀
+  for (const char* bad : {"\xff", "\xc3\x28", "\xc3", "\xe2\x82", "\xc0\xaf", "\xed\xa0\x80",
+                          "\xf4\x90\x80\x80", "\xf8\x88\x80\x80\x80", "a\x80"}) {
+    EXPECT_FALSE(valid_utf8(bad)) << bad;
+  }
+  EXPECT_EQ(status_of([] { check_nesting(std::string(64, '[') + std::string(64, ']')); }), 0);
+  EXPECT_EQ(status_of([] { check_nesting(std::string(65, '[') + std::string(65, ']')); }), 400);
+  EXPECT_EQ(status_of([] { check_nesting(std::string(100000, '[')); }), 400);
+  // Brackets inside strings (escaped quotes included) do not count.
+  EXPECT_EQ(status_of([] { check_nesting("{\"a\":\"" + std::string(1000, '[') + "\\\"\"}"); }), 0);
+  EXPECT_EQ(
+      status_of([] { (void)parse_body(std::string(5000, '[') + std::string(5000, ']'), 1 << 20); }),
+      400);
+}
+
+RequestHead head(std::string_view method, std::string_view host) {
+  RequestHead r;
+  r.method = method;
+  r.path = "/api/v1/enable";
+  r.peer = "127.0.0.1";
+  r.host = host;
+  r.content_type = method == "GET" ? "" : "application/json";
+  return r;
+}
+
+TEST(ServerRequest, GateRefusesForeignHostsOriginsAndContentTypes) {
+  AccessPolicy policy;
+  policy.hosts = {"robot.cell", "[fe80::1]"};
+  policy.origins = {"http://127.0.0.1:9"};
+  const auto status = [&policy](const RequestHead& r) {
+    return status_of([&] { check_request(r, policy); });
+  };
+  for (const char* host : {"127.0.0.1", "127.0.0.1:8210", "localhost:1", "[::1]:8210", "[::1]",
+                           "127.3.2.1", "ROBOT.cell:80", "[fe80::1]:8210"}) {
+    EXPECT_EQ(status(head("POST", host)), 0) << host;
+  }
+  for (const char* host : {"evil.example", "evil.example:8210", "127.0.0.1.evil", "robot.cell.",
+                           "128.0.0.1", "[::2]", "127.0.0.256"}) {
+    EXPECT_EQ(status(head("GET", host)), 421) << host;
+  }
+  for (const char* host : {"", " ", "a:b", "[::1", "x/y", "u@h"}) {
+    EXPECT_EQ(status(head("GET", host)), 400) << host;
+  }
+  RequestHead r = head("POST", "127.0.0.1:8210");
+  r.origin = "http://127.0.0.1:8210";
+  EXPECT_EQ(status(r), 0);  // the pendant: same origin
+  r.origin = "http://127.0.0.1:9";
+  EXPECT_EQ(status(r), 0);  // --allow-origin
+  r.sec_fetch_site = "cross-site";
+  EXPECT_EQ(status(r), 0);
+  r.origin = "http://evil.example";
+  EXPECT_EQ(status(r), 403);
+  try {
+    check_request(r, policy);
+  } catch (const RequestError& e) {
+    EXPECT_NE(std::string(e.what()).find("http://evil.example"), std::string::npos) << e.what();
+  }
+  r.origin = "";
+  EXPECT_EQ(status(r), 403);  // Sec-Fetch-Site: cross-site alone
+  r.sec_fetch_site = "same-origin";
+  for (const char* type : {"text/plain;charset=UTF-8", "application/x-www-form-urlencoded",
+                           "multipart/form-data; boundary=x", "", "application/jsonx"}) {
+    r.content_type = type;
+    EXPECT_EQ(status(r), 415) << type;
+  }
+  for (const char* type : {"application/json", "Application/JSON; charset=utf-8"}) {
+    r.content_type = type;
+    EXPECT_EQ(status(r), 0) << type;
+  }
+  r.content_type = "";
+  r.method = "GET";
+  EXPECT_EQ(status(r), 0);
+  r.path = "/api/\xff";
+  EXPECT_EQ(status(r), 400);
+}
+
+TEST(ServerRequest, GateAsksForTheTokenWhereTheModeSays) {
+  AccessPolicy policy;
+  policy.token = "0123456789abcdef";
+  RequestHead r = head("POST", "127.0.0.1");
+  const auto status = [&policy](const RequestHead& h) {
+    return status_of([&] { check_request(h, policy); });
+  };
+  EXPECT_EQ(status(r), 0);  // local: loopback needs none
+  r.peer = "192.0.2.7";
+  EXPECT_EQ(status(r), 401);
+  r.query = "token=0123456789abcdef";
+  EXPECT_EQ(status(r), 401);  // never on a state change
+  r.method = "GET";
+  EXPECT_EQ(status(r), 0);  // the page's GET and the WebSocket handshake
+  policy.auth = AuthMode::always;
+  r.peer = "127.0.0.1";
+  r.query = "";
+  EXPECT_EQ(status(r), 401);  // always: loopback too
+  r.authorization = "Bearer 0123456789abcdef";
+  EXPECT_EQ(status(r), 0);
+  r.authorization = "Bearer 0123456789abcdeX";
+  EXPECT_EQ(status(r), 401);
+  policy.token.clear();
+  r.authorization = "Bearer ";
+  EXPECT_EQ(status(r), 401);  // nothing configured: nothing gets in that needs a token
+}
+
+}  // namespace
+}  // namespace kr210::server

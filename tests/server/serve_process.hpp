@@ -145,6 +145,169 @@ inline std::optional<std::string> non_loopback_ipv4() {
   return found;
 }
 
+/// A WebSocket client of /api/v1/stream: the handshake (with `headers`, e.g. an Origin), the
+/// unmasked server frames (RFC 6455), pongs to the server's pings, and raw frames to send.
+class StreamClient {
+ public:
+  StreamClient(int port, const std::string& query, const std::string& headers = "",
+               int receive_buffer = 0) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (receive_buffer > 0) {  // before connect: the window a client that stops reading offers
+      (void)::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
+    }
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<std::uint16_t>(port));
+    ::inet_pton(AF_INET, "127.0.0.1", &addr.sin_addr);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+      return;
+    }
+    const std::string req = "GET /api/v1/stream?" + query +
+                            " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) +
+                            "\r\nUpgrade: websocket\r\n"
+                            "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                            "Sec-WebSocket-Version: 13\r\n" +
+                            headers + "\r\n";
+    (void)::send(fd_, req.data(), req.size(), MSG_NOSIGNAL);
+    while (buffer_.find("\r\n\r\n") == std::string::npos && fill(5s)) {
+    }
+    const auto end = buffer_.find("\r\n\r\n");
+    if (end != std::string::npos) {
+      head_ = buffer_.substr(0, end);
+      buffer_.erase(0, end + 4);
+    } else {
+      head_ = buffer_;
+    }
+  }
+  ~StreamClient() {
+    if (fd_ >= 0) {
+      ::close(fd_);
+    }
+  }
+  StreamClient(const StreamClient&) = delete;
+  StreamClient& operator=(const StreamClient&) = delete;
+
+  [[nodiscard]] bool upgraded() const { return head_.rfind("HTTP/1.1 101", 0) == 0; }
+  /// The answer's head (the refusal, when not upgraded), and what came after it.
+  [[nodiscard]] const std::string& head() const { return head_; }
+  [[nodiscard]] const std::string& pending() const { return buffer_; }
+  /// The status code of the server's close frame, once one came (0: none yet).
+  [[nodiscard]] int close_code() const { return close_code_; }
+
+  /// Reads and discards everything until the server closes the connection (true), or
+  /// `timeout` passes (false).
+  bool drained_to_close(std::chrono::milliseconds timeout) {
+    const auto end = Clock::now() + timeout;
+    char data[65536];
+    while (Clock::now() < end) {
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, 100) <= 0) {
+        continue;
+      }
+      const ssize_t n = ::recv(fd_, data, sizeof data, 0);
+      if (n <= 0) {
+        return true;
+      }
+    }
+    return false;
+  }
+
+  /// Sends one masked client frame (opcode, payload) as it is; false when the send failed.
+  bool send_frame(int opcode, const std::string& payload) {
+    std::string frame(1, static_cast<char>(0x80 | opcode));
+    if (payload.size() < 126) {
+      frame += static_cast<char>(0x80 | payload.size());
+    } else if (payload.size() < 65536) {
+      frame += static_cast<char>(0x80 | 126);
+      frame += static_cast<char>(payload.size() >> 8);
+      frame += static_cast<char>(payload.size() & 0xff);
+    } else {
+      frame += static_cast<char>(0x80 | 127);
+      for (int i = 7; i >= 0; --i) {
+        frame += static_cast<char>((static_cast<std::uint64_t>(payload.size()) >> (8 * i)) & 0xff);
+      }
+    }
+    frame += std::string(4, '\0');  // mask key 0: the payload goes as it is
+    frame += payload;
+    std::size_t sent = 0;
+    while (sent < frame.size()) {
+      const ssize_t n = ::send(fd_, frame.data() + sent, frame.size() - sent, MSG_NOSIGNAL);
+      if (n <= 0) {
+        return false;
+      }
+      sent += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+
+  /// The next text message, or nullopt after `timeout` or when the server closed.
+  std::optional<Json> next(std::chrono::milliseconds timeout) {
+    const auto end = Clock::now() + timeout;
+    for (;;) {
+      if (buffer_.size() >= 2) {
+        const auto b0 = static_cast<unsigned char>(buffer_[0]);
+        const auto b1 = static_cast<unsigned char>(buffer_[1]);
+        std::size_t header = 2;
+        std::uint64_t length = b1 & 0x7f;
+        if (length == 126 && buffer_.size() >= 4) {
+          length = (static_cast<unsigned char>(buffer_[2]) << 8) |
+                   static_cast<unsigned char>(buffer_[3]);
+          header = 4;
+        } else if (length == 127 && buffer_.size() >= 10) {
+          length = 0;
+          for (int i = 0; i < 8; ++i) {
+            length = (length << 8) | static_cast<unsigned char>(buffer_[2 + i]);
+          }
+          header = 10;
+        } else if (length >= 126) {
+          header = 0;  // length bytes not all here yet
+        }
+        if (header != 0 && buffer_.size() >= header + length) {
+          const std::string payload = buffer_.substr(header, length);
+          buffer_.erase(0, header + length);
+          const int opcode = b0 & 0x0f;
+          if (opcode == 0x1) {
+            return Json::parse(payload, nullptr, false);
+          }
+          if (opcode == 0x9) {
+            (void)send_frame(0xA, payload);  // pong: a client that reads answers pings
+          } else if (opcode == 0x8) {
+            close_code_ = payload.size() >= 2 ? (static_cast<unsigned char>(payload[0]) << 8) |
+                                                    static_cast<unsigned char>(payload[1])
+                                              : 1005;
+            return std::nullopt;
+          }
+          continue;
+        }
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (left.count() <= 0 || !fill(left)) {
+        return std::nullopt;
+      }
+    }
+  }
+
+ private:
+  bool fill(std::chrono::milliseconds timeout) {
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(timeout.count())) <= 0) {
+      return false;
+    }
+    char data[16384];
+    const ssize_t n = ::recv(fd_, data, sizeof data, 0);
+    if (n <= 0) {
+      return false;
+    }
+    buffer_.append(data, static_cast<std::size_t>(n));
+    return true;
+  }
+
+  int fd_ = -1;
+  std::string head_;
+  std::string buffer_;
+  int close_code_ = 0;
+};
+
 /// The real executables as child processes (tests/support/child_process.hpp).
 using Process = kr210::testing::ChildProcess;
 

@@ -55,99 +55,6 @@ Json jog_for(const Serve& serve, const Json& body, std::chrono::milliseconds dur
   return serve.status();
 }
 
-/// A WebSocket client of /api/v1/stream: the handshake and unmasked server frames (RFC 6455).
-class StreamClient {
- public:
-  StreamClient(int port, const std::string& query) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_port = htons(static_cast<std::uint16_t>(port));
-    ::inet_pton(AF_INET, "127.0.0.1", &addr.sin_addr);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-      return;
-    }
-    const std::string req = "GET /api/v1/stream?" + query +
-                            " HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
-                            "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                            "Sec-WebSocket-Version: 13\r\n\r\n";
-    (void)::send(fd_, req.data(), req.size(), MSG_NOSIGNAL);
-    while (buffer_.find("\r\n\r\n") == std::string::npos && fill(5s)) {
-    }
-    const auto end = buffer_.find("\r\n\r\n");
-    if (end != std::string::npos) {
-      head_ = buffer_.substr(0, end);
-      buffer_.erase(0, end + 4);
-    }
-  }
-  ~StreamClient() {
-    if (fd_ >= 0) {
-      ::close(fd_);
-    }
-  }
-  StreamClient(const StreamClient&) = delete;
-  StreamClient& operator=(const StreamClient&) = delete;
-
-  [[nodiscard]] bool upgraded() const { return head_.rfind("HTTP/1.1 101", 0) == 0; }
-
-  /// The next text message, or nullopt after `timeout`.
-  std::optional<Json> next(std::chrono::milliseconds timeout) {
-    const auto end = Clock::now() + timeout;
-    for (;;) {
-      if (buffer_.size() >= 2) {
-        const auto b0 = static_cast<unsigned char>(buffer_[0]);
-        const auto b1 = static_cast<unsigned char>(buffer_[1]);
-        std::size_t header = 2;
-        std::uint64_t length = b1 & 0x7f;
-        if (length == 126 && buffer_.size() >= 4) {
-          length = (static_cast<unsigned char>(buffer_[2]) << 8) |
-                   static_cast<unsigned char>(buffer_[3]);
-          header = 4;
-        } else if (length == 127 && buffer_.size() >= 10) {
-          length = 0;
-          for (int i = 0; i < 8; ++i) {
-            length = (length << 8) | static_cast<unsigned char>(buffer_[2 + i]);
-          }
-          header = 10;
-        } else if (length >= 126) {
-          header = 0;  // length bytes not all here yet
-        }
-        if (header != 0 && buffer_.size() >= header + length) {
-          const std::string payload = buffer_.substr(header, length);
-          buffer_.erase(0, header + length);
-          if ((b0 & 0x0f) == 0x1) {
-            return Json::parse(payload, nullptr, false);
-          }
-          continue;  // ping, pong, close: skip
-        }
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
-      if (left.count() <= 0 || !fill(left)) {
-        return std::nullopt;
-      }
-    }
-  }
-
- private:
-  bool fill(std::chrono::milliseconds timeout) {
-    pollfd p{fd_, POLLIN, 0};
-    if (::poll(&p, 1, static_cast<int>(timeout.count())) <= 0) {
-      return false;
-    }
-    char data[16384];
-    const ssize_t n = ::recv(fd_, data, sizeof data, 0);
-    if (n <= 0) {
-      return false;
-    }
-    buffer_.append(data, static_cast<std::size_t>(n));
-    return true;
-  }
-
-  int fd_ = -1;
-  std::string head_;
-  std::string buffer_;
-};
-
 TEST(ServeSim, EnableJogDeadmanPtpLinAndJobResults) {
   Serve serve("motion", kSim);
   ASSERT_GT(serve.port(), 0) << serve.err();
@@ -384,7 +291,8 @@ TEST(ServeSim, MalformedAndOversizedGet4xxAndLeaveTheLoopAlone) {
     std::string bytes;
     int expect;  // 0: any 4xx
   };
-  const std::string h = "Host: 127.0.0.1\r\nConnection: close\r\n";
+  const std::string h =
+      "Host: 127.0.0.1\r\nConnection: close\r\nContent-Type: application/json\r\n";
   std::vector<Case> cases = {
       {"bad json", "POST /api/v1/move HTTP/1.1\r\n" + h + "Content-Length: 9\r\n\r\n{\"type\":p",
        400},

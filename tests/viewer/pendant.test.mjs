@@ -55,7 +55,8 @@ function freePort() {
 async function api(method, path, body) {
   const res = await fetch(`${base}/api/v1/${path}`, {
     method,
-    headers: body ? { 'Content-Type': 'application/json' } : {},
+    // serve refuses a state change without a JSON content type (415), as the pendant sends it.
+    headers: method === 'GET' ? {} : { 'Content-Type': 'application/json' },
     body: body ? JSON.stringify(body) : undefined,
   });
   const text = await res.text();

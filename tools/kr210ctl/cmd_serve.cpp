@@ -1,4 +1,6 @@
-// kr210ctl serve [--backend B] [--listen ADDR:PORT] [--enable] [--www DIR] [--token-file FILE]
+// kr210ctl serve [--backend B] [--listen ADDR:PORT[,ADDR:PORT]] [--enable] [--www DIR]
+//                [--token-file FILE] [--auth local|always] [--allow-host NAME]...
+//                [--allow-origin URL]...
 //                [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
 //                [--debug-api] [--port-file FILE] [--controller FILE] [--config FILE]
 //                [--scene FILE] [--can-config FILE]
@@ -9,10 +11,11 @@
 // "Drive it from outside"): brings the backend up (configure), serves HTTP + WebSocket on
 // --listen (default 127.0.0.1:8210; port 0 takes a free port, written to --port-file), and runs
 // the control loop in realtime clock while enabled (POST /api/v1/enable, or --enable at start).
-// A listen address other than loopback needs the bearer token of --token-file (created 0600 at
-// the first start). SIGINT/SIGTERM: controlled stop, drives disabled, telemetry complete, exit 0.
-// Logs go to stderr; state and events are on the API. Exit 1 when the backend or the listener
-// fails, 2 on bad arguments or configuration.
+// A listen address other than loopback (or --auth always) needs the bearer token of
+// --token-file (created 0600 at the first start); Host, Origin and Content-Type are checked on
+// every request (docs/control-plane.md). SIGINT/SIGTERM: controlled stop, drives disabled,
+// telemetry complete, exit 0. Logs go to stderr; state and events are on the API. Exit 1 when the
+// backend or the listener fails, 2 on bad arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
@@ -46,6 +49,9 @@ struct ServeOptions {
   std::string scene_path = config::default_scene_path();
   std::string can_path;
   std::string token_file;
+  std::string auth = "local";
+  std::vector<std::string> allow_hosts;
+  std::vector<std::string> allow_origins;
   std::string www;
   std::string telemetry;
   std::string port_file;
@@ -100,6 +106,13 @@ int run_serve(const ServeOptions& opt) {
   server::ServerOptions options;
   options.listen = opt.listen;
   options.token_file = opt.token_file.empty() ? default_token_file() : opt.token_file;
+  options.auth = opt.auth == "always" ? server::AuthMode::always : server::AuthMode::local;
+  for (const std::string& name : opt.allow_hosts) {
+    // CLI11 takes "[::1]" for a list and passes "::1": an IPv6 literal goes back in brackets.
+    const bool ipv6 = name.find(':') != std::string::npos && name.front() != '[';
+    options.allow_hosts.push_back(ipv6 ? "[" + name + "]" : name);
+  }
+  options.allow_origins = opt.allow_origins;
   // The pendant: found from the executable (installed or build tree), never a source path.
   if (const auto www = find_pendant_dir(opt.www)) {
     options.www_dir = www->string();
@@ -208,6 +221,35 @@ const Registrar cmd_serve_registrar(
       app.add_option("--token-file", opt->token_file,
                      "bearer token file of a non-loopback listener (default: "
                      "$XDG_CONFIG_HOME or ~/.config, kr210ctl/serve.token; created 0600)");
+      app.add_option("--auth", opt->auth,
+                     "who needs the bearer token: local (peers that are not loopback) or always "
+                     "(every peer, for a PC several people log into)")
+          ->check(CLI::IsMember({"local", "always"}))
+          ->capture_default_str();
+      app.add_option("--allow-host", opt->allow_hosts,
+                     "a Host name to accept besides localhost, the loopback and listen "
+                     "addresses (repeatable; docs/control-plane.md)")
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+          ->check([](const std::string& v) {
+            const bool bracketed =
+                (v.size() > 2 && v.front() == '[' && v.back() == ']') ||
+                v.find_first_not_of("0123456789abcdefABCDEF:.") == std::string::npos;
+            return v.empty() || v.find_first_of("/@ ") != std::string::npos ||
+                           (!bracketed && v.find(':') != std::string::npos)
+                       ? std::string("give a host name (or [IPv6]) without scheme or port")
+                       : std::string();
+          });
+      app.add_option("--allow-origin", opt->allow_origins,
+                     "the origin of another page that may use the API, scheme://host[:port] "
+                     "(repeatable; docs/control-plane.md)")
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+          ->check([](const std::string& v) {
+            const auto scheme = v.find("://");
+            return (v.rfind("http://", 0) != 0 && v.rfind("https://", 0) != 0) ||
+                           v.find('/', scheme + 3) != std::string::npos || v.size() <= scheme + 3
+                       ? std::string("give scheme://host[:port], e.g. http://127.0.0.1:8080")
+                       : std::string();
+          });
       app.add_option(
           "--www", opt->www,
           "pendant page directory (default: $KR210_PENDANT_DIR, else share/kr210/pendant above the "

@@ -46,8 +46,8 @@ struct Route {
 [[nodiscard]] const Route* match_route(std::string_view method, std::string_view path,
                                        std::string& id);
 
-/// The body as a JSON object: 413 above `max_bytes`, 400 when it is not JSON or not an object
-/// (an empty body is the empty object).
+/// The body as a JSON object: 413 above `max_bytes`, 400 when it is not UTF-8, nests deeper than
+/// kMaxNesting, is not JSON or not an object (an empty body is the empty object).
 [[nodiscard]] Json parse_body(std::string_view body, std::size_t max_bytes);
 
 struct MoveRequest {
@@ -92,11 +92,66 @@ struct PickPlaceRequest {
 /// True for 127.0.0.0/8, ::1 and ::ffff:127.x.y.z (civetweb's remote_addr text).
 [[nodiscard]] bool is_loopback(std::string_view address);
 
+/// True when `text` is well-formed UTF-8 (no overlong forms, no surrogates, nothing above
+/// U+10FFFF): only such text may go into a JSON answer.
+[[nodiscard]] bool valid_utf8(std::string_view text) noexcept;
+
+/// The deepest nesting of arrays and objects a body may have (a cheap scan before any parser).
+constexpr int kMaxNesting = 64;
+/// 400 when `body` nests arrays and objects deeper than `max_depth` (brackets inside JSON
+/// strings do not count). Runs before the parser, so no depth reaches its recursion.
+void check_nesting(std::string_view body, int max_depth = kMaxNesting);
+
+/// Who needs the bearer token: `local`, only peers that are not loopback; `always`, every peer.
+enum class AuthMode { local, always };
+
 enum class Access { granted, missing_token, wrong_token };
-/// The access rule: loopback peers need no token; any other peer needs "Bearer <token>" in the
-/// Authorization header (or, for a WebSocket upgrade from a browser, `query_token`). Compared in
-/// constant time.
+/// The token rule: under AuthMode::local loopback peers need no token; any other peer (every
+/// peer under AuthMode::always) needs "Bearer <token>" in the Authorization header (or
+/// `query_token`, which the caller passes only where a browser cannot send a header). Compared in
+/// constant time; an empty `token` lets no one in who needs one.
 [[nodiscard]] Access check_access(std::string_view peer, std::string_view authorization,
-                                  std::string_view query_token, std::string_view token);
+                                  std::string_view query_token, std::string_view token,
+                                  AuthMode mode = AuthMode::local);
+
+/// What the gate lets in (docs/control-plane.md "Access").
+struct AccessPolicy {
+  AuthMode auth = AuthMode::local;
+  std::string token;  ///< empty: none set up (then only loopback peers under `local` get in)
+  /// Host names accepted besides localhost and the loopback literals: the listen addresses,
+  /// the host's own addresses for a wildcard listener, `--allow-host` names. Lower case, no port.
+  std::vector<std::string> hosts;
+  /// Origins of other pages that may drive the API (`--allow-origin`), "scheme://host[:port]".
+  std::vector<std::string> origins;
+  bool tls = false;  ///< the server's own origin is https://HOST (else http://HOST)
+};
+
+/// The parts of a request the gate judges; an absent header is empty.
+struct RequestHead {
+  std::string_view method;
+  std::string_view path;  ///< %-decoded
+  std::string_view query;
+  std::string_view peer;  ///< the remote address
+  std::string_view host;
+  std::string_view origin;
+  std::string_view sec_fetch_site;
+  std::string_view content_type;
+  std::string_view authorization;
+};
+
+/// The gate every request passes before any handler (the WebSocket handshake too). Throws
+/// RequestError: 400 for a path, query or header that is not UTF-8 and for a missing or
+/// malformed Host; 421 for a Host not allowed (DNS rebinding); 403 naming the Origin when it is
+/// neither the server's own nor allowed, and for "Sec-Fetch-Site: cross-site" from an origin not
+/// allowed; 415 for a method other than GET, HEAD and OPTIONS without "Content-Type:
+/// application/json"; 401 without the token where it is needed (?token= only on GET and HEAD).
+void check_request(const RequestHead& request, const AccessPolicy& policy);
+
+/// `origin` when it is one of policy.origins (for Access-Control-Allow-Origin), else empty.
+[[nodiscard]] std::string allowed_cors_origin(std::string_view origin, const AccessPolicy& policy);
+
+/// The host part of a Host header ("[::1]:8210" -> "[::1]", "Example:80" -> "example"), lower
+/// case; empty when the header is empty or malformed.
+[[nodiscard]] std::string host_name(std::string_view host_header);
 
 }  // namespace kr210::server

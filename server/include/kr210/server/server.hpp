@@ -15,9 +15,11 @@
 /// or the loop). Commands reach the loop only through the Controller's command ring, state only
 /// through status()/poll_event(): the control thread never waits for the server.
 ///
-/// Access: a loopback peer needs no token; any other peer needs "Authorization: Bearer T" with
-/// the token of options.token_file (created 0600 at the first start when the listen address is
-/// not loopback). Bodies above options.max_body_bytes get 413, malformed ones 400.
+/// Access (docs/control-plane.md): every request passes check_request (request.hpp) before any
+/// handler: Host allowed, Origin the server's own or allowed, JSON content type on a state
+/// change, and the token where options.auth asks for it ("Authorization: Bearer T" with the
+/// token of options.token_file, created 0600 at the first start when needed). Bodies above
+/// options.max_body_bytes get 413, malformed ones 400, a full job queue 429.
 ///
 /// Threads: construct, start, enable, disable, stop and destroy on one set-up thread (enable and
 /// disable are also served to requests, serialised inside). Allocates; nothing here runs on the
@@ -34,16 +36,28 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace kr210::server {
 
 struct ServerOptions {
-  std::string listen = "127.0.0.1:8210";  ///< ADDR:PORT (port 0: any free port, see port())
-  /// Needed when `listen` is not a loopback address: read, or created (0600) with a new token.
+  /// ADDR:PORT[,ADDR:PORT...] (port 0: any free port, see port()). Each address is judged on
+  /// its own: any that is not loopback sets up the token.
+  std::string listen = "127.0.0.1:8210";
+  /// Needed when a listen address is not loopback, or under AuthMode::always: read, or created
+  /// (0600) with a new token.
   std::string token_file;
+  AuthMode auth = AuthMode::local;
+  std::vector<std::string> allow_hosts;    ///< Host names accepted besides the built-in ones
+  std::vector<std::string> allow_origins;  ///< other pages' origins that may use the API
+  std::size_t max_queued_jobs = 64;        ///< beyond: 429
+  /// State and event messages queued per WebSocket client (about 1 s at 50 Hz); a client whose
+  /// queue is full stops reading and is dropped.
+  std::size_t ws_queue_messages = 64;
+  std::size_t max_ws_frame_bytes = 64 * 1024;  ///< a larger client frame: closed with 1009
   std::string www_dir;  ///< static files for "/" and "/pendant/..." (empty: none, 404)
   std::size_t max_body_bytes = 64 * 1024;
-  int threads = 8;         ///< civetweb worker threads (each WebSocket holds one)
+  int threads = 32;        ///< civetweb worker threads (each connection holds one)
   bool debug_api = false;  ///< POST /api/v1/debug/fault (tests only)
   /// GET /api/v1/model: the robot and scene geometry the pendant draws (kr210ctl fills it; null:
   /// 404).
