@@ -14,7 +14,7 @@ set(KR210_INSTALL_CONFIGDIR ${CMAKE_INSTALL_DATADIR}/kr210/config)
 
 # One export set per module, so that a component loads only its own outside dependencies.
 foreach(module IN ITEMS kinematics motion config collision planning hal control sim_backend
-                       can_backend)
+                       can_backend streaming server)
   if(NOT TARGET kr210_${module})
     continue()
   endif()
@@ -80,7 +80,8 @@ set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 # headers need Eigen, and the package config finds yaml-cpp and spdlog for those components.
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_STRIP_FILES ON)  # the RelWithDebInfo build carries debug info: 114 MB unstripped
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "libeigen3-dev (>= 3.4), libyaml-cpp-dev, libspdlog-dev")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS
+    "libeigen3-dev (>= 3.4), libyaml-cpp-dev, libspdlog-dev, nlohmann-json3-dev, libcivetweb-dev")
 if(EXISTS ${PROJECT_SOURCE_DIR}/LICENSE)
   set(CPACK_RESOURCE_FILE_LICENSE ${PROJECT_SOURCE_DIR}/LICENSE)
 endif()

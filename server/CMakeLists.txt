@@ -12,3 +12,6 @@ endif()
 kr210_add_module(NAME server PUBLIC_DEPS kr210::control kr210::config kr210::kinematics
                  nlohmann_json::nlohmann_json
                  PRIVATE_DEPS $<BUILD_INTERFACE:kr210_civetweb> spdlog::spdlog Threads::Threads)
+# Installed (cmake/install.cmake), the static library's consumers link civetweb from the system
+# library path (libcivetweb-dev) and dl.
+target_link_libraries(kr210_server INTERFACE $<INSTALL_INTERFACE:civetweb ${CMAKE_DL_LIBS}>)

@@ -3,6 +3,7 @@
 # 2. the README's "Use it as a library" CMakeLists.txt and main.cpp, taken from README.md itself
 #    (so the README cannot drift), configured with only the prefix on CMAKE_PREFIX_PATH, built
 #    and run: it must plan a PTP and print its duration;
+# 2b. a project with find_package(kr210 COMPONENTS server streaming) links and runs;
 # 3. the installed kr210ctl finds the installed default configuration (no source path);
 # 4. no installed CMake file names the source or build tree.
 foreach(var BUILD_DIR SOURCE_DIR WORK_DIR)
@@ -57,6 +58,50 @@ if(NOT run_output MATCHES "PTP of [0-9.]+ s")
   message(FATAL_ERROR "unexpected output of the example: ${run_output}")
 endif()
 message(STATUS "example: ${run_output}")
+
+# The control plane's libraries as components: server (the request gate) and streaming (the
+# real-time plane's datagram codec), each linked and called.
+set(planes_dir ${WORK_DIR}/planes)
+file(WRITE ${planes_dir}/CMakeLists.txt [=[
+cmake_minimum_required(VERSION 3.20)
+project(planes_example LANGUAGES CXX)
+find_package(kr210 CONFIG REQUIRED COMPONENTS server streaming)
+add_executable(planes_example main.cpp)
+target_link_libraries(planes_example PRIVATE kr210::server kr210::streaming)
+]=])
+file(WRITE ${planes_dir}/main.cpp [=[
+#include <kr210/server/request.hpp>
+#include <kr210/server/server.hpp>
+#include <kr210/streaming/datagram.hpp>
+#include <cstdint>
+#include <cstdio>
+#include <vector>
+int main() {
+  kr210::server::AccessPolicy policy;
+  kr210::server::RequestHead head;
+  head.method = "GET";
+  head.path = "/api/v1/status";
+  head.peer = "127.0.0.1";
+  head.host = "evil.example";
+  int status = 0;
+  try {
+    kr210::server::check_request(head, policy);
+  } catch (const kr210::server::RequestError& e) {
+    status = e.status();
+  }
+  const std::vector<std::uint8_t> bytes = {1, 2, 3};
+  std::printf("gate %d crc %08x\n", status, static_cast<unsigned>(kr210::streaming::crc32(bytes)));
+  return status == 421 ? 0 : 1;
+}
+]=])
+run(${CMAKE_COMMAND} -S ${planes_dir} -B ${WORK_DIR}/planes-build -G Ninja
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
+run(${CMAKE_COMMAND} --build ${WORK_DIR}/planes-build)
+run(${WORK_DIR}/planes-build/planes_example)
+if(NOT run_output MATCHES "gate 421 crc [0-9a-f]+")
+  message(FATAL_ERROR "unexpected output of the server/streaming example: ${run_output}")
+endif()
+message(STATUS "server/streaming example: ${run_output}")
 
 # The installed tool reads the installed default robot file.
 if(EXISTS ${prefix}/bin/kr210ctl)
