@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
@@ -156,16 +157,22 @@ Verdict UdpPlane::handle(std::span<const std::uint8_t> bytes, std::size_t length
     last_malformed_.store(static_cast<std::uint8_t>(decoded), std::memory_order_relaxed);
     return Verdict::malformed;
   }
-  // Serial-number order (RFC 1982 style): newer when 0 < seq - last < 2^31.
-  if (have_sequence_ && now_ns - last_accept_ns_ < kSequenceResetNs &&
-      static_cast<std::int32_t>(sample.target.sequence - last_sequence_) <= 0) {
-    late_.fetch_add(1, std::memory_order_relaxed);
-    return Verdict::late;
+  // Serial-number order (RFC 1982 style), within a window: newer, and no further ahead than a
+  // peer sending at kMaxPeerRateHz could have got since the last accepted target (plus a few).
+  // One datagram, forged or not, can then move the window only that far, and the genuine stream
+  // catches up within a few datagrams instead of being "late" until it falls silent.
+  const std::int64_t since_ns = now_ns - last_accept_ns_;
+  if (have_sequence_ && since_ns < kSequenceResetNs) {
+    const std::uint32_t ahead = sample.target.sequence - last_sequence_;
+    const std::int64_t window =
+        kSequenceSlack + std::max<std::int64_t>(since_ns, 0) * kMaxPeerRateHz / 1'000'000'000;
+    if (ahead == 0 || static_cast<std::int64_t>(ahead) > window) {
+      late_.fetch_add(1, std::memory_order_relaxed);
+      return Verdict::late;
+    }
   }
   if (sample.target.type == TargetType::query) {
-    have_sequence_ = true;
-    last_sequence_ = sample.target.sequence;
-    last_accept_ns_ = now_ns;
+    // Answered, but the window stays: only targets move it.
     queries_.fetch_add(1, std::memory_order_relaxed);
     if (fd_ >= 0) {
       reply(from);

@@ -176,6 +176,45 @@ TEST(UdpPlane, OnePeerEveryDropCountedStateReplied) {
   plane.stop();
 }
 
+TEST(UdpPlane, NoDatagramMovesTheSequenceWindowFarAhead) {
+  const auto robot = kr210();
+  StreamHook hook(robot.model, {});
+  PlaneConfig c;
+  c.peer = {"127.0.0.1", 0};
+  UdpPlane plane(hook, c);  // handle() without the thread: the verdicts at chosen times
+  sockaddr_in from{};
+  from.sin_family = AF_INET;
+  from.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  from.sin_port = htons(40000);
+  const auto send = [&](const Target& t, std::int64_t now_ns) {
+    std::array<std::uint8_t, kTargetSize> bytes{};
+    encode_target(t, bytes);
+    return plane.handle(bytes, bytes.size(), from, now_ns);
+  };
+  constexpr std::int64_t kMs = 1'000'000;
+  std::uint32_t seq = 100;
+  std::int64_t t = 1000 * kMs;
+  EXPECT_EQ(send(joint_target(home(), seq), t), Verdict::received);
+  // A forged state query and a forged target 2^30 ahead: dropped, the window stays.
+  Target query = joint_target(home(), seq + (1U << 30));
+  query.type = TargetType::query;
+  EXPECT_EQ(send(query, t + kMs), Verdict::late);
+  EXPECT_EQ(send(joint_target(home(), seq + (1U << 30)), t + 2 * kMs), Verdict::late);
+  EXPECT_EQ(send(joint_target(home(), seq + 1000), t + 3 * kMs), Verdict::late);
+  // The genuine stream goes on (250 Hz), a lost datagram or two included.
+  for (int i = 0; i < 20; ++i) {
+    t += 4 * kMs;
+    seq += i % 5 == 4 ? 3 : 1;
+    EXPECT_EQ(send(joint_target(home(), seq), t), Verdict::received) << i;
+  }
+  // A query inside the window is answered, and does not move it either.
+  query = joint_target(home(), seq + 2);
+  query.type = TargetType::query;
+  EXPECT_EQ(send(query, t + kMs), Verdict::query);
+  EXPECT_EQ(send(joint_target(home(), seq + 1), t + 4 * kMs), Verdict::received);
+  EXPECT_EQ(plane.status().counters.late, 3u);
+}
+
 TEST(UdpPlane, StreamOverTheSocketMovesTheSteppedLoop) {
   const auto robot = kr210();
   config::ControllerConfig cc;

@@ -5,12 +5,14 @@
 /// drops it unless it comes from the configured peer (address, and port if one was given:
 /// `dropped_foreign`), or is longer than a target (`dropped_oversized`, the kernel reports the
 /// full length), or fails decode_target (`dropped_malformed`); a target whose sequence is not
-/// newer than the last accepted one is `late` and dropped (after kSequenceResetNs without an
-/// accepted datagram any sequence is accepted again: a restarted peer starts anew); a state query
-/// is answered and goes no further (`queries`); otherwise it goes to the loop through StreamHook's
-/// lock-free ring (`ring_full` if the loop does not drain it) and is `received`. Each received
-/// target is answered at once with a state datagram to the sender's address, built from the loop's
-/// newest published state (no I/O ever happens on the control thread). IPv4 only.
+/// newer than the last accepted one, or further ahead of it than kSequenceSlack plus what a peer
+/// at kMaxPeerRateHz could have sent since, is `late` and dropped (after kSequenceResetNs without
+/// an accepted target any sequence is accepted again: a restarted peer starts anew); a state
+/// query is answered and goes no further (`queries`; it does not move the sequence window);
+/// otherwise it goes to the loop through StreamHook's lock-free ring (`ring_full` if the loop does
+/// not drain it) and is `received`. Each received target is answered at once with a state datagram
+/// to the sender's address, built from the loop's newest published state (no I/O ever happens on
+/// the control thread). IPv4 only.
 
 #include "kr210/streaming/stream_hook.hpp"
 
@@ -66,6 +68,10 @@ struct PlaneStatus {
 
 /// A peer silent this long [ns] may restart its sequence numbers.
 inline constexpr std::int64_t kSequenceResetNs = 500'000'000;
+/// The fastest peer the sequence window allows for (the loop's highest rate) [Hz], and how many
+/// sequence numbers ahead of that a target may still be (lost datagrams, clock granularity).
+inline constexpr std::int64_t kMaxPeerRateHz = 4000;
+inline constexpr std::int64_t kSequenceSlack = 8;
 
 /// What happened to one datagram.
 enum class Verdict : std::uint8_t {
