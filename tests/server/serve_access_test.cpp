@@ -334,6 +334,25 @@ TEST(ServeAccess, CrashingInputsGet4xxAndTheProcessLives) {
   EXPECT_EQ(serve.err().find("terminate called"), std::string::npos) << serve.err();
 }
 
+TEST(ServeAccess, EveryAnswerClosesItsConnection) {
+  // A client that would keep the connection (HTTP/1.1, no "Connection: close") is told the
+  // server closes it, for the page and the API alike: it never reuses a connection the server is
+  // closing (node's fetch saw "other side closed" when it raced civetweb's keep-alive timeout).
+  const std::string dir = temp_dir("close");
+  const std::string www = dir + "/www";
+  ::mkdir(www.c_str(), 0700);
+  std::ofstream(www + "/index.html") << "<html>kr210ctl pendant</html>\n";
+  Serve serve("close", with(kSim, {"--www", www}));
+  ASSERT_GT(serve.port(), 0) << serve.err();
+  const std::string host = "Host: 127.0.0.1:" + std::to_string(serve.port()) + "\r\n";
+  for (const char* path : {"/", "/pendant/", "/api/v1/status", "/api/v1/nothing", "/nothing"}) {
+    const Response r = raw_request("127.0.0.1", serve.port(),
+                                   std::string("GET ") + path + " HTTP/1.1\r\n" + host + "\r\n");
+    EXPECT_GT(r.status, 0) << path;
+    EXPECT_NE(r.head.find("Connection: close"), std::string::npos) << path << ": " << r.head;
+  }
+}
+
 TEST(ServeAccess, OversizedWebSocketFrameIsClosedWith1009) {
   Serve serve("wsbig", kSim);
   ASSERT_GT(serve.port(), 0) << serve.err();
