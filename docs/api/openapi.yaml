@@ -5,11 +5,16 @@ info:
   description: |
     The HTTP + WebSocket API of `kr210ctl serve` (README "Drive it from outside"). All bodies
     are JSON, SI units (radians, metres, seconds), speed in percent (1..100). Errors are 4xx/5xx
-    with {"error": "text"}. A loopback peer needs no token; any other peer sends
-    `Authorization: Bearer <token>` (the token file of the serve host; browsers may add
-    `?token=` to the URL instead, e.g. for the WebSocket). Bodies above the limit (serve
-    --max-body, default 65536 bytes) get 413, malformed ones 400, an unknown path 404, a wrong
-    method 405. Moves, gripper actions and pick-and-place are jobs run in order; their ids are
+    with {"error": "text"}. Every request passes one gate first (docs/control-plane.md): a
+    path or header that is not UTF-8 or a missing Host gets 400, a Host that is not a name of the
+    server 421, an Origin other than the server's own or an `--allow-origin` one (and
+    `Sec-Fetch-Site: cross-site`) 403, any method but GET/HEAD/OPTIONS without `Content-Type:
+    application/json` 415. Under `--auth local` (default) a loopback peer needs no token; any
+    other peer (every peer under `--auth always`) sends `Authorization: Bearer <token>` (the
+    token file of the serve host; `?token=` only on GET and the WebSocket handshake), else 401.
+    Bodies above the limit (serve --max-body, default 65536 bytes) get 413, nested deeper than
+    64 levels or malformed 400, an unknown path 404, a wrong method 405, a job beyond the 64
+    queued 429. Moves, gripper actions and pick-and-place are jobs run in order; their ids are
     returned with 202 and their results are under /api/v1/jobs. tests/server checks that the
     paths and methods here are exactly the server's routes.
   license:
