@@ -181,15 +181,15 @@ void cross_site_refused(bool with_token) {
             200);
 }
 
-TEST(ServeAccess, CrossSiteRequestsAreRefusedAndChangeNothing) {
+TEST(ServeAccessSim, CrossSiteRequestsAreRefusedAndChangeNothing) {
   cross_site_refused(false);
 }
 
-TEST(ServeAccess, CrossSiteRequestsAreRefusedWithATokenToo) {
+TEST(ServeAccessSim, CrossSiteRequestsAreRefusedWithATokenToo) {
   cross_site_refused(true);
 }
 
-TEST(ServeAccess, AllowedOriginAndHostGetIn) {
+TEST(ServeAccessSim, AllowedOriginAndHostGetIn) {
   Serve serve("allow", with(kSim, {"--allow-origin", "http://127.0.0.1:9", "--allow-host",
                                    "robot.cell", "--allow-host", "[::1]"}));
   ASSERT_GT(serve.port(), 0) << serve.err();
@@ -227,7 +227,7 @@ TEST(ServeAccess, AllowedOriginAndHostGetIn) {
   EXPECT_FALSE(serve.status().at("enabled").get<bool>());
 }
 
-TEST(ServeAccess, EachListenAddressIsJudgedOnItsOwn) {
+TEST(ServeAccessSim, EachListenAddressIsJudgedOnItsOwn) {
   const std::string dir = temp_dir("listen2");
   const std::string token_file = dir + "/serve.token";
   ::unlink(token_file.c_str());
@@ -240,7 +240,7 @@ TEST(ServeAccess, EachListenAddressIsJudgedOnItsOwn) {
   EXPECT_EQ(token_of(token_file).size(), 64U);
 }
 
-TEST(ServeAccess, CrashingInputsGet4xxAndTheProcessLives) {
+TEST(ServeAccessSim, CrashingInputsGet4xxAndTheProcessLives) {
   const std::string dir = temp_dir("crash");
   const std::string www = dir + "/www";
   ::mkdir(www.c_str(), 0700);
@@ -334,7 +334,7 @@ TEST(ServeAccess, CrashingInputsGet4xxAndTheProcessLives) {
   EXPECT_EQ(serve.err().find("terminate called"), std::string::npos) << serve.err();
 }
 
-TEST(ServeAccess, EveryAnswerClosesItsConnection) {
+TEST(ServeAccessSim, EveryAnswerClosesItsConnection) {
   // A client that would keep the connection (HTTP/1.1, no "Connection: close") is told the
   // server closes it, for the page and the API alike: it never reuses a connection the server is
   // closing (node's fetch saw "other side closed" when it raced civetweb's keep-alive timeout).
@@ -353,7 +353,7 @@ TEST(ServeAccess, EveryAnswerClosesItsConnection) {
   }
 }
 
-TEST(ServeAccess, OversizedWebSocketFrameIsClosedWith1009) {
+TEST(ServeAccessSim, OversizedWebSocketFrameIsClosedWith1009) {
   Serve serve("wsbig", kSim);
   ASSERT_GT(serve.port(), 0) << serve.err();
   StreamClient ws(serve.port(), "rate=5");
@@ -368,7 +368,7 @@ TEST(ServeAccess, OversizedWebSocketFrameIsClosedWith1009) {
   EXPECT_EQ(serve.get("/api/v1/status").status, 200);
 }
 
-TEST(ServeAccess, AClientThatStopsReadingStallsNoOneAndIsDropped) {
+TEST(ServeAccessSim, AClientThatStopsReadingStallsNoOneAndIsDropped) {
   Serve serve("stuck", kSim);
   ASSERT_GT(serve.port(), 0) << serve.err();
   ASSERT_EQ(serve.post("/api/v1/enable").status, 200) << serve.err();
