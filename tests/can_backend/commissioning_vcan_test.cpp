@@ -134,13 +134,16 @@ class CommissioningVcan : public ::testing::Test {
     std::this_thread::sleep_for(1500ms);  // boot-up heartbeats out, SDO server listening
   }
 
-  /// `kr210ctl drives ARGS --json` to its end; returns the exit status.
-  int ctl(const std::string& config, std::vector<std::string> args) {
+  /// `kr210ctl drives ARGS --json` (text without `json`) to its end; returns the exit status.
+  int ctl(const std::string& config, std::vector<std::string> args, bool json = true) {
     std::vector<std::string> argv = {KR210_CTL_EXE, "drives"};
     argv.insert(argv.end(), args.begin(), args.end());
-    for (const std::string& a : {std::string("--can-config"), config, std::string("--interface"),
-                                 vcan_name(), std::string("--json")}) {
+    for (const std::string& a :
+         {std::string("--can-config"), config, std::string("--interface"), vcan_name()}) {
       argv.push_back(a);
+    }
+    if (json) {
+      argv.emplace_back("--json");
     }
     ctl_ = std::make_unique<ChildProcess>(argv, dir_ + "/ctl.out", dir_ + "/ctl.err");
     const auto status = ctl_->wait(120s);
@@ -252,6 +255,33 @@ TEST_F(CommissioningVcan, StartUpWithStoStopsAtSwitchedOnAndSaysSo) {
     EXPECT_TRUE(switched_on) << "node " << node << " was configured and switched on";
     EXPECT_FALSE(enabled) << "node " << node << ": enabling is a separate step, refused with STO";
   }
+}
+
+// Text mode, as a person types them when something went wrong (issue 31, item 1): disable and
+// reset-fault ended in a JSON type error with no per-node line; enable said "operation enabled"
+// for every node though it ends with every drive disabled.
+TEST_F(CommissioningVcan, ActionsInTextModeNameEveryNodeAndTheStateAtTheEnd) {
+  const std::string config = bus_file({});
+  start_drives(config);
+  for (const std::string action : {"disable", "reset-fault", "enable"}) {
+    EXPECT_EQ(ctl(config, {action}, false), 0) << action << ": " << ctl_->err();
+    const std::string out = ctl_->out();
+    EXPECT_EQ(ctl_->err().find("json.exception"), std::string::npos) << ctl_->err();
+    for (int node = 1; node <= 6; ++node) {
+      const std::string name =
+          "node " + std::to_string(node) + " (A" + std::to_string(node) + "): ";
+      EXPECT_NE(out.find(name), std::string::npos) << action << ":\n" << out;
+    }
+    if (action == "enable") {
+      EXPECT_NE(out.find("every drive was enabled; then disabled, state at the end: switch on "
+                         "disabled, switch on disabled"),
+                std::string::npos)
+          << out;
+    } else {
+      EXPECT_NE(out.find("switch on disabled"), std::string::npos) << action << ":\n" << out;
+    }
+  }
+  expect_every_drive_disabled(stop_drives());
 }
 
 TEST_F(CommissioningVcan, HomingRunsOnlyWhereConfiguredOrAskedFor) {

@@ -12,9 +12,11 @@
 // and enabling is refused then. Homing runs only on joints whose can.yaml entry configures it,
 // or on one joint named with --joint and --method.
 #include "drives.hpp"
+#include "drives_text.hpp"
 
 #include "kr210/can_backend/can_hardware.hpp"
 #include "kr210/config/robot.hpp"
+#include "numbers.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -80,7 +82,7 @@ json action_nodes_json(const cb::CanHardware& hw) {
   return nodes;
 }
 
-/// Prints the result (JSON on stdout, or text) and returns the exit status.
+/// Prints the result (JSON on stdout, or drives_action_text) and returns the exit status.
 int finish_drives_action(const DrivesOptions& options, json out, const std::string& error) {
   out["ok"] = error.empty();
   if (!error.empty()) {
@@ -90,16 +92,20 @@ int finish_drives_action(const DrivesOptions& options, json out, const std::stri
   }
   if (options.json) {
     std::printf("%s\n", out.dump(-1, ' ', false, json::error_handler_t::replace).c_str());
-  } else if (out.contains("nodes")) {
-    for (const json& n : out["nodes"]) {
-      std::printf("node %d (A%d): %s, statusword %s, position %lld counts%s\n",
-                  n["node"].get<int>(), n["joint"].get<int>(),
-                  n["state"].get<std::string>().c_str(), n["statusword"].get<std::string>().c_str(),
-                  static_cast<long long>(n["position_counts"].get<std::int64_t>()),
-                  n["sto_active"].get<bool>() ? ", STO active" : "");
-    }
+  } else {
+    std::fputs(drives_action_text(out).c_str(), stdout);
   }
   return error.empty() ? kExitOk : kExitFailure;
+}
+
+/// Each drive's CiA 402 state as the backend last saw it (after shutdown: the state it was left
+/// in).
+json drives_states_at_end(const cb::CanHardware& hw) {
+  json states = json::array();
+  for (int j = 0; j < hal::kNumJoints; ++j) {
+    states.push_back(cb::cia402::to_string(hw.node_stats(j).state));
+  }
+  return states;
 }
 
 /// configure + switch on; the error text, empty on success.
@@ -155,6 +161,7 @@ int run_drives_enable(const DrivesOptions& options, const DrivesActionOptions& a
   }
   drives_disable_at_end(*hw, error);
   out["disabled"] = true;
+  out["states_at_end"] = drives_states_at_end(*hw);
   return finish_drives_action(options, out, error);
 }
 
@@ -305,12 +312,13 @@ int run_drives_home(const DrivesOptions& options, const DrivesActionOptions& a) 
   out["nodes"] = action_nodes_json(*hw);
   drives_disable_at_end(*hw, error);
   out["disabled"] = true;
+  out["states_at_end"] = drives_states_at_end(*hw);
   return finish_drives_action(options, out, error);
 }
 
 void add_drives_joint_option(CLI::App& app, DrivesActionOptions& a) {
   app.add_option("--joint", a.joint, "only this joint (1..6; default: every joint)")
-      ->check(CLI::Range(1, 6));
+      ->check(integer_in(1, 6));
 }
 
 const DrivesRegistrar drives_enable_registrar{
@@ -320,7 +328,7 @@ const DrivesRegistrar drives_enable_registrar{
       auto a = std::make_shared<DrivesActionOptions>();
       app.add_option("--hold", a->hold_s,
                      "hold the position this many seconds while enabled (default 0)")
-          ->check(CLI::Range(0.0, 3600.0));
+          ->check(real_in(0.0, 3600.0, "s"));
       return [opt, a] { return run_drives_enable(*opt, *a); };
     }};
 
@@ -346,7 +354,7 @@ const DrivesRegistrar drives_home_registrar{
       app.add_option("--method", a->method,
                      "homing method 0x6098 (35/37: the current position is home; others need "
                      "the speeds of a `homing:` entry)")
-          ->check(CLI::Range(1, 37));
+          ->check(integer_in(1, 37));
       return [opt, a] { return run_drives_home(*opt, *a); };
     }};
 
