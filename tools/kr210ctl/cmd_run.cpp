@@ -5,8 +5,9 @@
 // times (0 = until SIGINT/SIGTERM), on the chosen backend. SIGINT/SIGTERM make a controlled stop
 // (jerk-limited, from the last command), then deactivate, finish the telemetry file and exit 0.
 // Units as everywhere: joints in radians (--deg for degrees), speed override in percent (1..100).
-// Old spellings kept as aliases: --target (= --joints), --stepped (= --clock stepped), --rad (a
-// no-op: radians are the default). A joint outside its limits is refused before any backend is
+// Old spellings kept with their old meaning: --target Q1..Q6 is in degrees, as it always was
+// (with --rad: radians), and says so on stderr; --stepped (= --clock stepped); --rad with --joints
+// is a no-op (radians are the default). A joint outside its limits is refused before any backend is
 // brought up, naming the joint, its limits and, when the value looks like degrees, --deg.
 // Telemetry only with --telemetry FILE (the controller file's telemetry setting is not used).
 // At the end it prints a short statistics summary (--histogram: the full table) and
@@ -45,7 +46,8 @@ struct RunOptions {
   std::string robot_path;
   std::vector<double> joints = {0.5236, 0.1745, -0.3491, 0.7854, 0.5236, 1.0472};
   bool degrees = false;
-  bool rad = false;  // deprecated no-op (radians are the default)
+  std::vector<double> old_target;  // --target: the old spelling, degrees unless --rad
+  bool rad = false;                // --target in radians; a no-op with --joints
   double speed_pct = 50.0;
   int repeat = 1;
   bool stepped = false;  // deprecated alias of --clock stepped
@@ -79,9 +81,21 @@ int run_run(const RunOptions& opt) {
     cfg.telemetry.path = opt.telemetry;
     check_writable(opt.telemetry, "--telemetry");
   }
-  // Everything about the input is checked before a backend exists.
-  const kinematics::JointVector target = joints_from(opt.joints, opt.degrees, "--joints");
-  check_joint_limits(robot.model, target, opt.degrees, "--joints");
+  // Everything about the input is checked before a backend exists. --target keeps the unit it
+  // always had (degrees; --rad for radians): a silent change to radians would turn J1 by 57 deg
+  // where the user meant 1 deg.
+  const bool old_spelling = !opt.old_target.empty();
+  const bool degrees = old_spelling ? !opt.rad : opt.degrees;
+  const std::string joints_name = old_spelling ? "--target" : "--joints";
+  if (old_spelling) {
+    std::fprintf(stderr,
+                 "kr210ctl run: warning: --target is the old spelling and keeps its old unit: "
+                 "%s (write --joints Q1..Q6 in radians, or --joints Q1..Q6 --deg)\n",
+                 degrees ? "degrees" : "radians, as --rad says");
+  }
+  const kinematics::JointVector target =
+      joints_from(old_spelling ? opt.old_target : opt.joints, degrees, joints_name);
+  check_joint_limits(robot.model, target, degrees, joints_name);
   const double speed = opt.speed_pct / 100.0;
   if (cfg.backend == "can" && stepped) {
     throw UsageError(
@@ -219,14 +233,19 @@ const Registrar cmd_run_registrar(
           ->capture_default_str();
       add_robot_config(app, opt->robot_path);
       add_can_config(app, opt->can_path);
-      app.add_option("--joints,--target", opt->joints,
-                     "six joint values [rad, or deg with --deg] (--target: old name)")
+      auto* joints =
+          app.add_option("--joints", opt->joints, "six joint values [rad, or deg with --deg]")
+              ->expected(6)
+              ->check(joint_value())
+              ->capture_default_str();
+      app.add_option("--target", opt->old_target,
+                     "old spelling of --joints, in its old unit: degrees (radians with --rad)")
           ->expected(6)
           ->check(joint_value())
-          ->capture_default_str();
+          ->excludes(joints);
       auto* deg = app.add_flag("--deg", opt->degrees, "--joints in degrees");
       auto* rad = app.add_flag("--rad", opt->rad,
-                               "deprecated no-op: --joints are radians unless --deg is given");
+                               "--target in radians (with --joints a no-op: they are radians)");
       deg->excludes(rad);
       add_speed(app, opt->speed_pct);
       app.add_option("--repeat", opt->repeat, "target-and-back moves (0 = until a signal)")
