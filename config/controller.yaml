@@ -19,10 +19,9 @@ safety:
   velocity_factor: 1.05         # commanded velocity may reach factor * limit
   acceleration_factor: 1.5      # commanded acceleration may reach factor * limit
 
-telemetry:
-  enabled: true
-  path: telemetry.csv   # one row per control cycle (see README, telemetry CSV contract)
-  ring_capacity: 16384  # records between the control thread and the writer (power of two)
+telemetry:               # written only where a command is given --telemetry FILE
+  ring_capacity: 16384  # records between the control thread and the writer (power of two,
+                        # 16 .. 262144; allocated only when telemetry is written)
 
 stats:
   histogram_max_us: 2000

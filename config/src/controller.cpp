@@ -54,18 +54,22 @@ void read_safety(const YamlNode& node, SafetyConfig& out) {
 }
 
 void read_telemetry(const YamlNode& node, TelemetryConfig& out) {
-  node.expect_keys({"enabled", "path", "ring_capacity"});
-  if (auto v = node.get("enabled"))
-    out.enabled = v->as_bool();
-  if (auto v = node.get("path")) {
-    out.path = v->as_string();
-    if (out.path.empty())
-      v->fail("an empty path", "a file path for the telemetry CSV");
+  // enabled and path were here once, and every command overrode them: telemetry is written where
+  // a command is given --telemetry FILE, and only there. A file that still sets them is told so
+  // instead of being silently ignored.
+  for (const char* key : {"enabled", "path"}) {
+    if (auto v = node.get(key)) {
+      v->fail(std::string("telemetry.") + key,
+              "no such key: telemetry is written only where a command is given --telemetry FILE "
+              "(run, pick-place, jitter, serve); remove the key");
+    }
   }
+  node.expect_keys({"ring_capacity"});
   if (auto v = node.get("ring_capacity")) {
-    const auto capacity = v->as_int(16, 1 << 22);
+    const auto capacity = v->as_int(16, kMaxTelemetryRingCapacity);
     if ((capacity & (capacity - 1)) != 0) {
-      v->fail(std::to_string(capacity), "a power of two between 16 and 4194304");
+      v->fail(std::to_string(capacity),
+              "a power of two between 16 and " + std::to_string(kMaxTelemetryRingCapacity));
     }
     out.ring_capacity = capacity;
   }

@@ -155,7 +155,9 @@ class Controller::Impl {
         safety_(robot.model.limits, config.safety, config.period_s()),
         commands_(kCommandRing),
         events_(kEventRing),
-        telemetry_ring_(round_up_pow2(config.telemetry.ring_capacity)) {}
+        // Without telemetry the ring is never pushed to: do not allocate its records.
+        telemetry_ring_(config.telemetry.enabled ? round_up_pow2(config.telemetry.ring_capacity)
+                                                 : 2) {}
 
   ~Impl() {
     try {

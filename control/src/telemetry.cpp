@@ -67,9 +67,8 @@ TelemetryWriter::TelemetryWriter(const std::string& path, SpscRing<TelemetryReco
     : path_(path), ring_(ring) {
   file_ = std::fopen(path.c_str(), "w");
   if (file_ == nullptr) {
-    throw std::runtime_error("telemetry: cannot open '" + path +
-                             "' for writing: " + std::strerror(errno) +
-                             " (set telemetry.path in the controller config)");
+    throw std::runtime_error("telemetry: cannot open '" + path + "' for writing: " +
+                             std::strerror(errno) + " (the --telemetry FILE given)");
   }
   const std::string header = telemetry_csv_header() + "\n";
   if (std::fputs(header.c_str(), file_) < 0) {

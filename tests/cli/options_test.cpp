@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -60,6 +63,107 @@ TEST(Kr210ctlNumbers, MalformedAndNonFiniteNumbersExitTwoNamingTheOptionAndRange
   // The value itself is named.
   EXPECT_TRUE(contains(run_split("jitter --rate 5000").err, "5000"));
   EXPECT_TRUE(contains(run_split("fk 010 0 0 0 0 0").err, "'010'"));
+}
+
+/// The subcommand paths of `kr210ctl PREFIX --help` ("fk", "drives enable", "plan ptp", ...).
+std::vector<std::string> subcommands_of(const std::string& prefix) {
+  std::vector<std::string> out;
+  const std::string help = run_split(prefix + " --help").out;
+  std::istringstream lines(help);
+  std::string line;
+  bool in_list = false;
+  while (std::getline(lines, line)) {
+    if (line == "Subcommands:") {
+      in_list = true;
+      continue;
+    }
+    std::smatch m;
+    if (in_list && std::regex_search(line, m, std::regex(R"(^  ([a-z][a-z-]*)  )"))) {
+      const std::string path = (prefix.empty() ? "" : prefix + " ") + m[1].str();
+      const std::vector<std::string> nested = subcommands_of(path);
+      out.push_back(path);
+      out.insert(out.end(), nested.begin(), nested.end());
+    } else if (line.empty()) {
+      in_list = false;
+    }
+  }
+  return out;
+}
+
+// Every number option and positional of every command, found in their --help (FLOAT, INT, UINT),
+// refuses NaN, infinity and hex with the same message (issue 31, item 12: view --rate nan, serve
+// --rate 0x100, serve --object-xyz nan and drives enable --hold nan were accepted, as every option
+// checked with CLI11's own Range was). A number option added later without the one validator of
+// numbers.hpp fails here.
+TEST(Kr210ctlNumbers, EveryNumberOptionOfEveryCommandRefusesNanInfAndHexAlike) {
+  const std::vector<std::string> commands = subcommands_of("");
+  ASSERT_GE(commands.size(), 15u);
+  int checked = 0;
+  const std::regex number_line(
+      R"(^  (?:-[a-z],)?(--[a-z][a-z-]*|[a-z][a-z_]*) (FLOAT|INT|UINT)\b)");
+  for (const std::string& command : commands) {
+    const std::string help = run_split(command + " --help").out;
+    // Good values for a command's number positionals (fk's joints, ik's pose), given when an
+    // option is checked: without them CLI11 hands the option's values to the positional.
+    std::string positionals;
+    if (std::smatch p;
+        std::regex_search(help, p, std::regex(R"(\n  [a-z][a-z_]* FLOAT x (\d+))"))) {
+      for (int i = 0; i < std::stoi(p[1].str()); ++i) {
+        positionals += " 0";
+      }
+    }
+    std::istringstream lines(help);
+    std::string line;
+    while (std::getline(lines, line)) {
+      std::smatch m;
+      if (!std::regex_search(line, m, number_line)) {
+        continue;
+      }
+      const std::string name = m[1].str();
+      const bool option = name.rfind("--", 0) == 0;
+      std::smatch count_match;
+      const int count = std::regex_search(line, count_match, std::regex(R"( x (\d+))"))
+                            ? std::stoi(count_match[1].str())
+                            : 1;
+      for (const std::string value : {"nan", "inf", "0x10"}) {
+        std::string args = command + (option ? positionals + " " + name : std::string());
+        for (int i = 0; i < count; ++i) {
+          args += " " + value;
+        }
+        const Output r = run_split(args);
+        EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, name + ": '" + value + "': not a")) << args << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, " number in [")) << args << "\n" << r.err;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 40);  // the --help parsing found the options
+}
+
+// "-inf" read as a short option: "At least 6 required but received 5" before; "-.5" as one too.
+TEST(Kr210ctlNumbers, MinusInfAndNanAreRefusedAsNumbersAndMinusPointFiveIsRead) {
+  for (const std::string word : {"-inf", "-nan", "-Infinity"}) {
+    const Output r = run_split("fk " + word + " 0 0 0 0 0 --json");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "'" + word + "': not a number")) << r.err;
+    EXPECT_FALSE(contains(r.err, "required but received")) << r.err;
+    EXPECT_EQ(kr210::cli_test::parse_json(r)["exit_status"], 2);
+  }
+  const Output half = run_split("fk -.5 0 0 0 0 0 --json");
+  ASSERT_EQ(half.status, 0) << half.err;
+  EXPECT_EQ(half.out, run_split("fk -0.5 0 0 0 0 0 --json").out);
+}
+
+// A result that cannot be written is a failure (issue 31, item 12: plot reported success).
+TEST(Kr210ctlExitCodes, AResultThatCannotReachStdoutIsExitOne) {
+  if (!std::filesystem::exists("/dev/full")) {
+    GTEST_SKIP() << "no /dev/full";
+  }
+  const Output fk = run_split("fk 0 0 0 0 0 0 --json >/dev/full");
+  EXPECT_EQ(fk.status, 1) << fk.err;
+  EXPECT_TRUE(contains(fk.err, "cannot write the result to stdout")) << fk.err;
+  EXPECT_EQ(run_split("plan ptp 0.1 0 0 0 0 0 >/dev/full").status, 1);
 }
 
 TEST(Kr210ctlNumbers, PlainDecimalsInEveryFormAreAccepted) {
@@ -149,7 +253,7 @@ TEST(Kr210ctlUnits, JointsInRadiansWithDegAndTheLikelyMistakeNamed) {
 // run --target 300 ...: exit 2 naming the joint and its limits, before activation (it used to be
 // rejected after the backend came up, as "invalid_input").
 TEST(Kr210ctlExitCodes, RunTargetBeyondItsLimitExitsTwoBeforeTheBackend) {
-  const Output r = run_split("run --backend loopback --target 300 0 0 0 0 0");
+  const Output r = run_split("run --backend loopback --joints 300 0 0 0 0 0");
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(contains(r.err, "joint 1 = 300 rad is outside its limits [-3.2289, 3.2289] rad"))
       << r.err;
@@ -158,6 +262,48 @@ TEST(Kr210ctlExitCodes, RunTargetBeyondItsLimitExitsTwoBeforeTheBackend) {
   const Output ptp = run_split("plan ptp 300 0 0 0 0 0");
   EXPECT_EQ(ptp.status, 2) << ptp.err;
   EXPECT_TRUE(contains(ptp.err, "[-3.2289, 3.2289]")) << ptp.err;
+}
+
+// run --target, the old spelling, keeps its old unit (issue 31, item 3): it was degrees, and it
+// silently became radians (--target 1 0 0 0 0 0 turned J1 by 57 deg instead of 1 deg).
+TEST(Kr210ctlUnits, OldTargetSpellingKeepsDegreesAndSaysSo) {
+  const auto cycles = [](const std::string& joints) {
+    const Output r = run_split("run --clock stepped --backend loopback --json " + joints);
+    EXPECT_EQ(r.status, 0) << joints << "\n" << r.err;
+    const auto j = kr210::cli_test::parse_json(r);
+    return j.is_object() ? j["cycles"].get<long>() : -1L;
+  };
+  const Output old_spelling =
+      run_split("run --clock stepped --backend loopback --json --target 1 0 0 0 0 0");
+  EXPECT_TRUE(contains(old_spelling.err, "--target is the old spelling")) << old_spelling.err;
+  EXPECT_TRUE(contains(old_spelling.err, "degrees")) << old_spelling.err;
+  const long one_degree = cycles("--joints 0.017453292519943295 0 0 0 0 0");
+  EXPECT_EQ(cycles("--target 1 0 0 0 0 0"), one_degree);
+  EXPECT_NE(cycles("--joints 1 0 0 0 0 0"), one_degree);
+  EXPECT_EQ(cycles("--target 1 0 0 0 0 0 --deg"), one_degree);
+  // --rad, the old way to give radians, still does.
+  EXPECT_EQ(cycles("--target 1 0 0 0 0 0 --rad"), cycles("--joints 1 0 0 0 0 0"));
+  const Output far = run_split("run --backend loopback --target 300 0 0 0 0 0");
+  EXPECT_EQ(far.status, 2) << far.err;
+  EXPECT_TRUE(contains(far.err, "--target: joint 1 = 300 deg is outside its limits")) << far.err;
+  EXPECT_EQ(run_split("run --backend loopback --target 1 0 0 0 0 0 --joints 0 0 0 0 0 0").status,
+            2);
+}
+
+// The degrees hint (issue 31, item 6): -1.57 rad on J2 is a radian value beyond the limit, not
+// degrees; 90 rad of pitch is degrees.
+TEST(Kr210ctlUnits, DegreesHintOnlyBeyondAFullTurn) {
+  const Output fk = run_split("fk 0 -1.57 0 0 0 0 --json");
+  EXPECT_EQ(fk.status, 0);
+  EXPECT_TRUE(contains(fk.err, "joint 2 = -1.57 rad is outside its limits")) << fk.err;
+  EXPECT_TRUE(contains(fk.err, "below its lower limit")) << fk.err;
+  EXPECT_FALSE(contains(fk.err, "degrees")) << fk.err;
+  const Output ik = run_split("ik 2.153 0 1.946 0 90 0 --json");
+  EXPECT_TRUE(contains(ik.err, "pitch = 90 rad")) << ik.err;
+  EXPECT_TRUE(contains(ik.err, "add --deg")) << ik.err;
+  EXPECT_FALSE(contains(run_split("ik 2.153 0 1.946 0 90 0 --deg --json").err, "add --deg"));
+  EXPECT_FALSE(contains(run_split("ik 2.153 0 1.946 0 1.5 0 --json").err, "add --deg"));
+  EXPECT_TRUE(contains(run_split("plan ptp 0 -1.57 0 0 0 0").err, "below its lower limit"));
 }
 
 // Missing SocketCAN is the machine failing the command, the same code everywhere: 1.

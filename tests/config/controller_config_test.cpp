@@ -51,15 +51,34 @@ TEST(ControllerConfig, EmptyFileGivesDefaultsAndValuesOverride) {
   EXPECT_DOUBLE_EQ(load_controller_from_string("", "empty.yaml").rate_hz, 1000.0);
   const ControllerConfig c = load_controller_from_string(
       "backend: loopback\nrate_hz: 250\nrealtime: {fifo_priority: 0, cpu: 1}\n"
-      "safety: {following_error_rad: 0.2}\ntelemetry: {path: /tmp/x.csv, enabled: false}\n",
+      "safety: {following_error_rad: 0.2}\ntelemetry: {ring_capacity: 64}\n",
       "t.yaml");
   EXPECT_EQ(c.backend, "loopback");
   EXPECT_DOUBLE_EQ(c.period_s(), 0.004);
   EXPECT_EQ(c.realtime.fifo_priority, 0);
   EXPECT_EQ(c.realtime.cpu, 1);
   EXPECT_DOUBLE_EQ(c.safety.following_error_rad, 0.2);
-  EXPECT_FALSE(c.telemetry.enabled);
-  EXPECT_EQ(c.telemetry.path, "/tmp/x.csv");
+  EXPECT_EQ(c.telemetry.ring_capacity, 64);
+}
+
+// telemetry.enabled and telemetry.path were overridden by every command (issue 31, item 7): a
+// user who edited them got no file and no word. They are refused, naming --telemetry.
+TEST(ControllerConfig, TelemetryEnabledAndPathAreRefusedNamingTheOption) {
+  for (const char* text : {"telemetry: {enabled: true}\n", "telemetry: {path: /tmp/x.csv}\n",
+                           "telemetry:\n  ring_capacity: 64\n  enabled: false\n"}) {
+    const ConfigError e = error_of(text);
+    EXPECT_EQ(e.key_path().rfind("telemetry.", 0), 0u) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--telemetry FILE"), std::string::npos) << e.what();
+  }
+}
+
+// ring_capacity: 4194304 allocated 1.69 GB with telemetry off (issue 31, item 12): bounded now.
+TEST(ControllerConfig, TelemetryRingCapacityIsBounded) {
+  EXPECT_EQ(load_controller_from_string("telemetry: {ring_capacity: 262144}\n", "t.yaml")
+                .telemetry.ring_capacity,
+            262144);
+  EXPECT_EQ(error_of("telemetry: {ring_capacity: 4194304}\n").key_path(),
+            "telemetry.ring_capacity");
 }
 
 TEST(ControllerConfig, UnknownKeyNamesFileLineColumnAndTheNearestKey) {
@@ -90,7 +109,6 @@ TEST(ControllerConfig, WrongTypesAndChoicesAreRejected) {
             "safety.feedback_timeout_cycles");
   EXPECT_EQ(error_of("safety: 3\n").key_path(), "safety");
   EXPECT_EQ(error_of("telemetry: {ring_capacity: 1000}\n").key_path(), "telemetry.ring_capacity");
-  EXPECT_EQ(error_of("telemetry: {path: ''}\n").key_path(), "telemetry.path");
 }
 
 }  // namespace

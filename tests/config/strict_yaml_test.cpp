@@ -203,9 +203,8 @@ TEST(StrictYaml, QuotedNumbersAndBoolsAreRefusedQuotedStringsAccepted) {
       parse_can_config(replaced(shipped_can, "interface: vcan0", "interface: 'vcan0'"), "t.yaml")
           .interface,
       "vcan0");
-  EXPECT_EQ(load_controller_from_string("telemetry: {path: \"a b.csv\"}\nbackend: 'can'\n", "t")
-                .telemetry.path,
-            "a b.csv");
+  EXPECT_EQ(load_controller_from_string("backend: \"can\"\n", "t").backend, "can");
+  EXPECT_EQ(load_controller_from_string("backend: 'can'\n", "t").backend, "can");
 }
 
 TEST(StrictYaml, AmbiguousNumbersAreRefused) {

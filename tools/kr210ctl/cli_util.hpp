@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -83,9 +84,18 @@ inline kinematics::JointVector joints_from(const std::vector<double>& values, bo
   return q;
 }
 
+/// Whether an angle given in radians is more likely degrees: beyond a full turn (no radian value
+/// a user types for an arm joint or a pose angle is), and within `lo`..`hi` when read as degrees.
+/// A value such as -1.57 is a plain radian value, however close to 0 it would be in degrees.
+inline bool looks_like_degrees(double value_rad, double lo_rad, double hi_rad) {
+  const double as_rad = kinematics::deg_to_rad(value_rad);
+  return std::abs(value_rad) > 2.0 * std::numbers::pi && as_rad >= lo_rad && as_rad <= hi_rad;
+}
+
 /// The first joint of `q` outside the robot's limits, as "--joints: joint 1 = 30 rad is outside
-/// its limits [-3.2289, 3.2289] rad", with "; it looks like degrees (30 deg is within them): add
-/// --deg" when the value read as degrees would fit. Empty when every joint is within limits.
+/// its limits [-3.2289, 3.2289] rad", with "; joint values are radians, and this looks like
+/// degrees: add --deg" when looks_like_degrees, else how far beyond the limit it is. Empty when
+/// every joint is within limits.
 inline std::string joint_limit_problem(const kinematics::RobotModel& model,
                                        const kinematics::JointVector& q, bool degrees,
                                        const std::string& what) {
@@ -106,9 +116,14 @@ inline std::string joint_limit_problem(const kinematics::RobotModel& model,
                   "%s: joint %d = %.6g rad is outside its limits [%.4f, %.4f] rad", what.c_str(),
                   i + 1, q[i], lim.lower_rad[i], lim.upper_rad[i]);
     std::string message = buffer;
-    const double as_rad = kinematics::deg_to_rad(q[i]);
-    if (as_rad >= lim.lower_rad[i] && as_rad <= lim.upper_rad[i]) {
+    if (looks_like_degrees(q[i], lim.lower_rad[i], lim.upper_rad[i])) {
       message += "; joint values are radians, and this looks like degrees: add --deg";
+    } else {
+      const bool below = q[i] < lim.lower_rad[i];
+      std::snprintf(buffer, sizeof buffer, " (%.4g rad %s its %s limit)",
+                    below ? lim.lower_rad[i] - q[i] : q[i] - lim.upper_rad[i],
+                    below ? "below" : "above", below ? "lower" : "upper");
+      message += buffer;
     }
     return message;
   }

@@ -34,11 +34,11 @@ void add_drives_options(CLI::App& app, DrivesOptions& options) {
   app.add_flag("--json", options.json, "JSON on stdout (logs stay on stderr)");
   app.add_option("--timeout-ms", options.timeout_ms,
                  "SDO response timeout per request [ms] (default: the bus file's sdo_timeout_ms)")
-      ->check(CLI::Range(1, 10000));
+      ->check(integer_in(1, 10000, "ms"));
   app.add_option("--listen-ms", options.listen_ms,
                  "take in heartbeats, boot-ups and EMCYs this long first [ms] (default: twice the "
                  "heartbeat period + 50, at least 200)")
-      ->check(CLI::Range(1, 600000));
+      ->check(integer_in(1, 600000, "ms"));
 }
 
 config::CanConfig load_drives_config(const DrivesOptions& options) {

@@ -20,6 +20,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <optional>
 
 namespace kr210::cli {
@@ -58,6 +59,18 @@ int run_ik(const IkOptions& opt) {
                                            ? kinematics::JointVector::Zero()
                                            : joints_from(opt.seed, opt.degrees, "--seed");
   check_position(Eigen::Vector3d(position[0], position[1], position[2]), "ik: the position");
+  // Any angle is a rotation, so this is a warning; beyond a full turn the likely mistake is a
+  // unit (90 rad of pitch was meant as 90 deg).
+  for (int i = 0; i < 3 && !opt.degrees; ++i) {
+    if (looks_like_degrees(angles[static_cast<std::size_t>(i)], -std::numbers::pi,
+                           std::numbers::pi)) {
+      std::fprintf(stderr,
+                   "kr210ctl: warning: ik: %s = %g rad is more than a full turn; angles are "
+                   "radians, and this looks like degrees: add --deg\n",
+                   i == 0 ? "roll" : (i == 1 ? "pitch" : "yaw"),
+                   angles[static_cast<std::size_t>(i)]);
+    }
+  }
   const config::RobotConfig robot = config::load_robot(opt.config);
   if (const std::string problem = joint_limit_problem(robot.model, seed, opt.degrees, "--seed");
       !opt.seed.empty() && !problem.empty()) {

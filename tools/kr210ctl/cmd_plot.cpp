@@ -9,6 +9,7 @@
 #include "command.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/control/phase.hpp"
+#include "numbers.hpp"
 #include "telemetry_input.hpp"
 
 #include <spawn.h>
@@ -408,6 +409,10 @@ int run_plot(const PlotOptions& options) {
   const std::string script_arg = script.string();
   char* argv[] = {const_cast<char*>(gnuplot.c_str()), const_cast<char*>(script_arg.c_str()),
                   nullptr};
+  // A picture of an earlier run must not pass for this one's (checked after gnuplot).
+  if (std::error_code ec; fs::is_regular_file(output, ec)) {
+    fs::remove(output, ec);
+  }
   pid_t pid = 0;
   if (posix_spawnp(&pid, "gnuplot", nullptr, nullptr, argv, environ) != 0)
     throw std::runtime_error(
@@ -418,6 +423,15 @@ int run_plot(const PlotOptions& options) {
   int status = 0;
   if (waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     std::fprintf(stderr, "kr210ctl plot: gnuplot failed on %s\n", script_arg.c_str());
+    return kExitFailure;
+  }
+  // gnuplot exits 0 even when it could not write the picture (a full disk, a device): check it.
+  std::error_code size_error;
+  const auto size = fs::file_size(output, size_error);
+  if (size_error || size == 0 || !fs::is_regular_file(output)) {
+    std::fprintf(stderr, "kr210ctl plot: gnuplot did not write the picture %s%s%s\n",
+                 output.string().c_str(), size_error ? ": " : "",
+                 size_error ? size_error.message().c_str() : "");
     return kExitFailure;
   }
   std::printf("plot: %s\n", output.string().c_str());
@@ -435,7 +449,7 @@ const Registrar cmd_plot_registrar{
                      "Picture to write, .png or .svg (default: TELEMETRY with .png)");
       app.add_option("--joints", options->joints, "Joints to plot, e.g. 1,2,3 (default: all)")
           ->delimiter(',')
-          ->check(CLI::Range(1, 6));
+          ->check(integer_in(1, 6));
       app.add_option("--config", options->config, "Robot config with the limits")
           ->check(CLI::ExistingFile);
       app.add_option("--data-out", options->data_dir,
@@ -443,7 +457,7 @@ const Registrar cmd_plot_registrar{
                      "without extension + _data)");
       app.add_option("--points", options->buckets,
                      "Curve buckets per joint; each keeps its extremes")
-          ->check(CLI::Range(10, 1000000));
+          ->check(integer_in(10, 1000000));
       app.add_flag("!--no-render", options->render,
                    "Write the data and the script only, do not run gnuplot");
       return [options] {

@@ -215,18 +215,19 @@ const Registrar cmd_serve_registrar(
       app.add_option("--telemetry", opt->telemetry,
                      "telemetry CSV of the first enable (FILE.N for later ones)");
       app.add_option("--rate", opt->rate_hz, "loop rate [Hz] (default: the controller file's)")
-          ->check(CLI::Range(100.0, 4000.0));
+          ->check(real_in(100.0, 4000.0, "Hz"));
       auto* xyz =
           app.add_option("--object-xyz", opt->object_xyz, "sim: the cylinder's centre [m] at start")
-              ->expected(3);
+              ->expected(3)
+              ->check(position_value());
       app.add_option("--spawn", opt->spawn, "sim: the cylinder at spawn location N at start")
-          ->check(CLI::Range(1, 99))
+          ->check(integer_in(1, 99))
           ->excludes(xyz);
       app.add_flag("--debug-api", opt->debug_api,
                    "test only: POST /api/v1/debug/fault latches a real command fault");
       app.add_option("--port-file", opt->port_file, "write the bound port here");
       app.add_option("--max-body", opt->max_body, "largest request body [bytes]")
-          ->check(CLI::Range(256, 16 * 1024 * 1024))
+          ->check(integer_in(256, 16 * 1024 * 1024, "bytes"))
           ->capture_default_str();
       add_realtime_options(app, opt->realtime);
       return [opt] { return run_serve(*opt); };

@@ -10,6 +10,7 @@
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/phase.hpp"
+#include "numbers.hpp"
 #include "telemetry_input.hpp"
 
 #include <arpa/inet.h>
@@ -423,10 +424,10 @@ const Registrar cmd_view_registrar{
           ->required()
           ->check(CLI::ExistingFile);
       app.add_option("--port", options->port, "Port on 127.0.0.1 (0: any free port)")
-          ->check(CLI::Range(0, 65535));
+          ->check(integer_in(0, 65535));
       app.add_option("--out", options->out, "Write one self-contained HTML file instead");
       app.add_option("--rate", options->rate_hz, "Replay samples per second [Hz]")
-          ->check(CLI::Range(1.0, 1000.0));
+          ->check(real_in(1.0, 1000.0, "Hz"));
       app.add_option("--config", options->config, "Robot config (geometry)")
           ->check(CLI::ExistingFile);
       app.add_option("--scene", options->scene, "Scene config (shelf, bin, cylinder)")

@@ -16,11 +16,15 @@
 #include <yaml-cpp/exceptions.h>
 #include <nlohmann/json.hpp>
 
+#include <cctype>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <map>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #ifndef KR210_VERSION
 #define KR210_VERSION "unknown"
@@ -43,13 +47,38 @@ bool json_requested(int argc, char** argv) {
   return false;
 }
 
+/// One prefix each: "kr210ctl: error: MESSAGE" on stderr, {"error": "MESSAGE"} in the JSON (whose
+/// key already says it is an error).
 int fail(int status, const std::string& message, bool json) {
-  std::fprintf(stderr, "kr210ctl: %s\n", message.c_str());
+  std::fprintf(stderr, "kr210ctl: error: %s\n", message.c_str());
   if (json) {
     const nlohmann::json out{{"error", message}, {"exit_status", status}};
     std::printf("%s\n", out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   }
   return status;
+}
+
+/// CLI11 reads "-inf" and "-nan" as the short option "-i" or "-n" and then counts one value too
+/// few ("At least 6 required but received 5"); they are numbers, refused as "inf" and "nan" are,
+/// and the message says so. "-.5" is a number CLI11 also takes for an option: it is passed on as
+/// "-0.5", the same value. Returns the refused word, or empty.
+std::string normalise_negative_numbers(std::vector<std::string>& args) {
+  for (std::string& a : args) {
+    if (a.size() < 2 || a[0] != '-' || a[1] == '-') {
+      continue;
+    }
+    std::string rest = a.substr(1);
+    for (char& c : rest) {
+      c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    }
+    if (rest == "inf" || rest == "infinity" || rest == "nan") {
+      return a;
+    }
+    if (rest.size() >= 2 && rest[0] == '.' && std::isdigit(static_cast<unsigned char>(rest[1]))) {
+      a.insert(1, "0");
+    }
+  }
+  return {};
 }
 
 }  // namespace
@@ -70,8 +99,20 @@ int main(int argc, char** argv) {
     CLI::App* sub = app.add_subcommand(command.name, command.description);
     runners[sub] = command.setup(*sub);
   }
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (const std::string word = normalise_negative_numbers(args); !word.empty()) {
+    return fail(kExitUsage,
+                "'" + word +
+                    "': not a number kr210ctl takes; every number is a finite decimal (no inf, "
+                    "nan or hex)",
+                json);
+  }
+  std::vector<char*> words{argv[0]};
+  for (std::string& a : args) {
+    words.push_back(a.data());
+  }
   try {
-    app.parse(argc, argv);
+    app.parse(static_cast<int>(words.size()), words.data());
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -88,23 +129,31 @@ int main(int argc, char** argv) {
   try {
     for (auto& [sub, run] : runners) {
       if (sub->parsed()) {
-        return run();
+        const int status = run();
+        // A result that did not reach stdout (a full disk, /dev/full, a closed pipe) is a
+        // failure, not a success with nothing printed.
+        if (std::fflush(stdout) != 0 || std::ferror(stdout) != 0) {
+          std::fprintf(stderr, "kr210ctl: error: cannot write the result to stdout: %s\n",
+                       std::strerror(errno));
+          return status == kExitOk ? kExitFailure : status;
+        }
+        return status;
       }
     }
   } catch (const UsageError& e) {
     return fail(kExitUsage, e.what(), json);
   } catch (const kr210::config::ConfigError& e) {
-    return fail(kExitUsage, std::string("error: ") + e.what(), json);
+    return fail(kExitUsage, e.what(), json);
   } catch (const std::invalid_argument& e) {
-    return fail(kExitUsage, std::string("error: ") + e.what(), json);
+    return fail(kExitUsage, e.what(), json);
   } catch (const kr210::control::HardwareError& e) {
     // The drives failed set-up or teardown (refused enable, a drive in fault, no SDO answer):
     // the command ran and failed.
-    return fail(kExitFailure, std::string("error: ") + e.what(), json);
+    return fail(kExitFailure, e.what(), json);
   } catch (const std::exception& e) {
     // The input was good and the command ran: bringing up the backend or running it failed
     // (no SocketCAN, a drive that refuses, ...). A message a user can act on, no stack trace.
-    return fail(kExitFailure, std::string("error: ") + e.what(), json);
+    return fail(kExitFailure, e.what(), json);
   }
   return kExitUsage;
 }

@@ -10,6 +10,7 @@
 #include "command.hpp"
 #include "kr210/control/pick_place.hpp"
 #include "kr210/sim_backend/sim.hpp"
+#include "numbers.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -152,10 +153,13 @@ double percentile(std::vector<double> values, double p) {
 void add_options(CLI::App& app, CampaignCli& cli) {
   app.add_option("--random", cli.random,
                  "run N random targets of the graspable region (x 2.55..2.75 m, within 0.25 m of "
-                 "a bay's centre line, on the three boards)");
+                 "a bay's centre line, on the three boards)")
+      ->check(integer_in(1, 1'000'000));
   app.add_option("--seed", cli.seed, "random seed of --random (targets and planner)")
+      ->check(integer_in(0, 4'294'967'295LL))
       ->capture_default_str();
   app.add_option("--jobs", cli.jobs, "--random: runs at a time, one simulated world each")
+      ->check(integer_in(1, 64))
       ->capture_default_str();
   app.add_option("--shard", cli.shard,
                  "--random: only targets I, I+K, I+2K, ... (0 <= I < K), to split a campaign");

@@ -1,6 +1,7 @@
 #include "serve_realtime.hpp"
 
 #include "command.hpp"
+#include "numbers.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -18,11 +19,11 @@ void add_realtime_options(CLI::App& app, RealtimeOptions& o) {
   app.add_option("--rt-timeout-cycles", o.timeout_cycles,
                  "real-time plane: loop cycles without a target that stop the stream (fault "
                  "stream_timeout)")
-      ->check(CLI::Range(1, 100000))
+      ->check(integer_in(1, 100000))
       ->capture_default_str();
   app.add_option("--rt-speed", o.speed,
                  "real-time plane: percent of the joint limits the tracking may use")
-      ->check(CLI::Range(1.0, 100.0))
+      ->check(speed_percent())
       ->capture_default_str();
 }
 

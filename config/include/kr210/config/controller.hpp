@@ -29,6 +29,11 @@ struct SafetyConfig {
   double acceleration_factor = 1.5;   ///< commanded acceleration may reach factor * limit
 };
 
+/// Largest telemetry.ring_capacity: 262144 records of about 400 bytes, 105 MB (262 s of slack at
+/// 1 kHz); the ring is allocated only when telemetry is enabled.
+inline constexpr std::int64_t kMaxTelemetryRingCapacity = std::int64_t{1} << 18;
+
+/// enabled and path are set by the program (the commands' --telemetry FILE), never by the file.
 struct TelemetryConfig {
   bool enabled = true;
   std::string path = "telemetry.csv";  ///< relative paths are relative to the working directory
