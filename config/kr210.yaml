@@ -7,7 +7,7 @@
 # _rad_s2 / _rad_s3 radians per second squared / cubed, _kg, _kg_m2, _n, _n_m, _m_s.
 # Joint order everywhere: joint_1 .. joint_6.
 #
-# Sources (see /work/shared/reference/kr210.md):
+# Sources (the facts and their files: docs/kr210-model.md):
 #   [urdf]  Udacity RoboND kuka_arm/urdf/kr210.urdf.xacro (geometry, limits, masses, inertias).
 #   [moveit] kr210_claw_moveit/config/joint_limits.yaml (same velocities in rad/s; no accelerations).
 #   [dh]    the modified (Craig) DH table derived from [urdf]: d1 = 0.33 + 0.42, d4 = 0.96 + 0.54,
@@ -107,7 +107,7 @@ gripper:
   left_finger_origin_m: [0.15, 0.0725, 0]
 
 # Collision model (used by the planner's checker, collision/, and by the simulator). Shapes from
-# /work/shared/reference/collision.md section 1: the axis-aligned bounding boxes (in each URDF
+# docs/collision-model.md (figures, source and method): the axis-aligned bounding boxes (in each URDF
 # link frame) of the collision meshes of kuka_experimental's kr210l150 (as shipped with the
 # Udacity kuka_arm package), and for link_6, a disc, the cylinder along x that fits it exactly.
 # Boxes, not capsules: for every link the box is the smaller volume or the capsules pass below

@@ -1,5 +1,5 @@
 # The simulated world and the pick-and-place task, in base_link coordinates [m, rad, kg].
-# Facts from shared/reference/kr210.md ("World objects"); the task poses are chosen for the
+# Facts from docs/kr210-model.md ("World objects"); the task poses are chosen for the
 # gripper geometry of config/kr210.yaml so that the cylinder sits between the fingers.
 
 shelf:

@@ -1,7 +1,7 @@
 # The default scene (config/scene.yaml) with extra obstacles, for the collision tests and issue
 # 17's check. Everything above `obstacles:` must stay equal to scene.yaml (a test compares them).
 # The simulated world and the pick-and-place task, in base_link coordinates [m, rad, kg].
-# Facts from shared/reference/kr210.md ("World objects"); the task poses are chosen for the
+# Facts from docs/kr210-model.md ("World objects"); the task poses are chosen for the
 # gripper geometry of config/kr210.yaml so that the cylinder sits between the fingers.
 
 shelf:

@@ -1,4 +1,4 @@
-// config/scene.yaml: the shipped file matches shared/reference/kr210.md, and errors name the key.
+// config/scene.yaml: the shipped file matches docs/kr210-model.md, and errors name the key.
 #include "kr210/config/scene.hpp"
 
 #include "kr210/config/yaml_reader.hpp"

@@ -296,7 +296,7 @@ TEST(UdpPlaneTiming, MalformedFloodLeavesTheLoopAsAQuietRun) {
   EXPECT_EQ(s.motion, control::MotionMode::streaming);
   EXPECT_EQ(ps.loop.timeouts, 0u);
   // Overruns per second of the flood window within those of the quiet window plus the jitter
-  // this shared VM shows anyway (a few per second, see reference/canopen-rt.md section 3).
+  // this shared VM shows anyway (a few per second).
   EXPECT_LE(static_cast<double>(flooded) / flood_s,
             2.0 * static_cast<double>(quiet) / quiet_s + 3.0);
   controller.shutdown();

@@ -15,7 +15,8 @@ SIGINT and must exit 0 after printing its URL.
                     times of the demo's runs, from build/demo-telemetry.runs.json).
   --list            print the commands, one a line.
   --flags BUILD_DIR quick check without running anything: every `kr210ctl SUB --flag` of the
-                    commands is in `kr210ctl SUB --help`, every tools/ script exists.
+                    commands is in `kr210ctl SUB --help`, every tools/ script exists, and every
+                    file README.md, docs/ and config/ cite is in the repository.
 Exit 0 when all passes, 1 on a failure (the command, its exit status and its output's tail).
 """
 import json
@@ -144,6 +145,33 @@ def check_flags(repo, build, cmds):
     return ok
 
 
+CITED = re.compile(r"(?<![\w/.-])((?:shared|docs|config|tools|tests)/[\w./-]*\.(?:md|yaml|py|cpp|hpp|json|sh|mjs))")
+
+
+def check_cited_files(repo):
+    """Every repository file the README, docs/ and config/ cite exists in the repository: a clone
+    must not refer to files it does not have (it once cited shared/reference/*.md)."""
+    ok = True
+    sources = [repo / "README.md", *sorted((repo / "docs").rglob("*.md")),
+               *sorted((repo / "config").glob("*.yaml"))]
+    cited = 0
+    for source in sources:
+        for number, line in enumerate(source.read_text().splitlines(), 1):
+            if "shared/reference" in line:  # the project's notes outside the repository
+                print(f"FAIL {source.relative_to(repo)}:{number}: cites shared/reference, which "
+                      "is not in the repository (write the facts into docs/)", file=sys.stderr)
+                ok = False
+            for m in CITED.finditer(line):
+                cited += 1
+                path = m.group(1).rstrip(".")
+                if not (repo / path).exists():
+                    print(f"FAIL {source.relative_to(repo)}:{number}: cites {path}, which is not "
+                          "in the repository", file=sys.stderr)
+                    ok = False
+    print(f"{cited} file citations in README.md, docs/ and config/ checked")
+    return ok
+
+
 def main():
     repo = Path(sys.argv[1])
     text = (repo / "README.md").read_text()
@@ -157,7 +185,8 @@ def main():
                   f"{f'   (exit {expected})' if expected else ''}")
         return 0
     if "--flags" in sys.argv:
-        return 0 if check_flags(repo, sys.argv[sys.argv.index("--flags") + 1], cmds) else 1
+        flags_ok = check_flags(repo, sys.argv[sys.argv.index("--flags") + 1], cmds)
+        return 0 if check_cited_files(repo) and flags_ok else 1
     return 0 if run_all(repo, cmds) and check_figures(repo, text) else 1
 
 
