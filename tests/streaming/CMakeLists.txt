@@ -11,4 +11,10 @@ if(TARGET kr210ctl)
                    $<TARGET_FILE:kr210ctl> ${PROJECT_SOURCE_DIR})
   set_tests_properties(StreamCircleSim.ServeTracksTheCircleAndStopsOnStreamTimeout
                        PROPERTIES LABELS sim TIMEOUT 180)
+  # As the README runs it: from home (the wrist singularity), ended by the final flag.
+  add_test(NAME StreamCircleSim.FromHomeTheFinalTargetEndsTheStreamWithoutAFault
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/stream_circle_sim_test.py
+                   $<TARGET_FILE:kr210ctl> ${PROJECT_SOURCE_DIR} --from-home)
+  set_tests_properties(StreamCircleSim.FromHomeTheFinalTargetEndsTheStreamWithoutAFault
+                       PROPERTIES LABELS sim TIMEOUT 180)
 endif()

@@ -5,7 +5,11 @@
 Asserts the tracking error bound of the streamed circle, that every datagram was taken, and that
 the stream stopping ends in the fault stream_timeout within the configured cycles, with the arm
 brought to rest; then SIGTERM ends serve with exit 0.
-    usage: stream_circle_sim_test.py KR210CTL SOURCE_DIR
+    usage: stream_circle_sim_test.py KR210CTL SOURCE_DIR [--from-home]
+--from-home: as the README runs it (issue 31, item 2): the arm stays at home, q5 = 0, the wrist
+singularity (the example turns q5 off it first; before, the contour error was 38.5 mm with 309
+rejected targets), and --then-stop ends the stream with the `final` flag: the plane released,
+no fault (before, it always ended in stream_timeout).
 """
 
 import json
@@ -59,6 +63,36 @@ def fail(message, serve=None):
     sys.exit(1)
 
 
+def run_from_home(port, rt_port, client_port, source, serve):
+    """The README's run: from home (q5 = 0), --then-stop."""
+    example = os.path.join(source, "tools", "python", "examples", "stream_circle.py")
+    run = subprocess.run(
+        [sys.executable, example, "--rt", "127.0.0.1:%d" % rt_port, "--bind",
+         "127.0.0.1:%d" % client_port, "--turns", "1", "--period", "4", "--radius", "0.1",
+         "--then-stop", "--json", "--max-contour-mm", str(CONTOUR_MAX_MM)],
+        capture_output=True, text=True, timeout=60)
+    sys.stderr.write(run.stderr)
+    if not run.stdout.strip():
+        fail("the example printed no report (exit %d)" % run.returncode, serve)
+    report = json.loads(run.stdout)
+    print(json.dumps(report, indent=2))
+    contour = report["contour_error_mm"]
+    if run.returncode != 0 or not contour["max"] <= CONTOUR_MAX_MM:
+        fail("from home: contour error %r above %.1f mm (exit %d)"
+             % (contour, CONTOUR_MAX_MM, run.returncode), serve)
+    if "wrist singularity" not in run.stderr:
+        fail("from home: the example did not say it turned q5 off the singularity", serve)
+    stop = report["stop"]
+    if stop["plane"] not in ("released", "waiting") or stop["safety"] != "ok" or stop["fault"] != 0:
+        fail("from home: the final target gave %r (expected released, no fault)" % stop, serve)
+    status = get(port, "/api/v1/status")
+    if status["fault"] is not None or status["realtime"]["timeouts"] != 0:
+        fail("from home: fault %r, timeouts %r" % (status["fault"],
+                                                  status["realtime"]["timeouts"]), serve)
+    print("stream_circle_sim_test --from-home: contour max %.2f mm, released after %d cycles"
+          % (contour["max"], stop["cycles_after_last_target"]))
+
+
 def main():
     kr210ctl, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
     client_port = free_udp_port()
@@ -92,6 +126,10 @@ def main():
             fail("status.realtime: %r" % rt, serve)
         rt_port = int(rt["listen"].rsplit(":", 1)[1])
 
+        from_home = "--from-home" in sys.argv
+        if from_home:
+            run_from_home(port, rt_port, client_port, source, serve)
+            return 0
         # Away from the wrist singularity first (the sim starts at q = 0, where q5 = 0: there the
         # IK keeps q4 and lets the gripper deviate by up to c4 times the threshold, as it
         # documents), with a PTP over the control plane.
@@ -109,7 +147,7 @@ def main():
         run = subprocess.run(
             [sys.executable, example, "--rt", "127.0.0.1:%d" % rt_port, "--bind",
              "127.0.0.1:%d" % client_port, "--turns", "1", "--period", "4", "--radius", "0.1",
-             "--then-stop", "--json", "--max-contour-mm", str(CONTOUR_MAX_MM)],
+             "--then-timeout", "--json", "--max-contour-mm", str(CONTOUR_MAX_MM)],
             capture_output=True, text=True, timeout=60)
         sys.stderr.write(run.stderr)
         if not run.stdout.strip():
