@@ -781,7 +781,9 @@ class Controller::Impl {
     if (motion_ == MotionMode::sequence) {
       e.step = runner_.current_step();
       e.failure = runner_.failure();
-      e.phase = runner_.current_phase();
+      // A failure is reported in the phase it happened in (the runner's own is `failed` by
+      // now: servers printed "the motion failed in failed").
+      e.phase = done ? runner_.current_phase() : phase_;
     }
     push_event(e);
     end_motion();

@@ -288,6 +288,20 @@ TEST(ServeSim, PickPlaceAtAPositionIsPlacedOnTheGroundTruth) {
               job["result"]["object_final"].dump().c_str());
 }
 
+// A pick-place that fails in motion names the phase it failed in (issue 31, item 4: "the motion
+// failed in failed: grasp_missed"). The target floats above board 1: the gripper closes on nothing.
+TEST(ServeSim, AFailedPickPlaceNamesThePhaseItFailedIn) {
+  Serve serve("failed-phase", kSim);
+  ASSERT_GT(serve.port(), 0) << serve.err();
+  enable(serve);
+  const Json job = serve.wait_job(
+      queue(serve, "/api/v1/pick-place", Json{{"target", Json::array({2.6, 0.9, 1.2})}}), 180s);
+  ASSERT_EQ(job.at("state"), "failed") << job.dump() << serve.err();
+  const std::string error = job.at("error").get<std::string>();
+  EXPECT_EQ(error.find("failed in failed"), std::string::npos) << error;
+  EXPECT_NE(error.find("the motion failed in grasp: grasp_missed"), std::string::npos) << error;
+}
+
 TEST(ServeSim, FaultIsReportedRefusesMotionAndIsAcknowledged) {
   Serve serve("fault", with(kSim, {"--debug-api"}));
   ASSERT_GT(serve.port(), 0) << serve.err();

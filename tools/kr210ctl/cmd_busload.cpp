@@ -166,7 +166,12 @@ const Registrar cmd_busload_registrar{
       app.add_option("--fd-data-bitrate", opt->fd_data_bitrate,
                      "CAN FD data-phase bit rate [bit/s]; implies CAN FD")
           ->check(integer_in(10'000, 8'000'000, "bit/s"));
-      app.add_flag("--json", opt->json, "one JSON object (keys documented in cmd_busload.cpp)");
+      app.add_flag("--json", opt->json,
+                   "one JSON object: config, fd, rate_hz, nominal_bitrate, data_bitrate [bit/s], "
+                   "frames [{name, payload_bytes, count, bits_each}], frames_per_cycle, "
+                   "bits_per_cycle, nominal_bits_per_cycle, data_bits_per_cycle, "
+                   "bus_time_per_cycle_us, cycle_period_us, load_percent, "
+                   "load_no_stuffing_percent, warning, fits");
       return [opt] { return run_busload(*opt); };
     }};
 

@@ -28,7 +28,8 @@ std::vector<DrivesSubcommand>& drives_registry() {
 }
 
 void add_drives_options(CLI::App& app, DrivesOptions& options) {
-  add_can_config(app, options.can_config);
+  app.add_option("--can-config", options.can_config,
+                 "drive bus file (default: $KR210_CAN_CONFIG, else config/can.yaml)");
   app.add_option("--interface", options.interface,
                  "CAN interface (default: the interface of the bus file)");
   app.add_flag("--json", options.json, "JSON on stdout (logs stay on stderr)");
