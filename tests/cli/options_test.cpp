@@ -130,7 +130,8 @@ TEST(Kr210ctlNumbers, EveryNumberOptionOfEveryCommandRefusesNanInfAndHexAlike) {
         for (int i = 0; i < count; ++i) {
           args += " " + value;
         }
-        const Output r = run_split(args);
+        // A value let through starts the command (serve would run until stopped): bounded.
+        const Output r = run_split(args, "timeout 20 ");
         EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
         EXPECT_TRUE(contains(r.err, name + ": '" + value + "': not a")) << args << "\n" << r.err;
         EXPECT_TRUE(contains(r.err, " number in [")) << args << "\n" << r.err;
@@ -164,6 +165,39 @@ TEST(Kr210ctlExitCodes, AResultThatCannotReachStdoutIsExitOne) {
   EXPECT_EQ(fk.status, 1) << fk.err;
   EXPECT_TRUE(contains(fk.err, "cannot write the result to stdout")) << fk.err;
   EXPECT_EQ(run_split("plan ptp 0.1 0 0 0 0 0 >/dev/full").status, 1);
+}
+
+// jitter --duration 1 at 1 kHz reported 1392-1414 cycles: the controlled stop after the
+// duration was counted too (issue 31, item 11). Bounds generous: a loaded machine skips periods.
+TEST(Kr210ctlSmallOnes, JitterCountsTheCyclesOfTheDurationAskedFor) {
+  const Output r = run_split("jitter --duration 1 --rate 1000 --priority 0 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = kr210::cli_test::parse_json(r);
+  EXPECT_LE(j["cycles"].get<long>(), 1150) << r.out;
+  EXPECT_GE(j["cycles"].get<long>() + j["skipped_periods"].get<long>(), 800) << r.out;
+}
+
+// telemetry printed the 72 phases of a nine-run file on one line (issue 31, item 11).
+TEST(Kr210ctlSmallOnes, TelemetrySummaryLinesAreWrapped) {
+  const auto dir = kr210::cli_test::scratch_dir("telemetry-wrap");
+  const std::string csv = (dir / "t.csv").string();
+  ASSERT_EQ(run_split("pick-place --all --speed 100 --telemetry '" + csv + "' --json").status, 0);
+  const Output r = run_split("telemetry '" + csv + "'");
+  ASSERT_EQ(r.status, 0) << r.out << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  int phase_lines = 0;
+  bool in_phases = false;
+  while (std::getline(lines, line)) {
+    if (contains(line, csv)) {
+      continue;  // the path, as long as it is
+    }
+    EXPECT_LE(line.size(), 100u) << line;
+    in_phases = contains(line, "  phases:") || (in_phases && line.rfind("    ", 0) == 0);
+    phase_lines += in_phases ? 1 : 0;
+  }
+  EXPECT_GE(phase_lines, 5) << r.out;
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Kr210ctlNumbers, PlainDecimalsInEveryFormAreAccepted) {

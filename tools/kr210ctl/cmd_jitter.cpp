@@ -149,8 +149,10 @@ int run_jitter(const JitterOptions& opt) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  controller.shutdown();
+  // The statistics of the --duration asked for: taken before shutdown, whose controlled stop of
+  // the move under way ran on for 0.4 s more (1400 cycles were reported for a 1 s run at 1 kHz).
   const control::StatsReport stats = controller.statistics();
+  controller.shutdown();
   const control::FaultInfo fault = controller.status().fault;
   const control::RealtimeGranted granted = controller.realtime_granted();
   const bool fifo = granted.known && granted.policy == SCHED_FIFO;

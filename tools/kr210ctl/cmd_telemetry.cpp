@@ -34,6 +34,8 @@
 namespace kr210::cli {
 namespace {
 
+constexpr std::size_t kTelemetryTextWidth = 100;  // columns of the text summary's wrapped lines
+
 struct TelemetryOptions {
   std::string path;
   bool json = false;
@@ -101,7 +103,7 @@ int run_telemetry(const TelemetryOptions& opt) {
   long long first_cycle = -1, last_cycle = -1;
   int phase = -1, safety = 0;
   double phase_start = 0;
-  std::string phases;
+  std::vector<std::string> phases;       // "name duration", in order
   std::vector<telemetry::RunInfo> runs;  // from the columns; details from the sidecar below
   std::size_t line_no = 1;
   std::vector<double> v;
@@ -152,9 +154,9 @@ int run_telemetry(const TelemetryOptions& opt) {
     if (p != phase) {
       if (phase >= 0) {
         char item[96];
-        std::snprintf(item, sizeof item, "%s %.3f s, ",
+        std::snprintf(item, sizeof item, "%s %.3f s",
                       control::phase_name(static_cast<control::Phase>(phase)), t - phase_start);
-        phases += item;
+        phases.emplace_back(item);
       }
       phase = p;
       phase_start = t;
@@ -188,7 +190,7 @@ int run_telemetry(const TelemetryOptions& opt) {
     char item[96];
     std::snprintf(item, sizeof item, "%s (last)",
                   control::phase_name(static_cast<control::Phase>(phase)));
-    phases += item;
+    phases.emplace_back(item);
   }
   // The reasons live in the sidecar; it must describe the same runs as the columns.
   const std::string sidecar = telemetry::runs_path(opt.path);
@@ -268,7 +270,17 @@ int run_telemetry(const TelemetryOptions& opt) {
       std::printf("  %llu values that are not finite numbers\n",
                   static_cast<unsigned long long>(bad_values));
     }
-    std::printf("  phases: %s\n", phases.c_str());
+    // A file of nine pick-and-place runs has 72 phases: wrapped, not one line of 1500 columns.
+    std::string line = "  phases:";
+    for (std::size_t i = 0; i < phases.size(); ++i) {
+      const std::string item = " " + phases[i] + (i + 1 < phases.size() ? "," : "");
+      if (line.size() + item.size() > kTelemetryTextWidth && line.size() > 4) {
+        std::printf("%s\n", line.c_str());
+        line = "   ";
+      }
+      line += item;
+    }
+    std::printf("%s\n", line.c_str());
     std::printf(
         "  overruns %llu, max |follow_err| %.6f rad, max wake-up %.1f us, max compute %.1f us\n",
         static_cast<unsigned long long>(overruns), max_follow, max_wake, max_compute);
