@@ -10,5 +10,3 @@ overrun:
   max_consecutive: 1000
 safety:
   feedback_timeout_cycles: 125
-telemetry:
-  enabled: false
