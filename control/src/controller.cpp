@@ -155,7 +155,9 @@ class Controller::Impl {
         safety_(robot.model.limits, config.safety, config.period_s()),
         commands_(kCommandRing),
         events_(kEventRing),
-        telemetry_ring_(round_up_pow2(config.telemetry.ring_capacity)) {}
+        // Without telemetry the ring is never pushed to: do not allocate its records.
+        telemetry_ring_(config.telemetry.enabled ? round_up_pow2(config.telemetry.ring_capacity)
+                                                 : 2) {}
 
   ~Impl() {
     try {
@@ -826,7 +828,9 @@ class Controller::Impl {
     if (motion_ == MotionMode::sequence) {
       e.step = runner_.current_step();
       e.failure = runner_.failure();
-      e.phase = runner_.current_phase();
+      // A failure is reported in the phase it happened in (the runner's own is `failed` by
+      // now: servers printed "the motion failed in failed").
+      e.phase = done ? runner_.current_phase() : phase_;
     }
     push_event(e);
     end_motion();

@@ -28,17 +28,18 @@ std::vector<DrivesSubcommand>& drives_registry() {
 }
 
 void add_drives_options(CLI::App& app, DrivesOptions& options) {
-  add_can_config(app, options.can_config);
+  app.add_option("--can-config", options.can_config,
+                 "drive bus file (default: $KR210_CAN_CONFIG, else config/can.yaml)");
   app.add_option("--interface", options.interface,
                  "CAN interface (default: the interface of the bus file)");
   app.add_flag("--json", options.json, "JSON on stdout (logs stay on stderr)");
   app.add_option("--timeout-ms", options.timeout_ms,
                  "SDO response timeout per request [ms] (default: the bus file's sdo_timeout_ms)")
-      ->check(CLI::Range(1, 10000));
+      ->check(integer_in(1, 10000, "ms"));
   app.add_option("--listen-ms", options.listen_ms,
                  "take in heartbeats, boot-ups and EMCYs this long first [ms] (default: twice the "
                  "heartbeat period + 50, at least 200)")
-      ->check(CLI::Range(1, 600000));
+      ->check(integer_in(1, 600000, "ms"));
 }
 
 config::CanConfig load_drives_config(const DrivesOptions& options) {
