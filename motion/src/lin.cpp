@@ -256,8 +256,18 @@ std::optional<JointVector> wrist_departure(const RobotModel& model, const JointV
       u_lo = mid;
     }
   }
+  // q4 from the IK is one of its 2 pi copies (joint 4 spans +-350 deg; the IK's copies tie in
+  // the arm joints and q5): the one nearest the start's q4 within the limits, so that the turn
+  // at the start is the short way round.
+  double q4 = (*hit)[3];
+  for (const double wrap : {2.0 * M_PI, -2.0 * M_PI}) {
+    const double c = (*hit)[3] + wrap;
+    if (c >= lim.lower_rad[3] && c <= lim.upper_rad[3] &&
+        std::fabs(c - start_q[3]) < std::fabs(q4 - start_q[3])) {
+      q4 = c;
+    }
+  }
   // q4 + q6 fixes the pose at q5 = 0 (checked by FK below); try the 2 pi copies of q6.
-  const double q4 = (*hit)[3];
   std::optional<JointVector> found;
   for (const double wrap : {0.0, 2.0 * M_PI, -2.0 * M_PI}) {
     JointVector q = start_q;

@@ -9,6 +9,7 @@
 #include <algorithm>
 
 #include <cmath>
+#include <optional>
 #include <random>
 
 namespace kr210::motion {
@@ -186,6 +187,34 @@ TEST(Lin, FromTheWristSingularityTheWristTurnsFirstWithTheGripperStill) {
   const Pose end = kinematics::forward(model, plan.trajectory.end_state().q);
   EXPECT_LT((end.translation() - target.translation()).norm(), 1e-6);
   expect_on_segment_within_limits(model, plan, start.translation(), target.translation(), 1e-3);
+}
+
+// Issue 26: `plan lin 2.0 0.3 1.8 0 0 0` from all zeros turned A4 -298 deg the long way round
+// (the IK's q4 copy 2 pi below the one next to the start). The turn takes the copy of q4 nearest
+// the start, the nearest IK solution's (|q4| <= pi), and joint 4 never goes beyond it.
+TEST(Lin, FromTheWristSingularityTheWristTurnsTheShortWayRound) {
+  const RobotModel model = kinematics::kr210_defaults();
+  const JointVector zero = JointVector::Zero();
+  Pose target = Pose::Identity();
+  target.translation() = Eigen::Vector3d(2.0, 0.3, 1.8);
+  const LinPlan plan = plan_lin(model, zero, target, 1.0, kLinPeriod);
+  ASSERT_EQ(plan.status, PlanStatus::ok) << plan.reason;
+  double max_q4 = 0.0;
+  for (const JointState& s : plan.trajectory.table()) {
+    max_q4 = std::max(max_q4, std::fabs(s.q[3]));
+  }
+  const JointVector end = plan.trajectory.end_state().q;
+  EXPECT_LE(std::fabs(end[3]), M_PI) << "q4 ends at " << end[3];
+  EXPECT_LE(std::fabs(end[5]), M_PI) << "q6 ends at " << end[5];
+  EXPECT_LE(max_q4, M_PI) << "joint 4 turned to " << max_q4 << " rad on the way";
+  // The end is the pose, and its q4 is the nearest IK solution's (up to the free sum q4 + q6).
+  kinematics::IkResult ik;
+  ASSERT_EQ(kinematics::inverse(model, target, zero, ik), kinematics::IkStatus::ok);
+  const std::optional<int> best = kinematics::select_nearest(model, ik, zero);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_NEAR(end[3], ik.solutions[static_cast<std::size_t>(*best)].q[3], 0.05);
+  const Pose reached = kinematics::forward(model, end);
+  EXPECT_LT((reached.translation() - target.translation()).norm(), 1e-6);
 }
 
 // Where refusing is right (a line that only turns about the aligned axes of joints 4 and 6 never
