@@ -1,11 +1,11 @@
 // Planning the pick-and-place before any motion: approach search, joint paths around the scene
 // (kr210::planning), straight lines checked along their whole path, one full check at the end.
 #include "kr210/control/pick_place.hpp"
+#include "kr210/control/scene_check.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/planning/planning.hpp"
 
 #include "joint_torque.hpp"
-#include "scene_check.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -14,9 +14,6 @@
 
 namespace kr210::control {
 namespace {
-
-using detail::Carry;
-using detail::SceneCheck;
 
 /// The grasp-point variants of the search [m]: the fingers' pads are 0.15 m long, centred on the
 /// cylinder's axis by default; with the axis 0.015 m beyond their centre the simulated grip still
@@ -55,12 +52,9 @@ Pose make_pose(const Eigen::Matrix3d& r, const Eigen::Vector3d& p) {
   return pose;
 }
 
-/// What the gripper carries in each part of the job.
-struct Carries {
-  Carry open;     ///< fingers open, nothing held
-  Carry lifting;  ///< closed on the cylinder, which still stands on the board (not checked)
-  Carry holding;  ///< closed, carrying the cylinder
-};
+/// What the gripper carries in each part of the job: open, closed on the cylinder that still
+/// stands on the board (not checked), closed carrying it.
+using Carries = SequenceCarries;
 
 Carries carries_for(const config::RobotConfig& robot, const config::SceneConfig& scene,
                     const PickPlacePoses& poses, const Eigen::Vector3d& target_m) {
@@ -75,75 +69,27 @@ Carries carries_for(const config::RobotConfig& robot, const config::SceneConfig&
   return c;
 }
 
-/// The first sample of a trajectory closer than the clearance, at check_step.
-struct SampleContact {
-  double t_s = 0.0;
-  detail::Contact contact;
-};
-std::optional<SampleContact> check_trajectory(SceneCheck& check, const Trajectory& trajectory,
-                                              const Carry& carry, double step_s,
-                                              double clearance_m) {
-  const double duration = trajectory.duration_s();
-  const int samples = static_cast<int>(std::ceil(duration / step_s));
-  JointState sample;
-  for (int k = 0; k <= samples; ++k) {
-    const double t = std::min(duration, k * step_s);
-    trajectory.sample(t, sample);
-    if (!check.is_free(sample.q, carry, clearance_m)) {
-      return SampleContact{t, *check.check(sample.q, carry, clearance_m)};
-    }
-  }
-  return std::nullopt;
-}
-
-std::string too_close(const detail::Contact& c, double clearance_m, Phase phase, double t_s) {
-  const bool shelf = c.obstacle.rfind("shelf", 0) == 0;
-  return format(
-      "path too close to the %s: the %s comes within %.3f m of %s during %s (%.2f s into the "
-      "step)",
-      shelf ? "shelf" : "scene", c.part.c_str(), clearance_m, c.obstacle.c_str(), phase_name(phase),
-      t_s);
+/// The pick-and-place's refusal of a path: the scene check's, in the phase it was planned for.
+std::string too_close(PathContact hit, Phase phase) {
+  hit.phase = phase;
+  hit.step = 0;  // "into the step"
+  return hit.describe();
 }
 
 /// Every sampled step of a planned sequence against the scene, with what the gripper carries.
-ClearanceReport check_sequence(SceneCheck& check, const config::SceneConfig& scene,
-                               const Carries& carries, const MotionSequence& planned) {
-  bool holding = false;
-  // The cylinder stands on a board when the gripper closes; the first motion after the close
-  // (the lift) takes it off its support, so the held cylinder is checked from the next one on.
-  bool lifted = false;
-  for (int s = 0; s < planned.size(); ++s) {
-    const auto& step = planned.step(s);
-    if (step.kind == MotionSequence::StepKind::gripper) {
-      if (step.gripper == motion::GripperAction::close) {
-        holding = true;
-        lifted = false;
-      } else if (step.gripper == motion::GripperAction::open) {
-        holding = false;
-      }
-      continue;
-    }
-    if (step.kind == MotionSequence::StepKind::wait) {
-      continue;
-    }
-    const bool lifting = holding && !lifted;
-    const Carry& carry = !holding ? carries.open : lifting ? carries.lifting : carries.holding;
-    if (const auto hit = check_trajectory(check, step.trajectory, carry, scene.task.check_step_s,
-                                          scene.task.clearance_m)) {
-      ClearanceReport report;
-      report.ok = false;
-      report.step = s;
-      report.phase = step.phase;
-      report.t_s = hit->t_s;
-      report.part = hit->contact.part;
-      report.obstacle = hit->contact.obstacle;
-      return report;
-    }
-    if (lifting) {
-      lifted = true;
-    }
+ClearanceReport check_sequence(SceneCheck& check, const Carries& carries,
+                               const MotionSequence& planned) {
+  ClearanceReport report;
+  if (const auto hit = check.check_sequence(planned, carries)) {
+    report.ok = false;
+    report.step = hit->step;
+    report.phase = hit->phase;
+    report.t_s = hit->t_s;
+    report.part = hit->contact.part;
+    report.obstacle = hit->contact.obstacle;
+    report.refusal = too_close(*hit, hit->phase);
   }
-  return {};
+  return report;
 }
 
 /// The search's stages in the order a candidate passes them; a refusal reports the candidate
@@ -369,9 +315,8 @@ bool Search::line(JointVector& q, const Pose& pose, Phase phase, const Carry& ca
           "): LIN refused: " + lin.reason;
     return false;
   }
-  if (const auto hit = check_trajectory(check_, lin.trajectory, carry, scene_.task.check_step_s,
-                                        scene_.task.clearance_m)) {
-    why = too_close(hit->contact, scene_.task.clearance_m, phase, hit->t_s);
+  if (const auto hit = check_.check_path(lin.trajectory, carry)) {
+    why = too_close(*hit, phase);
     return false;
   }
   q = lin.trajectory.end_state().q;
@@ -510,11 +455,9 @@ bool Search::try_branch(const PickPlacePoses& poses, const JointVector& q_pre,
       if (!plan_within_torque(plan)) {
         continue;
       }
-      const ClearanceReport report = check_sequence(check_, scene_, carries_, plan.sequence);
+      const ClearanceReport report = check_sequence(check_, carries_, plan.sequence);
       if (!report.ok) {
-        note(Stage::sequence, report.phase,
-             too_close({report.part, report.obstacle}, scene_.task.clearance_m, report.phase,
-                       report.t_s));
+        note(Stage::sequence, report.phase, report.refusal);
         if (b == 0.0) {
           break;
         }
@@ -621,7 +564,7 @@ ClearanceReport check_shelf_clearance(const config::RobotConfig& robot,
   // The default approach's grasp: the cylinder at -grasp_offset in the gripper frame.
   const Eigen::Vector3d target = Eigen::Vector3d::Zero();
   const PickPlacePoses poses = pick_place_poses(scene, target);
-  return check_sequence(check, scene, carries_for(robot, scene, poses, target), planned);
+  return check_sequence(check, carries_for(robot, scene, poses, target), planned);
 }
 
 PickPlacePlan plan_pick_place(const config::RobotConfig& robot, const config::SceneConfig& scene,

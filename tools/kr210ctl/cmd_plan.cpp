@@ -1,7 +1,9 @@
 // kr210ctl plan: plan a PTP or LIN motion and print it as CSV sampled at the control period.
 //
 //   kr210ctl plan ptp Q1..Q6 [--from Q1..Q6] [--deg] [--speed PCT] [--period S] [--config FILE]
+//                            [--scene FILE | --no-scene]
 //   kr210ctl plan lin X Y Z ROLL PITCH YAW [--from Q1..Q6] [--deg] [--speed PCT] [--period S]
+//                            [--scene FILE | --no-scene]
 //
 // Output: a header row, then one row per period from t = 0 to the end (the last row is the end
 // state at rest): t,q1..q6,qd1..qd6,qdd1..qdd6 in seconds, rad, rad/s, rad/s^2 (a contract).
@@ -9,7 +11,11 @@
 // --from defaults to all joints zero, at rest. Joints are radians, or degrees with --deg (also
 // the LIN target's angles). --speed is the override in percent, 1 to 100.
 // The CSV is bounded: a move longer than kMaxRows samples is refused (raise --period).
-// Exit status: 0 planned, 1 refused by the planner (the reason is printed to stderr), 2 bad
+// The planned path is checked against the scene (--scene, default config/scene.yaml; the gripper
+// open) as pick-and-place checks its paths: a path closer than task.clearance to it is refused,
+// naming the part, the object and where along the path. --no-scene: the bare arm.
+// Exit status: 0 planned, 1 refused by the planner or the scene check (the reason is printed to
+// stderr), 2 bad
 // arguments or configuration: a bad number, a joint outside its limits (named with its limits),
 // a LIN position further than 100 m.
 #include "cli_util.hpp"
@@ -17,6 +23,7 @@
 #include "kr210/config/robot.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 #include "kr210/motion/motion.hpp"
+#include "scene_option.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -37,6 +44,7 @@ struct PlanOptions {
   double speed_pct = 100.0;
   double period_s = 1e-3;
   std::string config = config::default_robot_path();
+  SceneOption scene;
 };
 
 /// Shortest sample period: 10 kHz, above the fastest loop kr210ctl runs (4 kHz). The LIN planner
@@ -136,6 +144,15 @@ int run_plan(const PlanOptions& opt, bool lin) {
       return kExitFailure;
     }
   }
+  if (const auto check = make_scene_check(opt.scene, robot)) {
+    const control::Carry open = control::carry_at_opening(
+        robot, robot.gripper.gap_at_zero_m - 2.0 * robot.gripper.open_command_m);
+    if (const auto hit = check->check_path(traj, open)) {
+      std::fprintf(stderr, "kr210ctl plan %s: refused: %s\n", lin ? "lin" : "ptp",
+                   hit->describe().c_str());
+      return kExitFailure;
+    }
+  }
   print_csv(traj, opt.period_s);
   return kExitOk;
 }
@@ -151,6 +168,7 @@ void add_common(CLI::App& app, PlanOptions& opt) {
       ->check(real_in(kMinPeriodS, 1.0, "s"))
       ->capture_default_str();
   app.add_option("--config", opt.config, "robot configuration file")->capture_default_str();
+  add_scene_option(app, opt.scene);
 }
 
 const Registrar cmd_plan_registrar{

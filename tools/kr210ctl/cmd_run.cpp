@@ -13,9 +13,13 @@
 //   run: cycles N telemetry_rows N ...
 // (--json: {"cycles":N,"telemetry_rows":N,"telemetry_dropped":N,"signal":S,"fault":"none",
 //  "at_rest":true,"q_cmd":[..],"stats":{..},"telemetry":path|null,"telemetry_error":s|null,
-//  "speed_percent":..,"clock":"stepped"|"realtime","backend":name}).
-// Exit 0; 1 if a fault was latched, the telemetry could not be written or the backend failed;
-// 2 on bad arguments or configuration.
+//  "speed_percent":..,"clock":"stepped"|"realtime","backend":name,"refused":s|null}).
+// Every PTP is checked over its whole path against the scene before it is submitted (--scene FILE,
+// default config/scene.yaml; the check of pick-and-place: collision model, task.clearance): a path
+// too close is refused, naming the part, the object and where along the path, and the run ends
+// there ("refused" in --json). --no-scene: the bare arm.
+// Exit 0; 1 if a fault was latched, a move was refused, the telemetry could not be written or the
+// backend failed; 2 on bad arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
@@ -27,6 +31,7 @@
 #include "kr210/control/controller.hpp"
 #include "kr210/control/motion.hpp"
 #include "kr210/control/rt_setup.hpp"
+#include "scene_option.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -53,6 +58,7 @@ struct RunOptions {
   std::string telemetry;
   bool histogram = false;
   bool json = false;
+  SceneOption scene;
 };
 
 int run_run(const RunOptions& opt) {
@@ -83,6 +89,8 @@ int run_run(const RunOptions& opt) {
   const kinematics::JointVector target = joints_from(opt.joints, opt.degrees, "--joints");
   check_joint_limits(robot.model, target, opt.degrees, "--joints");
   const double speed = opt.speed_pct / 100.0;
+  const std::unique_ptr<control::SceneCheck> scene_check = make_scene_check(opt.scene, robot);
+  std::string refused;
   if (cfg.backend == "can" && stepped) {
     throw UsageError(
         "--backend can needs --clock realtime: the drives on the bus run in real time");
@@ -92,7 +100,7 @@ int run_run(const RunOptions& opt) {
   context.robot = &robot;
   context.clock = stepped ? ClockMode::stepped : ClockMode::realtime;
   context.period_s = cfg.period_s();
-  context.scene_path = config::default_scene_path();
+  context.scene_path = opt.scene.path.empty() ? config::default_scene_path() : opt.scene.path;
   context.can_path = opt.can_path;
   FailSafe fail_safe;  // SIGINT/SIGTERM: controlled stop; a crash: the drives are stopped
   auto hw = make_backend(cfg.backend, context);
@@ -149,6 +157,14 @@ int run_run(const RunOptions& opt) {
       // The target was checked before the run: this is the planner failing on good input.
       throw std::runtime_error(std::string("cannot plan the PTP: ") + control::to_string(planned));
     }
+    if (scene_check) {
+      if (const auto hit = scene_check->check_path(
+              move, control::carry_at_opening(robot, s.gripper.opening_m))) {
+        refused = hit->describe();
+        spdlog::error("run: PTP refused before it moved: {}", refused);
+        break;
+      }
+    }
     const control::SubmitResult id = controller.submit(move);
     if (!id.ok()) {
       throw std::runtime_error(std::string("submit refused: ") + id.error);
@@ -172,7 +188,7 @@ int run_run(const RunOptions& opt) {
   const control::ControllerStatus s = controller.status();
   const std::uint64_t rows = controller.telemetry_rows_written();
   const std::string telemetry_error = controller.telemetry_error();
-  const bool failed = s.fault.latched() || !telemetry_error.empty();
+  const bool failed = s.fault.latched() || !telemetry_error.empty() || !refused.empty();
   if (opt.json) {
     Json out = {
         {"cycles", stats.cycles},
@@ -187,7 +203,8 @@ int run_run(const RunOptions& opt) {
         {"telemetry_error", telemetry_error.empty() ? Json(nullptr) : Json(telemetry_error)},
         {"speed_percent", opt.speed_pct},
         {"clock", stepped ? "stepped" : "realtime"},
-        {"backend", cfg.backend}};
+        {"backend", cfg.backend},
+        {"refused", refused.empty() ? Json(nullptr) : Json(refused)}};
     if (s.fault.latched()) {
       out["fault_message"] = s.fault.message.data();
     }
@@ -199,6 +216,9 @@ int run_run(const RunOptions& opt) {
                 static_cast<unsigned long long>(rows), signal, control::to_string(s.fault.reason));
     if (s.fault.latched()) {
       std::printf("fault: %s\n", s.fault.message.data());
+    }
+    if (!refused.empty()) {
+      std::printf("refused: %s\n", refused.c_str());
     }
   }
   if (!telemetry_error.empty()) {
@@ -241,6 +261,7 @@ const Registrar cmd_run_registrar(
       app.add_flag("--histogram", opt->histogram,
                    "print the full statistics table with latency histograms");
       app.add_flag("--json", opt->json, "one JSON object on stdout");
+      add_scene_option(app, opt->scene);
       return [opt] { return run_run(*opt); };
     });
 

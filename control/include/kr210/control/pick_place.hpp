@@ -76,6 +76,7 @@ struct ClearanceReport {
   double t_s = 0.0;      ///< time into that step
   std::string part;      ///< "gripper", "right finger", "left finger", "held cylinder", a link
   std::string obstacle;  ///< "board 2", "upright 3", "floor"
+  std::string refusal;   ///< the scene check's line (SceneCheck, PathContact::describe)
 };
 /// Samples every motion step of a planned sequence every task.check_step (and at each end) and
 /// tests the robot, both fingers (open, or closed on the cylinder after a close) and the held
