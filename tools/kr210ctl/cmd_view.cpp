@@ -7,6 +7,7 @@
 #include "../plot/telemetry_csv.hpp"
 #include "../plot/telemetry_runs.hpp"
 #include "command.hpp"
+#include "kr210/config/collision_model.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/phase.hpp"
@@ -190,6 +191,25 @@ std::string build_data(const ViewOptions& options, const telemetry::Table& table
   j.key("radius").number(scene.target.radius_m);
   j.key("length").number(scene.target.length_m);
   j.close('}');
+  // scene.yaml `obstacles:` (the same layout as GET /api/v1/model's, pendant_page.hpp).
+  j.key("obstacles").open('[');
+  for (const auto& o : scene.obstacles) {
+    const bool is_box = o.shape.kind == config::ShapeKind::box;
+    const Eigen::Quaterniond r(o.shape.pose.rotation());
+    j.open('{');
+    j.key("name").string(o.name);
+    j.key("shape").string(is_box ? "box" : "cylinder");
+    j.key("center").vec(o.shape.pose.translation());
+    j.key("quat_xyzw").open('[').number(r.x()).number(r.y()).number(r.z()).number(r.w()).close(']');
+    if (is_box) {
+      j.key("size").vec(o.shape.size_m);
+    } else {
+      j.key("radius").number(o.shape.radius_m);
+      j.key("length").number(o.shape.length_m);
+    }
+    j.close('}');
+  }
+  j.close(']');
   j.close('}');
 
   j.key("phases").open('[');

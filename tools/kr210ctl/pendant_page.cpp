@@ -3,6 +3,7 @@
 // tools/viewer/src/scene.js.
 #include "pendant_page.hpp"
 
+#include "kr210/config/collision_model.hpp"
 #include "kr210/control/phase.hpp"
 
 #include <cstdlib>
@@ -74,6 +75,22 @@ nlohmann::json pendant_model(const config::RobotConfig& robot, const config::Sce
   for (const auto& box : scene.shelf.boxes())
     boxes.push_back({{"center", vec(box.center_m)}, {"size", vec(box.size_m)}});
   const auto& bin = scene.bin;
+  nlohmann::json obstacles = nlohmann::json::array();
+  for (const auto& o : scene.obstacles) {
+    const bool is_box = o.shape.kind == config::ShapeKind::box;
+    const Eigen::Quaterniond r(o.shape.pose.rotation());
+    nlohmann::json item = {{"name", o.name},
+                           {"shape", is_box ? "box" : "cylinder"},
+                           {"center", vec(o.shape.pose.translation())},
+                           {"quat_xyzw", {r.x(), r.y(), r.z(), r.w()}}};
+    if (is_box) {
+      item["size"] = vec(o.shape.size_m);
+    } else {
+      item["radius"] = o.shape.radius_m;
+      item["length"] = o.shape.length_m;
+    }
+    obstacles.push_back(item);
+  }
   nlohmann::json phases = nlohmann::json::array();
   for (int p = 0; p < control::kPhaseCount; ++p)
     phases.push_back(control::phase_name(static_cast<control::Phase>(p)));
@@ -98,7 +115,8 @@ nlohmann::json pendant_model(const config::RobotConfig& robot, const config::Sce
           {"z_min", 0.0},
           {"height", bin.height_m},
           {"floor", bin.floor_thickness_m}}},
-        {"cylinder", {{"radius", scene.target.radius_m}, {"length", scene.target.length_m}}}}},
+        {"cylinder", {{"radius", scene.target.radius_m}, {"length", scene.target.length_m}}},
+        {"obstacles", obstacles}}},
       {"phases", phases},
   };
 }

@@ -30,7 +30,9 @@ namespace kr210::cli {
 /// {name, origin[3] m, axis[3], lower, upper rad}, robot.gripper_joint.origin, robot.gripper
 /// {base_box, finger_box, right_finger_origin, left_finger_origin [m], gap_at_zero [m]};
 /// scene.shelf.boxes[{center, size}], scene.bin {center, outer_radius, inner_radius, z_min,
-/// height, floor}, scene.cylinder {radius, length}. Set-up only (allocates).
+/// height, floor}, scene.cylinder {radius, length}, scene.obstacles[{name, shape "box" |
+/// "cylinder", center [m], quat_xyzw, size [m] (box) | radius, length [m] (cylinder, axis = its
+/// local z)}] (scene.yaml `obstacles:`). Set-up only (allocates).
 [[nodiscard]] nlohmann::json pendant_model(const config::RobotConfig& robot,
                                            const config::SceneConfig& scene);
 

@@ -243,6 +243,7 @@ function main() {
       cylinderVisible: world.cylinder.visible,
       gripper: worldPosition(robot.gripper),
       bin: data.scene.bin,
+      obstacles: world.group.children.filter((o) => o.name.startsWith('obstacle.')).map((o) => o.name),
     }),
     /** Page position [x, y] in CSS pixels where a world point [m] is drawn. */
     project: stage.project,

@@ -1,6 +1,6 @@
 // The KR210 scene shared by the replay page (main.js) and the pendant (pendant/pendant.js): the
-// arm built from the robot config's URDF joint origins and axes, the shelf, the bin and the
-// cylinder, and the stage (renderer, lights, floor grid, camera with orbit controls). The geometry
+// arm built from the robot config's URDF joint origins and axes, the shelf, the bin, the
+// scene's obstacles and the cylinder, and the stage (renderer, lights, floor grid, camera with orbit controls). The geometry
 // comes as JSON in the layout of data.md ("robot" and "scene"), from `kr210ctl view` or from
 // `kr210ctl serve` (GET /api/v1/model).
 import * as THREE from 'three';
@@ -11,6 +11,8 @@ const DARK_COLOR = 0x3c4248;
 const SHELF_COLOR = 0x8896a6;
 const BIN_COLOR = 0x2f8f5a;
 const CYLINDER_COLOR = 0x2f6cf0;
+// scene.yaml `obstacles:`: a saturated purple (hue about 290 deg) that nothing else uses.
+export const OBSTACLE_COLOR = 0xa030d0;
 
 function v3(a) {
   return new THREE.Vector3(a[0], a[1], a[2]);
@@ -126,6 +128,23 @@ export function buildScene(sceneData) {
   floor.position.z = bin.z_min + bin.floor / 2;
   binGroup.add(wall, inner, floor);
   group.add(binGroup);
+  // Every obstacle of the scene (boxes and cylinders, axis = local z), named obstacle.<name> as
+  // the collision model names them.
+  const obstacleMat = material(OBSTACLE_COLOR);
+  for (const o of sceneData.obstacles || []) {
+    let mesh;
+    if (o.shape === 'cylinder') {
+      const geom = new THREE.CylinderGeometry(o.radius, o.radius, o.length, 32);
+      geom.rotateX(Math.PI / 2);
+      mesh = new THREE.Mesh(geom, obstacleMat);
+    } else {
+      mesh = new THREE.Mesh(new THREE.BoxGeometry(o.size[0], o.size[1], o.size[2]), obstacleMat);
+    }
+    mesh.position.set(o.center[0], o.center[1], o.center[2]);
+    if (o.quat_xyzw) mesh.quaternion.set(o.quat_xyzw[0], o.quat_xyzw[1], o.quat_xyzw[2], o.quat_xyzw[3]);
+    mesh.name = `obstacle.${o.name}`;
+    group.add(mesh);
+  }
   const c = sceneData.cylinder;
   const cylGeom = new THREE.CylinderGeometry(c.radius, c.radius, c.length, 32);
   cylGeom.rotateX(Math.PI / 2);  // the target's axis is its local z
