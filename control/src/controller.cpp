@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <future>
 #include <mutex>
@@ -440,7 +441,8 @@ class Controller::Impl {
     if (read_ok) {
       measured_q_ = state.position_rad;
       const hal::CollisionReport& collision = hw_.collision();
-      if (collision.active && !fault_.latched()) {
+      track_contact(collision);
+      if (collision.active && !fault_.latched() && !contact_tolerated(collision)) {
         latch_collision(collision);
       }
     } else {
@@ -792,6 +794,17 @@ class Controller::Impl {
       return;
     }
     ack_pending_ = false;
+    if (fault_.reason == FaultReason::collision) {
+      // The contact may last after the stop (the arm rests against the obstacle): acknowledged,
+      // it no longer latches while it stays the same pair and gets no deeper, so the arm can be
+      // moved out of it.
+      tolerated_.active = true;
+      tolerated_.other = fault_.obstacle;
+      tolerated_.parts = {};
+      tolerated_.parts[0].name = fault_.part;
+      tolerated_.parts[0].depth_m = std::max(fault_.value, contact_depth_seen_m_);
+      tolerated_.absent_s = 0.0;
+    }
     fault_ = FaultInfo{};
     // Restart from where the arm is, as at activation: nothing jumps.
     if (measured_q_.allFinite()) {
@@ -814,6 +827,48 @@ class Controller::Impl {
     std::snprintf(fault_.part.data(), fault_.part.size(), "%s", c.part.data());
     std::snprintf(fault_.obstacle.data(), fault_.obstacle.size(), "%s", c.other.data());
     latch({FaultReason::collision, -1, c.depth_m, 0.0}, message);
+  }
+
+  // The contact an acknowledged collision fault leaves behind (tolerated_): the depth seen while
+  // the fault is latched, and the end of the tolerance once the contact has been gone for
+  // kContactGoneS of loop time (a contact that flickers while the arm leaves it stays tolerated).
+  void track_contact(const hal::CollisionReport& c) noexcept {
+    if (fault_.reason == FaultReason::collision && c.active) {
+      contact_depth_seen_m_ = std::max(contact_depth_seen_m_, c.depth_m);
+    } else if (!fault_.latched()) {
+      contact_depth_seen_m_ = 0.0;
+    }
+    if (!tolerated_.active) {
+      return;
+    }
+    tolerated_.absent_s = c.active ? 0.0 : tolerated_.absent_s + 1e-9 * period_ns_;
+    if (tolerated_.absent_s > kContactGoneS) {
+      tolerated_.active = false;
+    }
+  }
+
+  // The acknowledged contact, no deeper than it was (plus kContactMarginM): pushing further
+  // into it, or a contact with anything else, latches again. Any robot part may touch that
+  // obstacle: the arm rests against it with more than one (both fingers on a board), and a
+  // backend reports one pair at a time.
+  // "Deeper" is per part: a backend reports one pair at a time, so a part's depth is first known
+  // when it is first reported (then its baseline); the latched part's is the deepest seen while
+  // latched.
+  bool contact_tolerated(const hal::CollisionReport& c) noexcept {
+    if (!tolerated_.active || std::strcmp(c.other.data(), tolerated_.other.data()) != 0) {
+      return false;
+    }
+    for (ToleratedContact::Part& p : tolerated_.parts) {
+      if (p.name[0] == '\0') {
+        p.name = c.part;  // first report of this part
+        p.depth_m = c.depth_m;
+        return true;
+      }
+      if (std::strcmp(p.name.data(), c.part.data()) == 0) {
+        return c.depth_m <= p.depth_m + kContactMarginM;
+      }
+    }
+    return false;  // more parts than any robot has: not the contact that was acknowledged
   }
 
   void latch(const Violation& v, const char* backend_message) noexcept {
@@ -963,6 +1018,7 @@ class Controller::Impl {
     s.configured = configured_;
     s.active = active_;
     s.hold = hold_seen_;
+    s.contact_tolerated = tolerated_.active;
     status_buffer_.publish(s);
   }
 
@@ -1023,6 +1079,21 @@ class Controller::Impl {
   double phase_start_s_ = 0.0;
   FaultInfo fault_{};
   bool ack_pending_ = false;
+  /// Of an acknowledged collision (track_contact, contact_tolerated).
+  static constexpr double kContactGoneS = 0.25;
+  static constexpr double kContactMarginM = 0.005;
+  struct ToleratedContact {
+    bool active = false;
+    std::array<char, 48> other{};  // the obstacle
+    struct Part {
+      std::array<char, 32> name{};  // empty: a free slot
+      double depth_m = 0.0;         // the baseline depth of this part
+    };
+    std::array<Part, 12> parts{};
+    double absent_s = 0.0;
+  };
+  ToleratedContact tolerated_{};
+  double contact_depth_seen_m_ = 0.0;
   std::uint64_t consecutive_overruns_ = 0;
   TelemetryRecord record_{};
   ControllerStatus status_local_{};

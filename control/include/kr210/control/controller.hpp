@@ -38,7 +38,10 @@
 ///
 /// Collisions: a backend's collision report (hal::HardwareInterface::collision(), e.g. the
 /// simulator's contacts) latches the fault `collision` with the part and the obstacle, and makes
-/// the same controlled stop as every other command-side fault.
+/// the same controlled stop as every other command-side fault. acknowledge_fault() clears it once
+/// the stop has ended even while the contact lasts: a contact with that obstacle (by any part, at
+/// most 5 mm deeper than seen while latched) is then tolerated until it has been gone for 0.25 s,
+/// so the arm can be moved out of it (status().contact_tolerated).
 ///
 /// Holding on the brakes: where the backend asks for it (hal::HardwareInterface::hold_after_s(),
 /// can.yaml hold_with_brake) or config.hold_after_s does, the controller asks the backend to
@@ -128,6 +131,9 @@ struct ControllerStatus {
   /// Holding on the brakes (hold_with_brake): anything but released means the drives are, or
   /// are going, disabled on closed brakes and a submitted motion waits for the release.
   hal::HoldState hold = hal::HoldState::released;
+  /// An acknowledged collision's contact lasts and is tolerated (the same pair, no deeper): the
+  /// arm may be moved out of it. Any other contact, or a deeper one, latches `collision` again.
+  bool contact_tolerated = false;
 
   /// No motion running or stopping (idle or holding). A motion submitted but not yet taken by
   /// the control thread does not count: compare motion_id / last_finished_id with submit's id.
