@@ -65,6 +65,12 @@ std::optional<Contact> SceneCheck::check(const JointVector& q, const Carry& carr
   return Contact{c.part, c.other};
 }
 
+collision::Contact SceneCheck::contact(const JointVector& q, const Carry& carry,
+                                       double clearance_m) noexcept {
+  return checker_.check(q, opening(carry), carry.holding ? &carry.object_in_gripper : nullptr,
+                        clearance_m);
+}
+
 Clearance SceneCheck::clearance(const JointVector& q, const Carry& carry) {
   const collision::Contact c =
       checker_.distance(q, opening(carry), carry.holding ? &carry.object_in_gripper : nullptr);
@@ -75,15 +81,15 @@ Clearance SceneCheck::clearance(const JointVector& q, const Carry& carry) {
   return out;
 }
 
-std::optional<PathContact> SceneCheck::check_path(const Trajectory& trajectory,
-                                                  const Carry& carry) {
+std::optional<PathContact> SceneCheck::check_path(const Trajectory& trajectory, const Carry& carry,
+                                                  StartWithin start_within) {
   const double duration = trajectory.duration_s();
   const int samples = static_cast<int>(std::ceil(duration / step_s_));
   JointState sample;
   trajectory.sample(0.0, sample);
   // Recovering: the start is within the clearance; the smallest distance must not fall until
   // the arm is clear.
-  bool leaving = !is_free(sample.q, carry, clearance_m_);
+  bool leaving = start_within == StartWithin::may_leave && !is_free(sample.q, carry, clearance_m_);
   double start_distance = 0.0;
   double last_distance = 0.0;
   if (leaving) {

@@ -10,7 +10,8 @@
 
 #include <string>
 
-namespace kr210::control {
+// A namespace of its own: the unity build puts this file beside the other control tests.
+namespace kr210::control::scene_check_test {
 namespace {
 
 using testing::shipped::robot;
@@ -87,10 +88,16 @@ TEST(SceneCheck, FromAStartWithinTheClearanceOnlyMotionsOutAreAccepted) {
   const JointVector stuck = s.q;
   const Clearance c = check.clearance(stuck, open_gripper());
   ASSERT_FALSE(c.clear) << c.distance_m;
-  // Back out the way it came: accepted.
-  EXPECT_FALSE(check.check_path(ptp(stuck, home, 0.1), open_gripper()).has_value());
+  // Back out the way it came: accepted where the start may leave; refused at its start for a
+  // planner's own paths (pick-and-place).
+  constexpr StartWithin kLeave = StartWithin::may_leave;
+  EXPECT_FALSE(check.check_path(ptp(stuck, home, 0.1), open_gripper(), kLeave).has_value());
+  const auto strict = check.check_path(ptp(stuck, home, 0.1), open_gripper());
+  ASSERT_TRUE(strict.has_value());
+  EXPECT_EQ(strict->t_s, 0.0);
+  EXPECT_FALSE(strict->closer);
   // On into the shelf: refused as going closer, from the start's distance to a smaller one.
-  const auto deeper = check.check_path(ptp(stuck, kIssuePtp, 0.1), open_gripper());
+  const auto deeper = check.check_path(ptp(stuck, kIssuePtp, 0.1), open_gripper(), kLeave);
   ASSERT_TRUE(deeper.has_value());
   EXPECT_TRUE(deeper->closer);
   EXPECT_LT(deeper->distance_m, deeper->start_distance_m);
@@ -117,4 +124,4 @@ TEST(SceneCheck, ASequenceNamesTheStepThatComesTooClose) {
 }
 
 }  // namespace
-}  // namespace kr210::control
+}  // namespace kr210::control::scene_check_test

@@ -147,7 +147,7 @@ int run_plan(const PlanOptions& opt, bool lin) {
   if (const auto check = make_scene_check(opt.scene, robot)) {
     const control::Carry open = control::carry_at_opening(
         robot, robot.gripper.gap_at_zero_m - 2.0 * robot.gripper.open_command_m);
-    if (const auto hit = check->check_path(traj, open)) {
+    if (const auto hit = check->check_path(traj, open, control::StartWithin::may_leave)) {
       std::fprintf(stderr, "kr210ctl plan %s: refused: %s\n", lin ? "lin" : "ptp",
                    hit->describe().c_str());
       return kExitFailure;

@@ -158,8 +158,9 @@ int run_run(const RunOptions& opt) {
       throw std::runtime_error(std::string("cannot plan the PTP: ") + control::to_string(planned));
     }
     if (scene_check) {
-      if (const auto hit = scene_check->check_path(
-              move, control::carry_at_opening(robot, s.gripper.opening_m))) {
+      if (const auto hit =
+              scene_check->check_path(move, control::carry_at_opening(robot, s.gripper.opening_m),
+                                      control::StartWithin::may_leave)) {
         refused = hit->describe();
         spdlog::error("run: PTP refused before it moved: {}", refused);
         break;

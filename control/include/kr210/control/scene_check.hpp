@@ -12,8 +12,9 @@
 ///   //  1.42 s into the motion (63 % of 2.25 s)"
 ///
 /// A motion that starts closer than the clearance (after a collision, while recovering) is
-/// judged by its clearance instead: it is accepted when the smallest distance to the scene never
-/// falls along the path (it moves the arm out) and, once clear, it stays clear.
+/// refused at its start, or, with StartWithin::may_leave, judged by its clearance instead: it is
+/// accepted when the smallest distance to the scene never falls along the path (it moves the arm
+/// out) and, once clear, it stays clear.
 ///
 /// Threads: set-up allocates; one thread at a time (the collision checker's workspace).
 /// is_free allocates nothing; the others allocate (names, FCL's penetration depth).
@@ -23,6 +24,7 @@
 #include "kr210/config/scene.hpp"
 #include "kr210/control/motion.hpp"
 
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -43,6 +45,12 @@ struct SequenceCarries {
   Carry open;
   Carry lifting;
   Carry holding;
+};
+
+/// What a path that starts within the clearance may do.
+enum class StartWithin : std::uint8_t {
+  refuse,     ///< nothing: refused at its start (a planner's own paths)
+  may_leave,  ///< move out: the smallest distance may not fall until clear (recovery)
 };
 
 /// A robot part closer than the clearance to a scene object (or another part).
@@ -93,14 +101,20 @@ class SceneCheck {
   /// The first contact closer than clearance_m, if any.
   [[nodiscard]] std::optional<Contact> check(const JointVector& q, const Carry& carry,
                                              double clearance_m);
+  /// check() without allocating, for the control thread: the names point into the collision
+  /// model (valid as long as this check).
+  [[nodiscard]] collision::Contact contact(const JointVector& q, const Carry& carry,
+                                           double clearance_m) noexcept;
   /// The smallest distance over every checked pair at q, against the scene's clearance.
   [[nodiscard]] Clearance clearance(const JointVector& q, const Carry& carry);
 
   /// The trajectory sampled every step_s (and at its end) against the clearance: the first
   /// sample too close, or nothing when clear. A start within the clearance: see the header.
-  [[nodiscard]] std::optional<PathContact> check_path(const Trajectory& trajectory,
-                                                      const Carry& carry);
-  /// Every motion step of a planned sequence, with the carry its gripper steps give it.
+  [[nodiscard]] std::optional<PathContact> check_path(
+      const Trajectory& trajectory, const Carry& carry,
+      StartWithin start_within = StartWithin::refuse);
+  /// Every motion step of a planned sequence, with the carry its gripper steps give it (each
+  /// step's start within the clearance is refused).
   [[nodiscard]] std::optional<PathContact> check_sequence(const MotionSequence& planned,
                                                           const SequenceCarries& carries);
 
