@@ -96,6 +96,19 @@ components:
             holding: {type: boolean}
             force: {type: number}
         fault: {$ref: '#/components/schemas/Fault'}
+        recovering:
+          type: object
+          nullable: true
+          description: >-
+            after an acknowledged collision, until the arm is clear of the scene by the clearance
+            again (docs/scene_check.md): only moves that increase the clearance run, at most at
+            speed_pct; null otherwise
+          properties:
+            link: {type: string, description: "the robot part closest to the scene, e.g. finger_left"}
+            object: {type: string, description: "what it is closest to, e.g. shelf.board_2"}
+            clearance_m: {type: number, description: "its signed distance (negative: penetration)"}
+            required_m: {type: number, description: "the clearance to reach (scene.yaml task.clearance)"}
+            speed_pct: {type: number, description: "speed cap of moves and jogs [%]"}
         job: {type: integer, nullable: true, description: the running job}
         jog:
           type: object
@@ -230,6 +243,10 @@ paths:
   /api/v1/move:
     post:
       summary: queue a PTP to joints or a pose, or a LIN to a pose
+      description: >-
+        The planned path is checked against the scene before any motion (docs/scene_check.md): a
+        path closer than the clearance fails the job with "refused before any motion: ..." and
+        the result {refused, part, obstacle, clearance_m, t_s, percent, duration_s, recovering}.
       requestBody:
         required: true
         content:

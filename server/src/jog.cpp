@@ -17,6 +17,51 @@ JogHook::JogHook(const kinematics::RobotModel& model, const JogLimits& limits, d
       amax_(model.limits.acceleration_rad_s2 * limits.joint_acceleration_fraction),
       ring_(64) {}
 
+SceneJogGuard::SceneJogGuard(const config::RobotConfig& robot, const config::SceneConfig& scene)
+    : robot_(robot),
+      check_(robot, scene),
+      clearance_m_(scene.task.clearance_m),
+      opening_m_(robot.gripper.gap_at_zero_m - 2.0 * robot.gripper.open_command_m) {}
+
+bool SceneJogGuard::clear(const kinematics::JointVector& q, const char*& part,
+                          const char*& obstacle) noexcept {
+  const control::Carry carry =
+      control::carry_at_opening(robot_, opening_m_.load(std::memory_order_relaxed));
+  const collision::Contact c =
+      check_.contact(q, carry, clearance_m_.load(std::memory_order_relaxed));
+  part = c.part;
+  obstacle = c.other;
+  return !c.collides;
+}
+
+bool JogHook::braking_path_clear(const kinematics::JointVector& v) noexcept {
+  // kLookaheadCycles on towards v within the ramp, then the ramp down to rest: each joint moves
+  // monotonically from q_ to q_stop, so the middle and the end of the segment stand for the path.
+  // One period of slack for the discrete ramp.
+  const double h = kLookaheadCycles * period_s_;
+  kinematics::JointVector q_stop;
+  for (int i = 0; i < kinematics::kNumJoints; ++i) {
+    const double qd_ahead = qd_[i] + std::clamp(v[i] - qd_[i], -amax_[i] * h, amax_[i] * h);
+    const double q_ahead = q_[i] + 0.5 * (qd_[i] + qd_ahead) * h;
+    q_stop[i] = q_ahead + qd_ahead * std::abs(qd_ahead) / (2.0 * amax_[i]) + qd_ahead * period_s_;
+  }
+  const char* part = "";
+  const char* obstacle = "";
+  for (const double s : {0.5, 1.0}) {
+    if (!guard_->clear(q_ + s * (q_stop - q_), part, obstacle)) {
+      if (!blocked_) {
+        stop_part_.store(part, std::memory_order_relaxed);
+        stop_obstacle_.store(obstacle, std::memory_order_relaxed);
+        stop_count_.fetch_add(1, std::memory_order_release);
+      }
+      blocked_ = true;
+      return false;
+    }
+  }
+  blocked_ = false;
+  return true;
+}
+
 bool JogHook::command(const JogCommand& command) noexcept {
   if (command.kind != JogCommand::Kind::stop) {
     active_.store(true, std::memory_order_release);  // seen at once by the caller's next check
@@ -104,6 +149,10 @@ void JogHook::on_cycle(double t_s, const hal::JointState& measured,
       const double down = q_[i] - (model_.limits.lower_rad[i] + limits_.limit_margin_rad);
       v[i] = std::min(v[i], std::sqrt(2.0 * a * std::max(0.0, up)));
       v[i] = std::max(v[i], -std::sqrt(2.0 * a * std::max(0.0, down)));
+    }
+    // Stop short of the scene (the guard): brake now where going on would not stay clear.
+    if (guard_ != nullptr && !v.isZero(0.0) && !braking_path_clear(v)) {
+      v.setZero();
     }
     const double dt = period_s_;
     kinematics::JointVector qd_new;

@@ -6,6 +6,8 @@
 #include "kr210/control/pick_place.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
+#include "motion_guard.hpp"
+
 #include <civetweb.h>
 #include <spdlog/spdlog.h>
 
@@ -144,7 +146,14 @@ class Server::Impl {
         backend_(backend),
         options_(std::move(options)),
         jog_(robot.model, options_.jog, controller.period_s()),
+        guard_(robot, scene, {options_.check_motions, options_.recovery_speed_pct}),
+        jog_guard_(robot, scene),
         start_(Clock::now()) {
+    // Jogs stop short of the scene (the predictive check on the control thread).
+    if (options_.check_motions) {
+      jog_.set_guard(&jog_guard_);
+    }
+    guard_.set_jog_guard(&jog_guard_);
     // The extra hook (the real-time plane) first: while it drives the arm the jog sees
     // MotionMode::streaming and stands aside (control::CycleHookChain).
     hooks_.add(options_.extra_hook);
@@ -372,8 +381,9 @@ class Server::Impl {
           {"holding", s.gripper.holding},
           {"force", s.gripper.force_n}}},
         {"fault", fault},
+        {"recovering", guard_.recovering(s)},
         {"job", job == 0 ? Json(nullptr) : Json(job)},
-        {"jog", {{"active", jog_.active()}}},
+        {"jog", jog_json()},
         {"realtime", options_.realtime_status ? options_.realtime_status() : Json(nullptr)},
         {"ground_truth", truth_json},
         {"rate_hz", controller_config_.rate_hz},
@@ -398,6 +408,16 @@ class Server::Impl {
       loop_stamp_ = Clock::now();
     }
     return loop_cache_;
+  }
+
+  /// The jog, and the last time it was stopped short of the scene.
+  Json jog_json() const {
+    const JogStops stops = jog_.stops();
+    Json last = nullptr;
+    if (stops.count > 0) {
+      last = Json{{"link", stops.part}, {"object", stops.obstacle}};
+    }
+    return Json{{"active", jog_.active()}, {"stops", stops.count}, {"last_stop", last}};
   }
 
   double now_s() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
@@ -539,6 +559,9 @@ class Server::Impl {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
         cleared = !controller_status_or_throw().fault.latched();
       }
+      if (cleared && s.fault.reason == control::FaultReason::collision) {
+        guard_.collision_acknowledged(s.fault);  // moves only away from it, slowly, until clear
+      }
       return send_json(conn, 200, Json{{"ok", true}, {"cleared", cleared}});
     }
     if (route == "/api/v1/stop") {
@@ -553,13 +576,15 @@ class Server::Impl {
       if (r.mode == JogRequest::Mode::joint) {
         c.kind = JogCommand::Kind::joint;
         c.axis = r.axis;
-        c.fraction = r.speed_pct / 100.0;
+        c.fraction =
+            std::copysign(guard_.speed_fraction(std::abs(r.speed_pct) / 100.0), r.speed_pct);
       } else if (r.mode == JogRequest::Mode::cartesian) {
         c.kind = JogCommand::Kind::cartesian;
         c.tool_frame = r.tool_frame;
+        const double scale = guard_.speed_fraction(1.0);  // the recovery speed while recovering
         for (int i = 0; i < 3; ++i) {
-          c.twist_fraction[static_cast<std::size_t>(i)] = r.linear_pct[i] / 100.0;
-          c.twist_fraction[static_cast<std::size_t>(i) + 3] = r.angular_pct[i] / 100.0;
+          c.twist_fraction[static_cast<std::size_t>(i)] = scale * r.linear_pct[i] / 100.0;
+          c.twist_fraction[static_cast<std::size_t>(i) + 3] = scale * r.angular_pct[i] / 100.0;
         }
       }
       if (c.kind != JogCommand::Kind::stop) {
@@ -570,6 +595,8 @@ class Server::Impl {
           throw RequestError(409, "busy: a job or motion is running (POST /api/v1/stop first)");
         }
       }
+      jog_guard_.set_opening(s.gripper.opening_m);
+      (void)guard_.recovering(s);  // refreshes the clearance the jog keeps while recovering
       std::lock_guard<std::mutex> lock(jog_mutex_);
       if (!jog_.command(c)) {
         throw RequestError(409, "jog commands arrive faster than the loop takes them");
@@ -723,7 +750,21 @@ class Server::Impl {
   // ------------------------------------------------------------------ events
   void pump_main() {
     std::vector<Json> events;
+    std::uint64_t jog_stops = 0;
     while (running_.load()) {
+      // A jog stopped short of the scene: an event, not a fault.
+      if (const JogStops stops = jog_.stops(); stops.count != jog_stops) {
+        jog_stops = stops.count;
+        spdlog::info("serve: jog stopped short of {}: {} within the clearance", stops.obstacle,
+                     stops.part);
+        events.push_back(
+            Json{{"type", "event"},
+                 {"kind", "jog_stopped_short"},
+                 {"link", stops.part},
+                 {"object", stops.obstacle},
+                 {"message", std::string("jog stopped short: ") + stops.part +
+                                 " would come within the clearance of " + stops.obstacle}});
+      }
       {
         std::lock_guard<std::mutex> lock(session_mutex_);
         if (controller_) {
@@ -1027,7 +1068,7 @@ class Server::Impl {
     const double period = controller_config_.period_s();
     if (job.kind == "move") {
       const MoveRequest m = parse_move(job.request, robot_.model.limits);
-      const double speed = m.speed_pct / 100.0;
+      const double speed = guard_.speed_fraction(m.speed_pct / 100.0);
       control::Trajectory trajectory;
       if (m.type == MoveRequest::Type::lin_pose) {
         kinematics::Pose target = kinematics::Pose::Identity();
@@ -1067,6 +1108,9 @@ class Server::Impl {
         if (planned != control::PlanStatus::ok) {
           throw JobFailure(std::string("PTP refused: ") + control::to_string(planned));
         }
+      }
+      if (const auto refusal = guard_.check(trajectory, s)) {
+        throw JobFailure(refusal->message, refusal->detail);  // before any motion
       }
       const double duration = trajectory.duration_s();
       const std::uint64_t id = submit(trajectory);
@@ -1149,6 +1193,8 @@ class Server::Impl {
   SessionBackend& backend_;
   const ServerOptions options_;
   JogHook jog_;
+  detail::MotionGuard guard_;
+  SceneJogGuard jog_guard_;
   control::CycleHookChain hooks_;
   const Clock::time_point start_;
   std::string token_;

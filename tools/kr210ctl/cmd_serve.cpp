@@ -1,7 +1,7 @@
 // kr210ctl serve [--backend B] [--listen ADDR:PORT] [--enable] [--www DIR] [--token-file FILE]
 //                [--telemetry FILE] [--rate HZ] [--object-xyz X Y Z | --spawn N]
 //                [--debug-api] [--port-file FILE] [--controller FILE] [--config FILE]
-//                [--scene FILE] [--can-config FILE]
+//                [--scene FILE] [--can-config FILE] [--no-motion-check] [--recovery-speed P]
 //                [--rt-listen ADDR:PORT --rt-peer ADDR[:PORT] [--rt-timeout-cycles N] [--rt-speed
 //                P]]
 //
@@ -11,8 +11,11 @@
 // the control loop in realtime clock while enabled (POST /api/v1/enable, or --enable at start).
 // A listen address other than loopback needs the bearer token of --token-file (created 0600 at
 // the first start). SIGINT/SIGTERM: controlled stop, drives disabled, telemetry complete, exit 0.
-// Logs go to stderr; state and events are on the API. Exit 1 when the backend or the listener
-// fails, 2 on bad arguments or configuration.
+// Every PTP and LIN of POST /api/v1/move is checked against the scene (--scene) before it runs
+// (--no-motion-check: not, to make a collision on purpose in a test). After an acknowledged
+// collision only moves that increase the clearance run, at most at --recovery-speed percent, until
+// the arm is clear (status "recovering"). Logs go to stderr; state and events are on the API. Exit
+// 1 when the backend or the listener fails, 2 on bad arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
@@ -54,6 +57,8 @@ struct ServeOptions {
   int spawn = 0;
   bool enable = false;
   bool debug_api = false;
+  bool no_motion_check = false;
+  double recovery_speed_pct = 10.0;
   std::size_t max_body = 64 * 1024;
   RealtimeOptions realtime;  // the real-time plane (serve_realtime.hpp)
 };
@@ -112,6 +117,8 @@ int run_serve(const ServeOptions& opt) {
   options.model = pendant_model(robot, scene);
   options.telemetry = opt.telemetry;
   options.debug_api = opt.debug_api;
+  options.check_motions = !opt.no_motion_check;
+  options.recovery_speed_pct = opt.recovery_speed_pct;
   options.max_body_bytes = opt.max_body;
 
   // The real-time plane, bound before the backend comes up (a taken port is a usage error
@@ -224,6 +231,12 @@ const Registrar cmd_serve_registrar(
           ->excludes(xyz);
       app.add_flag("--debug-api", opt->debug_api,
                    "test only: POST /api/v1/debug/fault latches a real command fault");
+      app.add_flag("--no-motion-check", opt->no_motion_check,
+                   "test only: moves are not checked against the scene before they run");
+      app.add_option("--recovery-speed", opt->recovery_speed_pct,
+                     "speed cap [%] after an acknowledged collision, until the arm is clear")
+          ->check(CLI::Range(1.0, 100.0))
+          ->capture_default_str();
       app.add_option("--port-file", opt->port_file, "write the bound port here");
       app.add_option("--max-body", opt->max_body, "largest request body [bytes]")
           ->check(CLI::Range(256, 16 * 1024 * 1024))

@@ -49,6 +49,12 @@ struct ServerOptions {
   /// 404).
   Json model;
   JogLimits jog;
+  /// Check every planned PTP and LIN against the scene before it runs (control::SceneCheck);
+  /// false only to make a collision on purpose (tests). The recovery rule applies either way.
+  bool check_motions = true;
+  /// After an acknowledged collision, until the arm is clear again: the speed cap of moves and
+  /// jogs [%], and only moves that increase the clearance are accepted.
+  double recovery_speed_pct = 10.0;
   /// Telemetry of each enable: this path for the first, PATH.N for the N-th after it (empty:
   /// none).
   std::string telemetry;

@@ -64,6 +64,18 @@ export function streamUrl(location, rate, token = '') {
 }
 
 /** One line for a fault object of the status (null for none). */
+/**
+ * The status's "recovering" (after an acknowledged collision, until the arm is clear again) as one
+ * line saying what is in contact and how to get out; null when not recovering.
+ */
+export function describeRecovering(r) {
+  if (!r) return null;
+  const mm = Number.isFinite(r.clearance_m) ? `${(r.clearance_m * 1000).toFixed(1)} mm` : '?';
+  const need = Number.isFinite(r.required_m) ? `${(r.required_m * 1000).toFixed(0)} mm` : 'the clearance';
+  return `${r.link} is ${mm} from ${r.object} (needs ${need}): jog or move away from it; ` +
+    `only motions that increase the clearance run, at most at ${r.speed_pct ?? 10} %`;
+}
+
 export function describeFault(fault) {
   if (!fault) return null;
   const parts = [fault.reason || 'fault'];

@@ -8,7 +8,7 @@
 // ?rate=HZ (state stream rate, default 30), ?view=top.
 import * as THREE from 'three';
 import { buildRobot, buildScene, createStage, drawnJoints, poseRobot } from '../scene.js';
-import { Api, describeFault, formatDeg, parseTarget, stateProblem, streamUrl } from './api.js';
+import { Api, describeFault, describeRecovering, formatDeg, parseTarget, stateProblem, streamUrl } from './api.js';
 import { Deadman, cartesianJog, jointJog } from './deadman.js';
 
 const params = new URLSearchParams(window.location.search);
@@ -326,6 +326,9 @@ function showState(s) {
   const fault = describeFault(s.fault);
   el('fault-box').hidden = fault === null;
   el('fault').textContent = fault ?? '';
+  const recovering = describeRecovering(s.recovering);
+  el('recovering-box').hidden = recovering === null;
+  el('recovering').textContent = recovering ?? '';
   for (let k = 0; k < 6; ++k) jointCells[k].textContent = formatDeg(s.joints.position[k]);
   const tcp = s.tcp;
   el('tcp-xyz').textContent = tcp?.xyz ? tcp.xyz.map((v) => v.toFixed(3)).join(' ') : '-';
@@ -443,6 +446,8 @@ window.pendant = {
     frames: drawn,
     renderMs,
     fault: el('fault-box').hidden ? null : el('fault').textContent,
+    recovering: el('recovering-box').hidden ? null : el('recovering').textContent,
+    obstacles: world ? world.group.children.filter((o) => o.name.startsWith('obstacle.')).map((o) => o.name) : [],
     error: el('error').textContent,
     pickTarget: ['pick-x', 'pick-y', 'pick-z'].map((id) => el(id).value),
     job: watchedJob,
