@@ -25,7 +25,7 @@ if(bench_sources AND KR210_BUILD_BENCHMARKS)
   add_executable(kr210_bench ${bench_sources})
   target_link_libraries(kr210_bench PRIVATE benchmark::benchmark benchmark::benchmark_main Threads::Threads kr210_warnings
                                             kr210_sanitizers)
-  foreach(module IN ITEMS kinematics motion config collision hal planning control streaming sim_backend can_backend)
+  foreach(module IN ITEMS kinematics motion config collision hal planning control streaming server sim_backend can_backend)
     if(TARGET kr210::${module})
       target_link_libraries(kr210_bench PRIVATE kr210::${module})
     endif()

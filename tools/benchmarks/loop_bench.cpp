@@ -1,7 +1,10 @@
 // Costs on the control cycle: one whole Controller cycle (stepped clock, loopback machine, PTP
 // sampling, safety checks, telemetry record) with and without the IK workload of `kr210ctl
-// jitter`, and its parts: the command check (which plans a stop each cycle), the state check, the
-// SPSC ring and the histogram.
+// jitter`; a jogging cycle side by side with and without the jog's predictive scene check (issue
+// 26: two collision queries of the braking path every cycle); and the parts: the command check
+// (which plans a stop each cycle), the state check, the SPSC ring and the histogram.
+#include "kr210/config/paths.hpp"
+#include "kr210/config/scene.hpp"
 #include "kr210/control/controller.hpp"
 #include "kr210/control/motion.hpp"
 #include "kr210/control/safety.hpp"
@@ -10,6 +13,7 @@
 #include "kr210/control/telemetry.hpp"
 #include "kr210/hal/loopback.hpp"
 #include "kr210/kinematics/kinematics.hpp"
+#include "kr210/server/jog.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -97,6 +101,52 @@ void BM_ControllerCycleWithIk(benchmark::State& state) {
   run_cycles(state, true);
 }
 BENCHMARK(BM_ControllerCycleWithIk);
+
+// Jogging A1 back and forth from home at full jog speed (renewed within the dead-man; the
+// direction turns every 2 s), with or without the predictive check of the default scene.
+void run_jog_cycles(benchmark::State& state, bool guarded) {
+  const auto r = kr210::config::load_robot(kr210::config::default_robot_path());
+  const auto scene = kr210::config::load_scene(kr210::config::default_scene_path());
+  kr210::config::ControllerConfig cfg;
+  cfg.telemetry.enabled = false;
+  kr210::hal::LoopbackHardware hw;
+  kc::Controller controller(r, cfg, hw);
+  kr210::server::JogHook jog(r.model, kr210::server::JogLimits{}, cfg.period_s());
+  kr210::server::SceneJogGuard guard(r, scene);
+  if (guarded) {
+    jog.set_guard(&guard);
+  }
+  controller.set_cycle_hook(&jog);
+  controller.configure();
+  controller.activate();
+  kr210::server::JogCommand c;
+  c.kind = kr210::server::JogCommand::Kind::joint;
+  c.axis = 0;
+  std::uint64_t n = 0;
+  for (auto _ : state) {
+    if (n % 100 == 0) {
+      c.fraction = (n / 2000) % 2 == 0 ? 1.0 : -1.0;
+      (void)jog.command(c);
+    }
+    ++n;
+    benchmark::DoNotOptimize(controller.step());
+  }
+  const auto stats = controller.statistics();
+  state.counters["compute_p99_us"] = stats.compute.p99_us;
+  state.counters["compute_max_us"] = stats.compute.max_us;
+  state.counters["jog_stops"] = static_cast<double>(jog.stops().count);
+  controller.shutdown();
+}
+
+void BM_ControllerCycleJog(benchmark::State& state) {
+  run_jog_cycles(state, false);
+}
+BENCHMARK(BM_ControllerCycleJog);
+
+void BM_ControllerCycleJogSceneCheck(benchmark::State& state) {
+  run_jog_cycles(state, true);
+}
+BENCHMARK(BM_ControllerCycleJogSceneCheck);
 
 void BM_SafetyCheckCommandMoving(benchmark::State& state) {
   const auto limits = kr210::kinematics::kr210_defaults().limits;
