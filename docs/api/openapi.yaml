@@ -114,6 +114,14 @@ components:
           type: object
           properties:
             active: {type: boolean}
+            stops: {type: integer, description: "jogs stopped short of the scene so far (docs/scene_check.md)"}
+            last_stop:
+              type: object
+              nullable: true
+              description: the pair the last of them would have brought within the clearance
+              properties:
+                link: {type: string}
+                object: {type: string}
         ground_truth:
           type: object
           nullable: true
