@@ -24,7 +24,7 @@ namespace kr210::server::detail {
 
 struct GuardOptions {
   /// Check every planned move against the scene (off: serve --no-motion-check, for tests that
-  /// make a collision on purpose; the recovery rule still applies).
+  /// make a collision on purpose; the recovery rule still applies, and jogs are still checked).
   bool check_motions = true;
   /// Speed cap while recovering [%] (1..100).
   double recovery_speed_pct = 10.0;

@@ -149,10 +149,8 @@ class Server::Impl {
         guard_(robot, scene, {options_.check_motions, options_.recovery_speed_pct}),
         jog_guard_(robot, scene),
         start_(Clock::now()) {
-    // Jogs stop short of the scene (the predictive check on the control thread).
-    if (options_.check_motions) {
-      jog_.set_guard(&jog_guard_);
-    }
+    // Jogs stop short of the scene (the predictive check on the control thread), always.
+    jog_.set_guard(&jog_guard_);
     guard_.set_jog_guard(&jog_guard_);
     // The extra hook (the real-time plane) first: while it drives the arm the jog sees
     // MotionMode::streaming and stands aside (control::CycleHookChain).

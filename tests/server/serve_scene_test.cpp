@@ -125,8 +125,23 @@ TEST(ServeScene, ACollisionOnPurposeIsAcknowledgedMovedOutOfAndAPickPlaceThenSuc
   std::printf("[measure] recovering: %s (the collision: %s with %s)\n",
               s.at("recovering").dump().c_str(), part.c_str(), obstacle.c_str());
 
-  // On into the shelf is refused (closer), with the arm left where it is.
+  // In the penetration no jog runs (it could not keep the distance the arm has): stopped short,
+  // an event and no fault, the arm where it was.
   const control::JointVector stuck = joints(s.at("command").at("position"));
+  const int stops_before = s.at("jog").at("stops").get<int>();
+  for (int i = 0; i < 10; ++i) {
+    r = serve.post("/api/v1/jog", Json{{"mode", "joint"}, {"axis", 1}, {"speed", -100}});
+    ASSERT_EQ(r.status, 200) << r.body;
+    std::this_thread::sleep_for(50ms);
+  }
+  std::this_thread::sleep_for(400ms);
+  s = serve.status();
+  EXPECT_EQ(s.at("safety"), "ok") << s.dump();
+  EXPECT_GT(s.at("jog").at("stops").get<int>(), stops_before) << s.dump();
+  EXPECT_LT((joints(s.at("command").at("position")) - stuck).cwiseAbs().maxCoeff(), 1e-3)
+      << s.dump();
+
+  // On into the shelf is refused (closer), with the arm left where it is.
   job = serve.wait_job(
       queue(serve, "/api/v1/move", Json{{"type", "ptp"}, {"joints", kIssuePtp}, {"speed", 10}}));
   ASSERT_EQ(job.at("state"), "failed") << job.dump();

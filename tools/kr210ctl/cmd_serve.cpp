@@ -12,10 +12,11 @@
 // A listen address other than loopback needs the bearer token of --token-file (created 0600 at
 // the first start). SIGINT/SIGTERM: controlled stop, drives disabled, telemetry complete, exit 0.
 // Every PTP and LIN of POST /api/v1/move is checked against the scene (--scene) before it runs
-// (--no-motion-check: not, to make a collision on purpose in a test). After an acknowledged
-// collision only moves that increase the clearance run, at most at --recovery-speed percent, until
-// the arm is clear (status "recovering"). Logs go to stderr; state and events are on the API. Exit
-// 1 when the backend or the listener fails, 2 on bad arguments or configuration.
+// (--no-motion-check: not, to make a collision on purpose in a test), and every jog stops short
+// of it. After an acknowledged collision only moves that increase the clearance run, at most at
+// --recovery-speed percent, until the arm is clear (status "recovering"). Logs go to stderr;
+// state and events are on the API. Exit 1 when the backend or the listener fails, 2 on bad
+// arguments or configuration.
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"

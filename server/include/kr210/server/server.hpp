@@ -50,7 +50,8 @@ struct ServerOptions {
   Json model;
   JogLimits jog;
   /// Check every planned PTP and LIN against the scene before it runs (control::SceneCheck);
-  /// false only to make a collision on purpose (tests). The recovery rule applies either way.
+  /// false only to make a collision on purpose (tests). The recovery rule applies either way, and
+  /// jogs are always checked.
   bool check_motions = true;
   /// After an acknowledged collision, until the arm is clear again: the speed cap of moves and
   /// jogs [%], and only moves that increase the clearance are accepted.
