@@ -17,7 +17,8 @@
 /// out) and, once clear, it stays clear.
 ///
 /// Threads: set-up allocates; one thread at a time (the collision checker's workspace).
-/// is_free allocates nothing; the others allocate (names, FCL's penetration depth).
+/// is_free and contact allocate nothing (the jog's check on the control thread uses them); the
+/// others allocate (names, FCL's penetration depth).
 
 #include "kr210/collision/collision.hpp"
 #include "kr210/config/robot.hpp"
