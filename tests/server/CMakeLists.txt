@@ -3,7 +3,7 @@
 # its HTTP API; the rest are unit tests of the request side.
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 if(sources AND TARGET kr210::server)
-  kr210_add_test(NAME server_tests SOURCES ${sources} LIBS kr210::server kr210::config yaml-cpp
+  kr210_add_test(NAME server_tests SOURCES ${sources} LIBS kr210::server kr210::config yaml-cpp kr210::test_support
                  kr210::test_process Threads::Threads)
   target_compile_definitions(server_tests PRIVATE KR210_CTL_EXE="$<TARGET_FILE:kr210ctl>")
   if(TARGET kr210-drives)

@@ -59,7 +59,7 @@ double ptp_duration(const control::JointVector& from, const control::JointVector
   return t.duration_s();
 }
 
-TEST(ServeScene, ThePtpIntoTheShelfIsRefusedBeforeAnyMotion) {
+TEST(ServeSceneSim, ThePtpIntoTheShelfIsRefusedBeforeAnyMotion) {
   Serve serve("scene-refuse", kSimSpawn2);
   ASSERT_GT(serve.port(), 0) << serve.err();
   enable(serve);
@@ -91,7 +91,7 @@ TEST(ServeScene, ThePtpIntoTheShelfIsRefusedBeforeAnyMotion) {
   EXPECT_EQ(serve.process().wait(30s), 0) << serve.err();
 }
 
-TEST(ServeScene, ACollisionOnPurposeIsAcknowledgedMovedOutOfAndAPickPlaceThenSucceeds) {
+TEST(ServeSceneSim, ACollisionOnPurposeIsAcknowledgedMovedOutOfAndAPickPlaceThenSucceeds) {
   Serve serve("scene-recover", with_no_check());
   ASSERT_GT(serve.port(), 0) << serve.err();
   enable(serve);
@@ -181,7 +181,7 @@ Json pose_json(const kinematics::Pose& p) {
 // The jog: "A1 +" held with the gripper in a shelf bay ran it into upright 3. The jog now
 // stops short: no fault, an event naming the link and the upright, and the arm (measured, the
 // simulator's ground truth) at least the clearance from the shelf.
-TEST(ServeScene, AJogInAShelfBayStopsShortOfTheUpright) {
+TEST(ServeSceneSim, AJogInAShelfBayStopsShortOfTheUpright) {
   Serve serve("scene-jog", kSimSpawn2);
   ASSERT_GT(serve.port(), 0) << serve.err();
   enable(serve);

@@ -47,7 +47,7 @@ void run_for(Controller& c, double seconds) {
   }
 }
 
-class CollisionRecovery : public ::testing::Test {
+class CollisionRecoverySim : public ::testing::Test {
  protected:
   void SetUp() override {
     controller_.configure();
@@ -67,7 +67,7 @@ class CollisionRecovery : public ::testing::Test {
   JointVector home_ = JointVector::Zero();
 };
 
-TEST_F(CollisionRecovery, AcknowledgedWhileTheContactLastsThenOnlyTheWayOutIsAccepted) {
+TEST_F(CollisionRecoverySim, AcknowledgedWhileTheContactLastsThenOnlyTheWayOutIsAccepted) {
   // The arm rests against the board: the contact lasts after the stop.
   EXPECT_TRUE(sim_.collision().active);
   ASSERT_TRUE(controller_.acknowledge_fault());
@@ -100,7 +100,7 @@ TEST_F(CollisionRecovery, AcknowledgedWhileTheContactLastsThenOnlyTheWayOutIsAcc
   EXPECT_TRUE(check.clearance(s.q, carry).clear);
 }
 
-TEST_F(CollisionRecovery, PushingOnIntoTheContactLatchesAgain) {
+TEST_F(CollisionRecoverySim, PushingOnIntoTheContactLatchesAgain) {
   ASSERT_TRUE(controller_.acknowledge_fault());
   run_for(controller_, 0.2);
   ASSERT_FALSE(controller_.status().fault.latched());
