@@ -331,6 +331,7 @@ hal::Status CanHardware::configure() {
 }
 
 void CanHardware::setup_cycle(hal::Duration now, bool /*enabling*/) {
+  const Sending sending(*this);
   drain(now);
   send_master_heartbeat_if_due();
   for (Node& node : nodes_) {

@@ -141,6 +141,9 @@ void CanHardware::drain(hal::Duration now) noexcept {
 
 void CanHardware::send_rpdos(Node& node, std::uint16_t controlword, std::int32_t target,
                              std::int32_t velocity) noexcept {
+  if (cycle_halted()) {
+    return;  // emergency_stop() owns the bus now: nothing may re-enable a drive
+  }
   for (int p = 0; p < node.rpdo_count; ++p) {
     const Pdo& pdo = node.rpdo[static_cast<std::size_t>(p)];
     canopen::PdoValues values{};
@@ -182,6 +185,9 @@ void CanHardware::send_rpdos(Node& node, std::uint16_t controlword, std::int32_t
 }
 
 bool CanHardware::send_sync() noexcept {
+  if (cycle_halted()) {
+    return false;
+  }
   Frame f;
   if (canopen::encode_sync(0, f) != canopen::Status::ok) {
     return false;
@@ -327,6 +333,11 @@ void CanHardware::send_master_heartbeat_if_due() noexcept {
 hal::ReturnType CanHardware::write(hal::Duration /*time*/, hal::Duration /*period*/) noexcept {
   if (!active_ || !bus_) {
     latch(CanFault::not_active, -1, "can: write before activate");
+    return hal::ReturnType::error;
+  }
+  const Sending sending(*this);  // before the test crash: a crash inside write() is the case
+  if (cycle_halted()) {
+    latch(CanFault::not_active, -1, "can: halted by the crash stop (emergency_stop)");
     return hal::ReturnType::error;
   }
   maybe_test_crash();

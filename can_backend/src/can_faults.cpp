@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <csignal>
 #include <cstdlib>
+#include <ctime>
 #include <stdexcept>
 
 namespace kr210::can_backend {
@@ -87,20 +88,24 @@ void CanHardware::emergency_send(std::uint16_t controlword) noexcept {
 }
 
 bool CanHardware::emergency_stop() noexcept {
+  // The latch first: from here on no cycle sends an RPDO or a SYNC (send_rpdos, send_sync), so
+  // nothing the loop computes can re-enable a drive after the quick stop (quick_stop_option 5..8
+  // keeps a drive in Quick stop active, where "enable operation" would take it back, CiA 402
+  // transition 16). A cycle already past its check finishes first: wait for it, at most 5 ms (it
+  // may be this very thread, crashed inside write()).
+  halt_cycle();
+  const int saved_errno = errno;
+  for (int i = 0; i < 50 && sending_.load(std::memory_order_seq_cst) > 0; ++i) {
+    timespec tick{0, 100'000};
+    (void)nanosleep(&tick, nullptr);
+  }
   if (!bus_ || !configured_) {
+    errno = saved_errno;
     return false;
   }
-  const int saved_errno = errno;
   emergency_send(cia402::cw::kQuickStop);
-  errno = saved_errno;
-  return true;
-}
-
-bool CanHardware::emergency_disable() noexcept {
-  if (!bus_ || !configured_) {
-    return false;
-  }
-  const int saved_errno = errno;
+  timespec pause{0, kEmergencyPauseMs * 1'000'000L};
+  (void)nanosleep(&pause, nullptr);
   emergency_send(cia402::cw::kDisableVoltage);
   Frame f;
   if (canopen::encode_nmt(canopen::NmtCommand::enter_pre_operational, 0, f) ==
@@ -114,6 +119,17 @@ bool CanHardware::emergency_disable() noexcept {
 namespace {
 [[noreturn, gnu::noinline]] void throw_test_exception() {
   throw std::runtime_error("KR210_TEST_CRASH=throw: an exception escaping the control thread");
+}
+
+// A runaway recursion, as a parser fed a deeply nested input would run: each frame keeps 4 KiB
+// alive, so the guard page is hit after a few thousand calls (volatile: not optimised away).
+[[gnu::noinline]] int overflow_stack(int depth) {
+  if (depth < 0) {
+    return 0;  // never: only keeps the compiler from calling the recursion infinite
+  }
+  volatile char frame[4096];
+  frame[0] = static_cast<char>(depth);
+  return overflow_stack(depth + 1) + frame[0];
 }
 }  // namespace
 
@@ -131,6 +147,9 @@ void CanHardware::maybe_test_crash() noexcept {
       break;
     case 2:
       std::abort();
+    case 4:
+      (void)overflow_stack(0);
+      break;
     default:
       throw_test_exception();  // escapes a noexcept function: std::terminate
   }

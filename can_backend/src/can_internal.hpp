@@ -40,6 +40,20 @@ inline constexpr std::uint32_t kBrakeEngage = 1u << 0;       // 0x60FE sub 1 bit
 
 namespace kr210::can_backend {
 
+/// Marks a thread inside a cycle that sends (write, setup_cycle) for emergency_stop().
+class CanHardware::Sending {
+ public:
+  explicit Sending(CanHardware& hw) noexcept : hw_(hw) {
+    hw_.sending_.fetch_add(1, std::memory_order_seq_cst);
+  }
+  ~Sending() { hw_.sending_.fetch_sub(1, std::memory_order_seq_cst); }
+  Sending(const Sending&) = delete;
+  Sending& operator=(const Sending&) = delete;
+
+ private:
+  CanHardware& hw_;
+};
+
 template <typename... Args>
 void CanHardware::latch(CanFault fault, int joint, const char* format, Args... args) noexcept {
   if (fault_ != CanFault::none) {

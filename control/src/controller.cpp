@@ -1,5 +1,6 @@
 #include "kr210/control/controller.hpp"
 
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/control/spsc_ring.hpp"
 #include "kr210/control/telemetry.hpp"
@@ -190,10 +191,18 @@ class Controller::Impl {
     if (!configured_) {
       throw std::runtime_error("activate: configure() the controller first");
     }
+    if (hw_.cycle_halted()) {
+      throw HardwareError(std::string("activate ") + hw_.name() +
+                          ": the backend was halted by the crash stop (emergency_stop)");
+    }
+    // The crash stop (fail_safe.hpp) for every user of the library: where the program left the
+    // crash signals at their default action, a crash now stops this backend's drives.
+    install_crash_handlers(false);
     const hal::Status status = hw_.activate();
     if (!status.ok) {
       throw HardwareError(std::string("activate ") + hw_.name() + ": " + status.message);
     }
+    armed_ = arm_crash_stop(hw_);
     const JointVector q0 = hw_.command().position_rad;
     if (!q0.allFinite()) {
       throw std::runtime_error(std::string("activate ") + hw_.name() +
@@ -264,6 +273,10 @@ class Controller::Impl {
       }
     }
     const hal::Status status = hw_.deactivate();
+    if (armed_) {
+      disarm_crash_stop(hw_);
+      armed_ = false;
+    }
     active_ = false;
     publish_status();
     if (writer_) {
@@ -385,6 +398,7 @@ class Controller::Impl {
   }
 
   void thread_main() {
+    install_signal_stack();  // the crash stop runs even when this thread overflows its stack
     RtReport report = apply_realtime_setup(config_.realtime);
     // Read back what the thread got, whatever the report says was asked (published to the
     // set-up thread by the promise below).
@@ -595,7 +609,8 @@ class Controller::Impl {
     } else if (motion_ != MotionMode::idle) {
       refusal = "busy: a motion is running (request_stop() first)";
     } else if (hook_streaming()) {
-      refusal = "busy: the real-time stream drives the arm (request_stop() first)";
+      refusal =
+          "busy: a cycle hook (a jog, the real-time stream) drives the arm (request_stop() first)";
     } else if ((start - last_.q).cwiseAbs().maxCoeff() > config_.safety.following_error_rad) {
       refusal = "does not start at the current command (plan from status().q_cmd)";
     } else if (c.sequence != nullptr && !c.sequence->planned()) {
@@ -996,6 +1011,7 @@ class Controller::Impl {
   std::thread thread_;
   bool configured_ = false;
   bool active_ = false;
+  bool armed_ = false;  // hw_ is armed for the crash stop
   bool mode_set_ = false;
   ClockMode mode_ = ClockMode::stepped;
   CycleHook* hook_ = nullptr;

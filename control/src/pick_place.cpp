@@ -238,7 +238,7 @@ PickPlaceResult run_pick_place(const config::RobotConfig& robot,
   }
   const int signal = stop_signal_received();
   if (!finished && signal != 0) {
-    // SIGINT/SIGTERM (tools/kr210ctl/fail_safe.hpp): controller.shutdown() below makes the
+    // SIGINT/SIGTERM/SIGHUP (kr210/control/fail_safe.hpp): controller.shutdown() below makes the
     // controlled stop; the job is not done.
     failed = true;
     result.reason = format("stopped by signal %d (%s) before the sequence ended", signal,

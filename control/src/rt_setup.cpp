@@ -162,6 +162,13 @@ void install_stop_signal_handlers() {
   action.sa_flags = 0;  // no SA_RESTART: a blocking wait in main returns with EINTR
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGHUP, &action, nullptr);  // a closed terminal or a supervisor's reload: stop too
+  // A closed pipe (`run | head -1`, a log reader gone): the write fails with EPIPE, the run goes
+  // on to its controlled stop instead of ending where it stood.
+  struct sigaction ignore {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  sigaction(SIGPIPE, &ignore, nullptr);
 }
 
 int stop_signal_received() noexcept {

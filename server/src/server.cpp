@@ -2,6 +2,7 @@
 // pump and the state stream. See server.hpp for the threads.
 #include "kr210/server/server.hpp"
 
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/control/hook_chain.hpp"
 #include "kr210/control/pick_place.hpp"
 #include "kr210/kinematics/kinematics.hpp"
@@ -184,6 +185,12 @@ class Server::Impl {
     mg_init_library(0);
     library_ = true;
     mg_callbacks callbacks{};
+    // Every request thread gets an alternate signal stack: a request that overflows its stack (a
+    // body nested hundreds deep) still runs the crash stop (kr210/control/fail_safe.hpp).
+    callbacks.init_thread = [](const mg_context*, int) -> void* {
+      control::install_signal_stack();
+      return nullptr;
+    };
     callbacks.log_message = [](const mg_connection*, const char* message) {
       spdlog::warn("serve: civetweb: {}", message);
       return 1;
@@ -566,7 +573,10 @@ class Server::Impl {
         if (s.fault.latched()) {
           throw RequestError(409, "fault latched: POST /api/v1/acknowledge first");
         }
-        if (running_job_.load() != 0 || !s.at_rest()) {
+        // A running jog is not at rest (it drives the arm: MotionMode::streaming): renewing it
+        // is fine, anything else that moves the arm is not.
+        const bool jogging = s.motion == control::MotionMode::streaming && jog_.active();
+        if (running_job_.load() != 0 || (!s.at_rest() && !jogging)) {
           throw RequestError(409, "busy: a job or motion is running (POST /api/v1/stop first)");
         }
       }
@@ -690,6 +700,7 @@ class Server::Impl {
   }
 
   void streamer_main() {
+    control::install_signal_stack();
     while (running_.load()) {
       const auto now = Clock::now();
       bool due = false;
@@ -722,6 +733,7 @@ class Server::Impl {
 
   // ------------------------------------------------------------------ events
   void pump_main() {
+    control::install_signal_stack();
     std::vector<Json> events;
     while (running_.load()) {
       {
@@ -870,6 +882,7 @@ class Server::Impl {
   }
 
   void worker_main() {
+    control::install_signal_stack();  // planning runs here: a crash still stops the drives
     for (;;) {
       std::uint64_t id = 0;
       Job job;

@@ -16,7 +16,18 @@ void SessionBackend::copy_from_inner() noexcept {
   truth_.publish(truth);
 }
 
+namespace {
+const char* const kBusy =
+    "another controller runs or is still stopping on this backend (one controller per backend: "
+    "wait for the disable to finish)";
+}  // namespace
+
 hal::Status SessionBackend::configure() {
+  // A Controller being built while another one still owns the backend (its loop reads and writes
+  // the inner backend, or its stop is not over) must not touch it: not even a copy of its state.
+  if (owned_.load()) {
+    return hal::Status::failure(kBusy);
+  }
   if (!configured_) {
     hal::Status status = inner_.configure();
     if (!status.ok) {
@@ -29,7 +40,15 @@ hal::Status SessionBackend::configure() {
 }
 
 hal::Status SessionBackend::activate() {
+  bool free = false;
+  if (!owned_.compare_exchange_strong(free, true)) {
+    return hal::Status::failure(kBusy);  // never a second loop (its NMT start, its SYNC) beside it
+  }
   hal::Status status = inner_.activate();
+  if (!status.ok) {
+    owned_.store(false);
+    return status;
+  }
   copy_from_inner();
   command_ = inner_.command();
   gripper_command_ = inner_.gripper_command();
@@ -37,7 +56,14 @@ hal::Status SessionBackend::activate() {
 }
 
 hal::Status SessionBackend::deactivate() {
-  return inner_.deactivate();
+  hal::Status status = inner_.deactivate();
+  owned_.store(false);  // the owner's loop has ended (Controller::shutdown joins it first)
+  return status;
+}
+
+bool SessionBackend::emergency_stop() noexcept {
+  halt_cycle();
+  return inner_.emergency_stop();
 }
 
 hal::Status SessionBackend::shutdown() {

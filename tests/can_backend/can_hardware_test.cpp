@@ -849,9 +849,11 @@ TEST(CanHardwareVcan, EmergencyStopQuickStopsThenDisables) {
   CanHardware hw(c);
   configure_and_activate(hw);
   ASSERT_EQ(run_loop(hw, 50).error_cycle, -1);
-  EXPECT_TRUE(hw.emergency_stop());
+  EXPECT_TRUE(hw.emergency_stop());  // quick stop, then disable voltage and NMT pre-operational
+  EXPECT_TRUE(hw.cycle_halted());
   EXPECT_TRUE(eventually([&] { return none_enabled(drives); }, 1000ms));
-  EXPECT_TRUE(hw.emergency_disable());
+  // Halted: the loop's next write sends nothing (no "enable operation" after the quick stop).
+  EXPECT_EQ(hw.write(hal::Duration{0}, hal::Duration{0}), hal::ReturnType::error);
   EXPECT_TRUE(eventually(
       [&] {
         return drives.with_drive(0, [](const DriveEmulator& d) {

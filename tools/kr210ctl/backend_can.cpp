@@ -12,9 +12,46 @@
 #include <chrono>
 #include <cstdlib>
 #include <stdexcept>
+#include <string>
 
 namespace kr210::cli {
 namespace {
+
+// Test only: KR210_TEST_CRASH=segv|abort|throw|overflow[@SECONDS] (default 0.5 s) crashes the
+// control thread inside write() that long after activation (tests/can_backend/failsafe_vcan_test).
+void apply_test_crash(can_backend::CanHardware& can) {
+  const char* env = std::getenv("KR210_TEST_CRASH");
+  if (env == nullptr || *env == '\0') {
+    return;
+  }
+  const std::string text = env;
+  const auto at = text.find('@');
+  const std::string kind = text.substr(0, at);
+  double after_s = 0.5;
+  if (at != std::string::npos) {
+    try {
+      std::size_t used = 0;
+      after_s = std::stod(text.substr(at + 1), &used);
+      if (used != text.size() - at - 1 || !(after_s >= 0.0 && after_s < 3600.0)) {
+        throw std::invalid_argument("range");
+      }
+    } catch (const std::exception&) {
+      throw std::runtime_error("KR210_TEST_CRASH='" + text +
+                               "': expected segv|abort|throw|overflow[@SECONDS], 0 <= SECONDS "
+                               "< 3600");
+    }
+  }
+  const int code = kind == "segv"       ? 1
+                   : kind == "abort"    ? 2
+                   : kind == "throw"    ? 3
+                   : kind == "overflow" ? 4
+                                        : 0;
+  if (code == 0) {
+    throw std::runtime_error("KR210_TEST_CRASH='" + text +
+                             "': expected segv, abort, throw or overflow");
+  }
+  can.set_test_crash(code, after_s);
+}
 
 const BackendRegistrar backend_can_registrar("can", [](const BackendContext& context) {
   if (context.clock == ClockMode::stepped) {
@@ -56,8 +93,9 @@ const BackendRegistrar backend_can_registrar("can", [](const BackendContext& con
       throw UsageError("can: option can_gripper is '" + it->second + "', allowed: none, ideal");
     }
   }
-  return std::unique_ptr<hal::HardwareInterface>(
-      std::make_unique<can_backend::CanHardware>(std::move(bus), options));
+  auto can = std::make_unique<can_backend::CanHardware>(std::move(bus), options);
+  apply_test_crash(*can);
+  return std::unique_ptr<hal::HardwareInterface>(std::move(can));
 });
 
 }  // namespace

@@ -32,11 +32,11 @@
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
-#include "fail_safe.hpp"
 #include "kr210/config/can.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/control/pick_place.hpp"
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/sim_backend/sim.hpp"
@@ -213,9 +213,10 @@ int run(const PickPlaceCli& opt) {
   }
   std::string merge_error;
 
-  // SIGINT/SIGTERM stop the running target in a controlled way and skip the rest: the job was not
-  // done, so the run fails (exit 1) with the signal as its reason. A crash stops the drives.
-  FailSafe fail_safe;
+  // SIGINT/SIGTERM/SIGHUP stop the running target in a controlled way and skip the rest: the job
+  // was not done, so the run fails (exit 1) with the signal as its reason. A crash stops the
+  // drives (control/fail_safe.hpp: each Controller arms its backend).
+  control::install_fail_safe();
   std::vector<control::PickPlaceResult> results;
   for (std::size_t i = 0; i < targets.size() && control::stop_signal_received() == 0; ++i) {
     const Eigen::Vector3d& target = targets[i];
@@ -240,7 +241,6 @@ int run(const PickPlaceCli& opt) {
     context.options["initial_q"] = home.str();
     context.options["can_gripper"] = "ideal";
     auto hw = make_backend(opt.backend, context);
-    const FailSafe::Armed armed = fail_safe.arm(*hw);
 
     std::unique_ptr<RemoveObjectAt> remover;
     if (opt.remove_object_at_s >= 0.0) {

@@ -19,12 +19,12 @@
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
-#include "fail_safe.hpp"
 #include "kr210/config/can.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/controller.hpp"
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/control/motion.hpp"
 #include "kr210/control/rt_setup.hpp"
 
@@ -94,9 +94,10 @@ int run_run(const RunOptions& opt) {
   context.period_s = cfg.period_s();
   context.scene_path = config::default_scene_path();
   context.can_path = opt.can_path;
-  FailSafe fail_safe;  // SIGINT/SIGTERM: controlled stop; a crash: the drives are stopped
+  // SIGINT/SIGTERM/SIGHUP: controlled stop; SIGPIPE ignored; a crash: the drives are stopped
+  // (control/fail_safe.hpp: the Controller arms its backend).
+  control::install_fail_safe();
   auto hw = make_backend(cfg.backend, context);
-  const FailSafe::Armed armed = fail_safe.arm(*hw);
 
   control::Controller controller(robot, cfg, *hw);
   controller.configure();

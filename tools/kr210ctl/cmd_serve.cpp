@@ -16,10 +16,10 @@
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
-#include "fail_safe.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/server/server.hpp"
 #include "pendant_page.hpp"
@@ -131,9 +131,10 @@ int run_serve(const ServeOptions& opt) {
     options.realtime_status = [plane = realtime.get()] { return plane->status_json(); };
   }
 
-  FailSafe fail_safe;  // SIGINT/SIGTERM: a stop request; a crash: the drives are stopped
+  // SIGINT/SIGTERM/SIGHUP: a stop request; SIGPIPE ignored; a crash: the drives are stopped
+  // (control/fail_safe.hpp: each enable's Controller arms the backend).
+  control::install_fail_safe();
   auto hw = make_backend(cfg.backend, context);
-  const FailSafe::Armed armed = fail_safe.arm(*hw);
   server::SessionBackend backend(*hw);
   {
     const hal::Status configured = backend.configure();

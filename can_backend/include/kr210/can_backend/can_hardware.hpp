@@ -54,8 +54,9 @@
 ///   deactivate every drive that still answers to Switch on disabled, then NMT pre-operational.
 ///              A drive silent for heartbeat_consumer_ms is not waited for (its own watchdog has
 ///              stopped it; the latched fault names it).            shutdown: also closes.
-///   emergency_stop  async-signal-safe: quick stop + SYNC to every drive on the open socket,
-///              for a crash handler (see tools/kr210ctl/fail_safe.hpp).
+///   emergency_stop  async-signal-safe: halts the cycle, then quick stop and disable voltage to
+///              every drive on the open socket, for the crash handler
+///              (kr210/control/fail_safe.hpp).
 ///
 /// The drive bus has no gripper: by default a gripper command is reported done at once and
 /// holding false; CanGripper::ideal reports an ideal gripper instead (for sequences that need
@@ -243,19 +244,21 @@ class CanHardware final : public hal::HardwareInterface {
   }
   [[nodiscard]] const config::CanConfig& config() const noexcept { return config_; }
 
-  /// Quick stop (0x0002, last target) and a SYNC to every drive, then disable voltage for the ones
-  /// already stopped; async-signal-safe (send(2) on the open socket, no allocation, no lock): for
-  /// a crash handler while the control thread may be anywhere. Returns false without a socket.
-  bool emergency_stop() noexcept;
-  /// Disable voltage (0x0000) and a SYNC to every drive, then NMT pre-operational; as
-  /// async-signal-safe as emergency_stop(), for after it.
-  bool emergency_disable() noexcept;
+  /// The crash stop (hal::HardwareInterface::emergency_stop()), async-signal-safe (send(2) on the
+  /// open socket, nanosleep; no allocation, no lock), from any thread while the control thread may
+  /// be anywhere: halts the cycle (write() and the set-up cycles send no RPDO or SYNC any more),
+  /// waits up to 5 ms for a cycle already sending to finish, then quick stop (0x0002, the last
+  /// target, brakes engaged) and a SYNC to every drive, kEmergencyPauseMs later disable voltage
+  /// (0x0000) and a SYNC, then NMT pre-operational. False without a socket.
+  bool emergency_stop() noexcept override;
+  static constexpr int kEmergencyPauseMs = 20;
   /// Set-up thread, after activate(): what the activation did that a user should know (a fault
   /// reset allowed by fault_reset_at_startup, with the node and its error code); empty if nothing.
   /// activate() also writes it to stderr as "can: warning: ...".
   [[nodiscard]] const std::string& start_up_notes() const noexcept { return start_up_notes_; }
-  /// Test only: KR210_TEST_CRASH ("segv", "abort" or "throw", optionally "@SECONDS") makes the
-  /// control thread crash in write() that long after activation, as a fault in the loop would.
+  /// Test only: KR210_TEST_CRASH ("segv", "abort", "throw" or "overflow", optionally "@SECONDS")
+  /// makes the control thread crash in write() that long after activation, as a fault in the loop
+  /// would (overflow: a runaway recursion until the stack ends).
   void set_test_crash(int kind, double after_s) noexcept {
     test_crash_kind_ = kind;
     test_crash_after_s_ = after_s;
@@ -411,7 +414,10 @@ class CanHardware final : public hal::HardwareInterface {
   HoldPhase hold_phase_ = HoldPhase::none;
   hal::Duration hold_phase_until_{0};
   bool hold_failed_ = false;
-  int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw
+  int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw, 4 stack overflow
+  // Threads inside a cycle that sends (write(), setup_cycle()): emergency_stop() waits for them.
+  std::atomic<int> sending_{0};
+  class Sending;
   double test_crash_after_s_ = 0.0;
 };
 

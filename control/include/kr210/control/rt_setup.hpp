@@ -33,9 +33,10 @@ RtReport apply_realtime_setup(const config::RealtimeConfig& config);
 /// Logs each step with spdlog (info when granted, warn when refused).
 void log_report(const RtReport& report);
 
-/// SIGINT and SIGTERM set a flag (async-signal-safe: the handler only stores an atomic) instead
-/// of killing the process, so the caller can stop the arm, deactivate, finish telemetry and exit
-/// 0. Call once from main (set-up).
+/// SIGINT, SIGTERM and SIGHUP set a flag (async-signal-safe: the handler only stores an atomic)
+/// instead of killing the process, so the caller can stop the arm, deactivate, finish telemetry
+/// and exit 0; SIGPIPE is ignored (writes to a closed pipe fail with EPIPE instead). Call once
+/// from main (set-up). The crash handlers: fail_safe.hpp.
 void install_stop_signal_handlers();
 /// The signal number received since the handlers were installed (or reset), 0 if none. Any thread.
 [[nodiscard]] int stop_signal_received() noexcept;

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -136,6 +137,23 @@ class HardwareInterface {
   /// measured position and the backend holds there until the next command.
   [[nodiscard]] virtual HoldState hold_state() const noexcept { return HoldState::released; }
 
+  // The crash stop: any thread, at any time, async-signal-safe where the backend allows (the
+  // crash and signal handlers of kr210::control call it while the control thread may be anywhere).
+
+  /// Halts the cycle for good first (cycle_halted(): from here on the backend's write path sends
+  /// nothing that could enable a drive again; a Controller refuses to activate it), then stops the
+  /// drives by the backend's own means, without the control loop (the `can` backend: quick stop,
+  /// then disable voltage, from the master's own frames). True when it sent the drives anything;
+  /// the default only halts (a backend with no drives of its own: loopback, sim).
+  virtual bool emergency_stop() noexcept {
+    halt_cycle();
+    return false;
+  }
+  /// Whether emergency_stop() has halted this backend (any thread).
+  [[nodiscard]] bool cycle_halted() const noexcept {
+    return halted_.load(std::memory_order_seq_cst);
+  }
+
   /// Collision detection of the backend, updated by read(); inactive where the backend has
   /// none (loopback). Control thread.
   [[nodiscard]] const CollisionReport& collision() const noexcept { return collision_; }
@@ -154,6 +172,8 @@ class HardwareInterface {
     }
   }
   void clear_error() noexcept { error_[0] = '\0'; }
+  /// The latch of emergency_stop() (async-signal-safe: one lock-free atomic store).
+  void halt_cycle() noexcept { halted_.store(true, std::memory_order_seq_cst); }
 
   JointState state_{};
   JointCommand command_{};
@@ -163,6 +183,8 @@ class HardwareInterface {
 
  private:
   std::array<char, 256> error_{};
+  std::atomic<bool> halted_{false};
+  static_assert(std::atomic<bool>::is_always_lock_free);
 };
 
 }  // namespace kr210::hal

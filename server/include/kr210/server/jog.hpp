@@ -60,6 +60,12 @@ class JogHook final : public control::CycleHook {
   void on_cycle_state(control::MotionMode motion, control::SafetyState safety) noexcept override;
   void on_cycle(double t_s, const hal::JointState& measured,
                 control::JointState& setpoint) noexcept override;
+  /// While the jog drives the setpoint (or ramps down): the controller then reports
+  /// MotionMode::streaming, is not at rest, and its stop (request_stop, shutdown, a fault) brakes
+  /// from the jog's last command on the jerk-limited stop before anything is disabled.
+  [[nodiscard]] bool drives_motion() const noexcept override {
+    return driving_ || (next_ != nullptr && next_->drives_motion());
+  }
 
  private:
   const kinematics::RobotModel& model_;

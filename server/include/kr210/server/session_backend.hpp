@@ -6,11 +6,18 @@
 /// publishes the backend's ground truth of the object (the simulator's cylinder) for other
 /// threads, which hal::HardwareInterface::object_pose() alone cannot serve (control thread only).
 ///
+/// One controller per backend: from activate() to the end of deactivate() one Controller owns
+/// the backend, and configure()/activate() of any other are refused (the server answers 409), so
+/// an enable racing a disable never runs a second loop beside the one still stopping.
+/// emergency_stop() is forwarded (the crash stop of whichever Controller armed this).
+///
 /// Threads: lifecycle calls on the set-up thread, read/write on the control thread (noexcept, no
 /// allocation: state copies of fixed size), object_truth() from one reader thread at a time.
 
 #include "kr210/control/spsc_ring.hpp"
 #include "kr210/hal/hardware.hpp"
+
+#include <atomic>
 
 namespace kr210::server {
 
@@ -36,6 +43,9 @@ class SessionBackend final : public hal::HardwareInterface {
   [[nodiscard]] bool object_pose(Eigen::Isometry3d& pose) const noexcept override {
     return inner_.object_pose(pose);
   }
+  bool emergency_stop() noexcept override;
+  /// A Controller owns the backend (activated, not yet deactivated). Any thread.
+  [[nodiscard]] bool owned() const noexcept { return owned_.load(); }
 
   /// The newest ground truth published by read() (one reader thread at a time).
   [[nodiscard]] ObjectTruth object_truth() noexcept;
@@ -47,6 +57,7 @@ class SessionBackend final : public hal::HardwareInterface {
 
   hal::HardwareInterface& inner_;
   bool configured_ = false;
+  std::atomic<bool> owned_{false};
   control::TripleBuffer<ObjectTruth> truth_;
   ObjectTruth truth_read_{};
 };
