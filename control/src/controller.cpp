@@ -203,6 +203,7 @@ class Controller::Impl {
       throw HardwareError(std::string("activate ") + hw_.name() + ": " + status.message);
     }
     armed_ = arm_crash_stop(hw_);
+    active_since_ns_ = monotonic_now_ns();
     const JointVector q0 = hw_.command().position_rad;
     if (!q0.allFinite()) {
       throw std::runtime_error(std::string("activate ") + hw_.name() +
@@ -490,6 +491,8 @@ class Controller::Impl {
       ctx.safety = safety_state();
       ctx.fault = fault_.reason;
       ctx.last_command = &last_;
+      ctx.now_ns = start_ns;
+      ctx.active_since_ns = active_since_ns_;
       const HookResult verdict = hook_->update(ctx, state, setpoint);
       if (!verdict.fault.ok() && !fault_.latched()) {
         latch(verdict.fault, verdict.message);
@@ -1011,7 +1014,8 @@ class Controller::Impl {
   std::thread thread_;
   bool configured_ = false;
   bool active_ = false;
-  bool armed_ = false;  // hw_ is armed for the crash stop
+  bool armed_ = false;                // hw_ is armed for the crash stop
+  std::int64_t active_since_ns_ = 0;  // CLOCK_MONOTONIC at the end of the backend's activation
   bool mode_set_ = false;
   ClockMode mode_ = ClockMode::stepped;
   CycleHook* hook_ = nullptr;

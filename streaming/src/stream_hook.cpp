@@ -78,9 +78,10 @@ bool StreamHook::to_joints(const Target& target, JointVector& out) noexcept {
     }
     out = ik_result_.solutions[static_cast<std::size_t>(*best)].q;
   }
-  // No branch flips: consecutive targets of a stream stay close in every joint.
+  // No branch flips: consecutive targets of a stream stay close in every joint, and its first one
+  // close to where the stream starts.
   const JointVector& previous = have_previous_ ? ref_q_ : seed;
-  return !have_previous_ || (out - previous).cwiseAbs().maxCoeff() <= config_.max_target_jump_rad;
+  return (out - previous).cwiseAbs().maxCoeff() <= config_.max_target_jump_rad;
 }
 
 void StreamHook::take(const TargetSample& sample, double t_s) noexcept {
@@ -115,10 +116,26 @@ void StreamHook::take(const TargetSample& sample, double t_s) noexcept {
 control::HookResult StreamHook::update(const control::CycleContext& ctx,
                                        const hal::JointState& measured,
                                        control::JointState& setpoint) noexcept {
+  if (ctx.cycle == 0) {
+    // A new controller (an enable): nothing of an earlier one carries over, and whatever waited
+    // in the ring meanwhile arrived before it.
+    engaged_ = false;
+    released_ = false;
+    final_ = false;
+    have_previous_ = false;
+    quiet_cycles_ = 0;
+  }
+  const auto max_age_ns =
+      static_cast<std::int64_t>(static_cast<double>(config_.timeout_cycles) * ctx.period_s * 1e9);
   TargetSample newest;
   bool fresh = false;
   TargetSample sample;
   while (ring_.try_pop(sample)) {
+    if (ctx.now_ns != 0 && (sample.received_ns < ctx.active_since_ns ||
+                            ctx.now_ns - sample.received_ns > max_age_ns)) {
+      ++local_.stale;  // before the enable, or waited too long: never followed
+      continue;
+    }
     newest = sample;
     fresh = true;
   }
@@ -135,12 +152,21 @@ control::HookResult StreamHook::update(const control::CycleContext& ctx,
     released_ = false;  // the stream paused: the next one may start
   }
   if (!engaged_ && !released_ && controller_free && fresh) {
+    const control::JointState& start = ctx.last_command != nullptr ? *ctx.last_command : setpoint;
+    tracker_.reset(start);
+    have_previous_ = false;
+    JointVector first;
+    if (!to_joints(newest.target, first)) {
+      ++local_.rejected;  // not reachable from here: it starts nothing
+      fresh = false;
+    }
+  }
+  if (!engaged_ && !released_ && controller_free && fresh) {
     engaged_ = true;
     final_ = false;
     have_previous_ = false;
     ++local_.streams;
     const control::JointState& start = ctx.last_command != nullptr ? *ctx.last_command : setpoint;
-    tracker_.reset(start);
     ref_q_ = start.q;
     ref_qd_.setZero();
     ref_t_s_ = ctx.t_s;

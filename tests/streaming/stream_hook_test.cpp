@@ -49,6 +49,7 @@ struct Rig {
       s.target.sequence = ++sequence;
       s.target.sender_time_ns =
           static_cast<std::uint64_t>(controller.status().cycle) * 1000000u + 1;
+      s.received_ns = control::monotonic_now_ns();  // as the receiver stamps it
       ASSERT_TRUE(hook.offer(s));
     }
     ASSERT_TRUE(controller.step());
@@ -322,6 +323,38 @@ TEST(StreamHook, JumpsAndOutOfLimitTargetsAreRefusedAndCounted) {
   EXPECT_EQ(loop.rejected, 3u);
   EXPECT_EQ(loop.taken, 11u);
   EXPECT_LT((loop.q_ref - (home() + JointVector::Constant(0.01))).norm(), 1e-12);
+}
+
+TEST(StreamHook, AStreamStartsOnlyFromAFreshTargetReachableFromTheCommand) {
+  Rig rig;
+  rig.cycle();
+  // Received longer ago than timeout_cycles periods: stale, dropped.
+  TargetSample old;
+  old.target = joint_target(home() + JointVector::Constant(0.01));
+  old.target.sequence = ++rig.sequence;
+  old.received_ns = control::monotonic_now_ns() - 1'000'000'000;
+  ASSERT_TRUE(rig.hook.offer(old));
+  rig.cycle();
+  // Fresh, but further than max_target_jump_rad from where the arm is: starts nothing.
+  JointVector far = home();
+  far[0] += 1.0;
+  const Target jump = joint_target(far);
+  rig.cycle(&jump);
+  for (int i = 0; i < 5; ++i) {
+    rig.cycle();
+  }
+  LoopSideState loop = rig.hook.snapshot();
+  EXPECT_EQ(loop.stale, 1u);
+  EXPECT_EQ(loop.rejected, 1u);
+  EXPECT_EQ(loop.streams, 0u);
+  EXPECT_EQ(rig.controller.status().motion, MotionMode::idle);
+  EXPECT_EQ((rig.controller.status().q_cmd - home()).cwiseAbs().maxCoeff(), 0.0);
+  // A fresh reachable one does.
+  const Target near = joint_target(home() + JointVector::Constant(0.01));
+  rig.cycle(&near);
+  loop = rig.hook.snapshot();
+  EXPECT_EQ(loop.streams, 1u);
+  EXPECT_EQ(loop.taken, 1u);
 }
 
 TEST(StreamHook, StreamingCycleAllocatesNothing) {

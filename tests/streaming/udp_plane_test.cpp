@@ -211,6 +211,66 @@ TEST(UdpPlane, StreamOverTheSocketMovesTheSteppedLoop) {
   plane.stop();
 }
 
+// Datagrams that arrive while no controller runs (serve disabled) wait in the ring; at the next
+// enable they are dropped as stale, never followed: 100 enables, each after 5 such datagrams to a
+// reachable goal, and the arm does not move. Then a datagram after an enable does move it (the
+// check can fail).
+TEST(UdpPlane, DatagramsBeforeTheEnableDoNotMoveTheArm) {
+  const auto robot = kr210();
+  config::ControllerConfig cc;
+  cc.backend = "loopback";
+  cc.telemetry.enabled = false;
+  hal::LoopbackHardware hw(home());
+  StreamHook hook(robot.model, {});  // lives across the enables, as serve's real-time plane
+  Client peer;
+  PlaneConfig c;
+  c.peer = {"127.0.0.1", 0};
+  UdpPlane plane(hook, c);
+  plane.start();
+  JointVector goal = home();
+  goal[5] += 0.4;
+  std::uint32_t seq = 0;
+  StateReply reply;
+  std::uint64_t stale_before = 0;
+  for (int run = 0; run < 100; ++run) {
+    for (int i = 0; i < 5; ++i) {
+      peer.send_target(joint_target(goal, ++seq), plane.port());
+      ASSERT_TRUE(peer.receive_state(reply));  // queued in the ring by now
+    }
+    control::Controller controller(robot, cc, hw);
+    controller.set_cycle_hook(&hook);
+    controller.configure();
+    controller.activate();
+    for (int i = 0; i < 200; ++i) {
+      ASSERT_TRUE(controller.step());
+    }
+    ASSERT_EQ((controller.status().q_cmd - home()).cwiseAbs().maxCoeff(), 0.0)
+        << "run " << run << ": a target received before the enable moved the arm";
+    const LoopSideState s = hook.snapshot();
+    EXPECT_EQ(s.streams, 0U) << "run " << run;
+    EXPECT_EQ(s.stale, stale_before + 5) << "run " << run;
+    stale_before = s.stale;
+    controller.shutdown();
+  }
+  // The same datagram after the enable starts a stream and moves the arm there.
+  control::Controller controller(robot, cc, hw);
+  controller.set_cycle_hook(&hook);
+  controller.configure();
+  controller.activate();
+  ASSERT_TRUE(controller.step());
+  for (int i = 0; i < 3000; ++i) {
+    if (i % 4 == 0) {
+      peer.send_target(joint_target(goal, ++seq), plane.port());
+      ASSERT_TRUE(peer.receive_state(reply));
+    }
+    ASSERT_TRUE(controller.step());
+  }
+  EXPECT_LT((controller.status().q_cmd - goal).norm(), 1e-9);
+  EXPECT_EQ(hook.snapshot().streams, 1U);
+  controller.shutdown();
+  plane.stop();
+}
+
 // 100,000 malformed datagrams from the peer's own address (they pass the peer filter and reach
 // the decoder: the costly case) while the 1 kHz real-time loop follows a 250 Hz stream; the
 // overruns and compute time of that window against an equally long quiet window just before.

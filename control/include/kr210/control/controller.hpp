@@ -186,6 +186,8 @@ struct CycleContext {
   SafetyState safety = SafetyState::ok;
   FaultReason fault = FaultReason::none;     ///< the latched fault, if any
   const JointState* last_command = nullptr;  ///< the command written in the previous cycle
+  std::int64_t now_ns = 0;           ///< CLOCK_MONOTONIC at the start of this cycle (0: not known)
+  std::int64_t active_since_ns = 0;  ///< CLOCK_MONOTONIC when activate() had activated the backend
 };
 
 /// A hook's verdict on its cycle: a fault (reason != none) is latched like a failed command

@@ -16,11 +16,18 @@
 /// 4. No new target for timeout_cycles cycles while streaming: the fault stream_timeout, which
 ///    the controller latches with its controlled stop from the last command.
 ///
-/// Engagement: the first target that arrives while the controller is idle and without fault
-/// starts a stream (from the controller's last command, at rest). Any stop, fault or other motion
-/// of the controller ends it ("released"): a new stream starts only after the peer has paused
-/// for timeout_cycles, so a peer that streams on after a stop cannot restart the arm by accident.
-/// A target flagged `final` ends the stream without fault once the arm rests on it.
+/// No stale targets: a target received (TargetSample::received_ns) before the controller's
+/// activation (CycleContext::active_since_ns: an enable; the hook outlives each Controller it
+/// serves), or longer ago than timeout_cycles periods, is dropped and counted (`stale`), never
+/// followed.
+///
+/// Engagement: the first fresh target that arrives while the controller is idle and without
+/// fault, and lies within max_target_jump_rad of the controller's last command, starts a stream
+/// (from that command, at rest); one further away is refused (`rejected`) and starts nothing. Any
+/// stop, fault or other motion of the controller ends it ("released"): a new stream starts only
+/// after the peer has paused for timeout_cycles, so a peer that streams on after a stop cannot
+/// restart the arm by accident. A target flagged `final` ends the stream without fault once the arm
+/// rests on it.
 
 #include "kr210/control/controller.hpp"
 #include "kr210/control/spsc_ring.hpp"
@@ -47,7 +54,7 @@ void validate(const StreamConfig& config);
 /// A target as the receiver hands it over.
 struct TargetSample {
   Target target{};
-  std::int64_t received_ns = 0;  ///< CLOCK_MONOTONIC at arrival
+  std::int64_t received_ns = 0;  ///< CLOCK_MONOTONIC at arrival (older than the enable: dropped)
 };
 
 /// What the loop side publishes every cycle.
@@ -61,6 +68,7 @@ struct LoopSideState {
   std::uint32_t last_sequence = 0;  ///< of the last target taken
   std::uint64_t taken = 0;          ///< targets taken by the loop
   std::uint64_t rejected = 0;       ///< unreachable, out of limits or a jump
+  std::uint64_t stale = 0;          ///< received before the enable or older than the timeout
   std::uint64_t timeouts = 0;       ///< stream_timeout faults raised
   std::uint64_t streams = 0;        ///< streams started
   int cycles_without_target = 0;
