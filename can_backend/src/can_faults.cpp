@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <stdexcept>
+#include <thread>
 
 namespace kr210::can_backend {
 
@@ -132,6 +133,22 @@ namespace {
   return overflow_stack(depth + 1) + frame[0];
 }
 }  // namespace
+
+void CanHardware::set_test_crash(int kind, double after_s) {
+  test_crash_kind_ = kind;
+  test_crash_after_s_ = after_s;
+  if (kind != 5) {
+    return;
+  }
+  test_crash_kind_ = 0;  // the loop itself does not crash
+  std::thread([this, after_s] {
+    while (!cycle_started_.load() ||
+           std::chrono::duration<double>(detail::Clock::now() - active_since_).count() < after_s) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    std::raise(SIGSEGV);  // on this thread: the control loop keeps running meanwhile
+  }).detach();
+}
 
 void CanHardware::maybe_test_crash() noexcept {
   if (test_crash_kind_ == 0) {

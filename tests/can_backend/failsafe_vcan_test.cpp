@@ -634,3 +634,112 @@ TEST_F(FailSafeVcan, ExceptionEscapingTheControlThreadStopsTheDrives) {
 
 }  // namespace
 }  // namespace kr210::can_backend
+
+namespace kr210::can_backend {
+namespace {
+
+// SIGHUP joins SIGINT and SIGTERM: a controlled stop, every drive disabled, exit 0.
+TEST_F(FailSafeVcan, SighupToRunStopsInAControlledWayAndExits0) {
+  start_drives();
+  auto ctl = start_ctl(run_args("0"));
+  wait_enabled();
+  std::this_thread::sleep_for(1s);
+  const double t = signal_stops_every_drive(*this, *ctl, *recorder_, SIGHUP);
+  std::printf("[bound] run SIGHUP: signal to every drive disabled %.0f ms (bound 10000)\n", t);
+  EXPECT_GE(t, 0.0);
+  EXPECT_LT(t, 10000.0);
+  EXPECT_EQ(ctl->wait(1s).value_or(-1), 0) << ctl->err();
+  EXPECT_NE(ctl->out().find("signal 1"), std::string::npos) << ctl->out();
+  expect_every_drive_stopped(stop_drives());
+}
+
+// The time from the master's last "enable operation" to every drive's first "disable voltage"
+// after it: how long the drives went on under an enabled master once the crash had happened.
+double last_enable_to_all_disabled_ms(const Records& r) {
+  std::chrono::nanoseconds last_enable{0};
+  for (const auto& rec : r) {
+    for (int node = 1; node <= kNodes; ++node) {
+      if (is_rpdo1(rec.frame, node) && u16(rec.frame) == cia402::cw::kEnableOperation) {
+        last_enable = rec.t;
+      }
+    }
+  }
+  std::chrono::nanoseconds all{0};
+  for (int node = 1; node <= kNodes; ++node) {
+    const auto t = first_time(r, [node](const Frame& f) {
+      return is_rpdo1(f, node) && u16(f) == cia402::cw::kDisableVoltage;
+    });
+    if (!t || *t < last_enable) {
+      return -1.0;
+    }
+    all = std::max(all, *t);
+  }
+  return ms(all - last_enable);
+}
+
+// A stack overflow of the control thread (as a parser fed a body nested hundreds deep would run):
+// the handler runs on its alternate stack; quick stop and disable voltage from the master's own
+// frames within 50 ms, exit 1 (was: no handler at all, the drives' watchdog 1 s later).
+TEST_F(FailSafeVcan, StackOverflowOfTheControlThreadStopsTheDrivesWithin50ms) {
+  start_drives();
+  auto ctl = start_ctl(run_args("0"), {"KR210_TEST_CRASH=overflow@1.0"});
+  wait_enabled();
+  crash_test(*this, *recorder_, *ctl, "SIGSEGV");
+  const double t = last_enable_to_all_disabled_ms(recorder_->snapshot());
+  std::printf("[bound] stack overflow: last enable to every drive disabled %.1f ms (bound 50)\n",
+              t);
+  EXPECT_GE(t, 0.0);
+  EXPECT_LT(t, 50.0);
+  expect_every_drive_stopped(stop_drives());
+}
+
+// quick_stop_option 5 keeps a drive in Quick stop active, where "enable operation" takes it back
+// to Operation enabled (CiA 402 transition 16). Another thread crashes while the loop runs on:
+// the handler halts the loop's sending first, so no 0x000F follows its quick stop (was: the loop
+// sent 0x000F 2 ms after it and the drives followed moving targets for 48 ms).
+TEST_F(FailSafeVcan, QuickStopOption5NoEnableFollowsTheCrashHandlersQuickStop) {
+  const std::string config = dir_ + "/can-qs5.yaml";
+  {
+    std::string text = slurp(bus_config());
+    const auto at = text.find("quick_stop_option: 2");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 20, "quick_stop_option: 5");
+    std::ofstream(config) << text;
+  }
+  start_drives();
+  std::vector<std::string> args = run_args("0");
+  for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+    if (args[i] == "--can-config") {
+      args[i + 1] = config;
+    }
+  }
+  auto ctl = start_ctl(args, {"KR210_TEST_CRASH=segv-thread@1.0"});
+  wait_enabled();
+  crash_test(*this, *recorder_, *ctl, "SIGSEGV");
+  const Records r = recorder_->snapshot();
+  for (int node = 1; node <= kNodes; ++node) {
+    const auto quick = first_time(r, [node](const Frame& f) {
+      return is_rpdo1(f, node) && u16(f) == cia402::cw::kQuickStop;
+    });
+    ASSERT_TRUE(quick.has_value()) << "node " << node;
+    int enables_after = 0;
+    for (const auto& rec : r) {
+      if (rec.t > *quick && is_rpdo1(rec.frame, node) &&
+          u16(rec.frame) == cia402::cw::kEnableOperation) {
+        ++enables_after;
+      }
+    }
+    EXPECT_EQ(enables_after, 0) << "node " << node << ": 0x000F after the quick stop";
+  }
+  const double t = last_enable_to_all_disabled_ms(r);
+  std::printf(
+      "[bound] crash on another thread, quick_stop_option 5: last enable to every drive "
+      "disabled %.1f ms (bound 50)\n",
+      t);
+  EXPECT_GE(t, 0.0);
+  EXPECT_LT(t, 50.0);
+  expect_every_drive_stopped(stop_drives());
+}
+
+}  // namespace
+}  // namespace kr210::can_backend

@@ -17,8 +17,9 @@
 namespace kr210::cli {
 namespace {
 
-// Test only: KR210_TEST_CRASH=segv|abort|throw|overflow[@SECONDS] (default 0.5 s) crashes the
-// control thread inside write() that long after activation (tests/can_backend/failsafe_vcan_test).
+// Test only: KR210_TEST_CRASH=segv|abort|throw|overflow|segv-thread[@SECONDS] (default 0.5 s)
+// crashes the control thread inside write() that long after activation
+// (tests/can_backend/failsafe_vcan_test).
 void apply_test_crash(can_backend::CanHardware& can) {
   const char* env = std::getenv("KR210_TEST_CRASH");
   if (env == nullptr || *env == '\0') {
@@ -36,19 +37,21 @@ void apply_test_crash(can_backend::CanHardware& can) {
         throw std::invalid_argument("range");
       }
     } catch (const std::exception&) {
-      throw std::runtime_error("KR210_TEST_CRASH='" + text +
-                               "': expected segv|abort|throw|overflow[@SECONDS], 0 <= SECONDS "
-                               "< 3600");
+      throw std::runtime_error(
+          "KR210_TEST_CRASH='" + text +
+          "': expected segv|abort|throw|overflow|segv-thread[@SECONDS], 0 <= SECONDS "
+          "< 3600");
     }
   }
-  const int code = kind == "segv"       ? 1
-                   : kind == "abort"    ? 2
-                   : kind == "throw"    ? 3
-                   : kind == "overflow" ? 4
-                                        : 0;
+  const int code = kind == "segv"          ? 1
+                   : kind == "abort"       ? 2
+                   : kind == "throw"       ? 3
+                   : kind == "overflow"    ? 4
+                   : kind == "segv-thread" ? 5
+                                           : 0;
   if (code == 0) {
     throw std::runtime_error("KR210_TEST_CRASH='" + text +
-                             "': expected segv, abort, throw or overflow");
+                             "': expected segv, abort, throw, overflow or segv-thread");
   }
   can.set_test_crash(code, after_s);
 }

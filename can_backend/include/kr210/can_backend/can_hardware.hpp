@@ -256,13 +256,13 @@ class CanHardware final : public hal::HardwareInterface {
   /// reset allowed by fault_reset_at_startup, with the node and its error code); empty if nothing.
   /// activate() also writes it to stderr as "can: warning: ...".
   [[nodiscard]] const std::string& start_up_notes() const noexcept { return start_up_notes_; }
-  /// Test only: KR210_TEST_CRASH ("segv", "abort", "throw" or "overflow", optionally "@SECONDS")
+  /// Test only: KR210_TEST_CRASH ("segv", "abort", "throw", "overflow" or "segv-thread",
+  /// optionally "@SECONDS")
   /// makes the control thread crash in write() that long after activation, as a fault in the loop
   /// would (overflow: a runaway recursion until the stack ends).
-  void set_test_crash(int kind, double after_s) noexcept {
-    test_crash_kind_ = kind;
-    test_crash_after_s_ = after_s;
-  }
+  /// Kind 5 ("segv-thread"): another thread of the process crashes instead, while the control
+  /// loop goes on (as a request thread of serve would).
+  void set_test_crash(int kind, double after_s);
 
  private:
   /// What a mapped PDO entry carries.
@@ -414,7 +414,7 @@ class CanHardware final : public hal::HardwareInterface {
   HoldPhase hold_phase_ = HoldPhase::none;
   hal::Duration hold_phase_until_{0};
   bool hold_failed_ = false;
-  int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw, 4 stack overflow
+  int test_crash_kind_ = 0;  // 0 none, 1 segv, 2 abort, 3 throw, 4 stack overflow, 5 other thread
   // Threads inside a cycle that sends (write(), setup_cycle()): emergency_stop() waits for them.
   std::atomic<int> sending_{0};
   class Sending;
