@@ -61,7 +61,7 @@ std::string slurp_file(const std::filesystem::path& path) {
 }
 
 const std::string kMove =
-    " run --backend loopback --clock realtime --speed 100 --joints 0.6,0,0,0,0,0 --repeat 1";
+    " run --backend loopback --clock realtime --speed 100 --joints 0.6 0 0 0 0 0 --repeat 1";
 
 }  // namespace run_stop_test
 using namespace run_stop_test;
