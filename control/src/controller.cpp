@@ -860,9 +860,11 @@ class Controller::Impl {
     e.fault = v.reason;
     e.message = fault_.message;
     push_event(e);
-    if (is_backend_fault(v.reason)) {
-      begin_stop(true);
+    if (is_backend_fault(v.reason) && !hw_.commands_followed_after_error()) {
+      begin_stop(true);  // the backend cannot carry the stop: hold the last command
     } else if (motion_ != MotionMode::stopping) {
+      // Also one drive's fault on a bus that still works: the healthy axes brake on the
+      // jerk-limited stop along the path (no velocity step), the faulted one on its own reaction.
       begin_stop(false);  // a user stop already braking just continues
     }
   }

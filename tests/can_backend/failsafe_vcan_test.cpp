@@ -666,9 +666,12 @@ double last_enable_to_all_disabled_ms(const Records& r) {
   }
   std::chrono::nanoseconds all{0};
   for (int node = 1; node <= kNodes; ++node) {
-    const auto t = first_time(r, [node](const Frame& f) {
-      return is_rpdo1(f, node) && u16(f) == cia402::cw::kDisableVoltage;
-    });
+    const auto t = first_time(
+        r,
+        [node](const Frame& f) {
+          return is_rpdo1(f, node) && u16(f) == cia402::cw::kDisableVoltage;
+        },
+        last_enable);
     if (!t || *t < last_enable) {
       return -1.0;
     }

@@ -235,6 +235,11 @@ class CanHardware final : public hal::HardwareInterface {
   /// Whether the master currently sends the master-managed brakes released (control thread).
   [[nodiscard]] bool brakes_released() const noexcept { return brakes_released_; }
 
+  /// True after a fault whose reaction is controller_stop (stop_reaction()): the other drives
+  /// keep following the controller's jerk-limited stop.
+  [[nodiscard]] bool commands_followed_after_error() const noexcept override {
+    return fault_ != CanFault::none && stop_reaction(fault_) == StopReaction::controller_stop;
+  }
   [[nodiscard]] CanFault fault() const noexcept { return fault_; }
   /// Joint index 0..5 of the latched fault, -1 when it concerns the bus.
   [[nodiscard]] int fault_joint() const noexcept { return fault_joint_; }

@@ -53,8 +53,9 @@
 ///
 /// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
 /// starts the jerk-limited stop from the last command (or holds position when the backend itself
-/// failed) and refuses new motion until acknowledge_fault() (effective once the stop has ended;
-/// the command is then re-synchronised to the measured position).
+/// failed and cannot carry the stop: hal::HardwareInterface::commands_followed_after_error()) and
+/// refuses new motion until acknowledge_fault() (effective once the stop has ended; the command is
+/// then re-synchronised to the measured position).
 
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"

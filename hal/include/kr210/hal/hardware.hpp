@@ -137,6 +137,12 @@ class HardwareInterface {
   /// measured position and the backend holds there until the next command.
   [[nodiscard]] virtual HoldState hold_state() const noexcept { return HoldState::released; }
 
+  /// After read() or write() returned error: whether the backend still follows command() on
+  /// every drive but the faulted one (one drive's fault on a bus that still carries every frame),
+  /// so the controller brings the others to rest on its jerk-limited stop instead of freezing
+  /// them. Default false: the command is held. Control thread.
+  [[nodiscard]] virtual bool commands_followed_after_error() const noexcept { return false; }
+
   // The crash stop: any thread, at any time, async-signal-safe where the backend allows (the
   // crash and signal handlers of kr210::control call it while the control thread may be anywhere).
 

@@ -44,6 +44,9 @@ class SessionBackend final : public hal::HardwareInterface {
     return inner_.object_pose(pose);
   }
   bool emergency_stop() noexcept override;
+  [[nodiscard]] bool commands_followed_after_error() const noexcept override {
+    return inner_.commands_followed_after_error();
+  }
   /// A Controller owns the backend (activated, not yet deactivated). Any thread.
   [[nodiscard]] bool owned() const noexcept { return owned_.load(); }
 
