@@ -1,5 +1,6 @@
 #include "kr210/control/controller.hpp"
 
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/control/rt_setup.hpp"
 #include "kr210/control/spsc_ring.hpp"
 #include "kr210/control/telemetry.hpp"
@@ -200,10 +201,19 @@ class Controller::Impl {
     if (!configured_) {
       throw std::runtime_error("activate: configure() the controller first");
     }
+    if (hw_.cycle_halted()) {
+      throw HardwareError(std::string("activate ") + hw_.name() +
+                          ": the backend was halted by the crash stop (emergency_stop)");
+    }
+    // The crash stop (fail_safe.hpp) for every user of the library: where the program left the
+    // crash signals at their default action, a crash now stops this backend's drives.
+    install_crash_handlers(false);
     const hal::Status status = hw_.activate();
     if (!status.ok) {
       throw HardwareError(std::string("activate ") + hw_.name() + ": " + status.message);
     }
+    armed_ = arm_crash_stop(hw_);
+    active_since_ns_ = monotonic_now_ns();
     const JointVector q0 = hw_.command().position_rad;
     if (!q0.allFinite()) {
       throw std::runtime_error(std::string("activate ") + hw_.name() +
@@ -274,6 +284,10 @@ class Controller::Impl {
       }
     }
     const hal::Status status = hw_.deactivate();
+    if (armed_) {
+      disarm_crash_stop(hw_);
+      armed_ = false;
+    }
     active_ = false;
     publish_status();
     if (writer_) {
@@ -398,6 +412,7 @@ class Controller::Impl {
   }
 
   void thread_main() {
+    install_signal_stack();  // the crash stop runs even when this thread overflows its stack
     RtReport report = apply_realtime_setup(config_.realtime);
     // Read back what the thread got, whatever the report says was asked (published to the
     // set-up thread by the promise below).
@@ -526,6 +541,8 @@ class Controller::Impl {
       ctx.safety = safety_state();
       ctx.fault = fault_.reason;
       ctx.last_command = &last_;
+      ctx.now_ns = start_ns;
+      ctx.active_since_ns = active_since_ns_;
       const HookResult verdict = hook_->update(ctx, state, setpoint);
       if (!verdict.fault.ok() && !fault_.latched()) {
         latch(verdict.fault, verdict.message);
@@ -646,7 +663,8 @@ class Controller::Impl {
     } else if (motion_ != MotionMode::idle) {
       refusal = "busy: a motion is running (request_stop() first)";
     } else if (hook_streaming()) {
-      refusal = "busy: the real-time stream drives the arm (request_stop() first)";
+      refusal =
+          "busy: a cycle hook (a jog, the real-time stream) drives the arm (request_stop() first)";
     } else if ((start - last_.q).cwiseAbs().maxCoeff() > config_.safety.following_error_rad) {
       refusal = "does not start at the current command (plan from status().q_cmd)";
     } else if (c.sequence != nullptr && !c.sequence->planned()) {
@@ -948,9 +966,11 @@ class Controller::Impl {
     e.fault = v.reason;
     e.message = fault_.message;
     push_event(e);
-    if (is_backend_fault(v.reason)) {
-      begin_stop(true);
+    if (is_backend_fault(v.reason) && !hw_.commands_followed_after_error()) {
+      begin_stop(true);  // the backend cannot carry the stop: hold the last command
     } else if (motion_ != MotionMode::stopping) {
+      // Also one drive's fault on a bus that still works: the healthy axes brake on the
+      // jerk-limited stop along the path (no velocity step), the faulted one on its own reaction.
       begin_stop(false);  // a user stop already braking just continues
     }
   }
@@ -1104,6 +1124,8 @@ class Controller::Impl {
   std::thread thread_;
   bool configured_ = false;
   bool active_ = false;
+  bool armed_ = false;                // hw_ is armed for the crash stop
+  std::int64_t active_since_ns_ = 0;  // CLOCK_MONOTONIC at the end of the backend's activation
   bool mode_set_ = false;
   ClockMode mode_ = ClockMode::stepped;
   CycleHook* hook_ = nullptr;

@@ -61,8 +61,9 @@
 ///
 /// Faults (safety.hpp): any violation latches the first fault (reason, cycle, joint, value),
 /// starts the jerk-limited stop from the last command (or holds position when the backend itself
-/// failed) and refuses new motion until acknowledge_fault() (effective once the stop has ended;
-/// the command is then re-synchronised to the measured position).
+/// failed and cannot carry the stop: hal::HardwareInterface::commands_followed_after_error()) and
+/// refuses new motion until acknowledge_fault() (effective once the stop has ended; the command is
+/// then re-synchronised to the measured position).
 
 #include "kr210/config/controller.hpp"
 #include "kr210/config/robot.hpp"
@@ -197,6 +198,8 @@ struct CycleContext {
   SafetyState safety = SafetyState::ok;
   FaultReason fault = FaultReason::none;     ///< the latched fault, if any
   const JointState* last_command = nullptr;  ///< the command written in the previous cycle
+  std::int64_t now_ns = 0;           ///< CLOCK_MONOTONIC at the start of this cycle (0: not known)
+  std::int64_t active_since_ns = 0;  ///< CLOCK_MONOTONIC when activate() had activated the backend
 };
 
 /// A hook's verdict on its cycle: a fault (reason != none) is latched like a failed command
