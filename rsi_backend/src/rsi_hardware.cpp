@@ -316,7 +316,10 @@ hal::ReturnType RsiHardware::write(hal::Duration /*time*/, hal::Duration /*perio
     return hal::ReturnType::ok;  // nothing to answer (read reports the silence)
   }
   hal::ReturnType result = hal::ReturnType::ok;
-  if (pending_ == Pending::valid) {
+  // After emergency_stop() the correction is frozen: the KRC keeps getting answers that hold the
+  // arm where it is (a stop the KRC brakes to on its own would need the silence to reach its
+  // Timeout first), and no new target can reach it.
+  if (pending_ == Pending::valid && !cycle_halted()) {
     const Axes cmd = joints_to_kuka(config_.axes, command_.position_rad);
     Axes ak{};
     int outside = -1;
