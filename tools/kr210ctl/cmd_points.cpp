@@ -17,7 +17,7 @@
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
-#include "fail_safe.hpp"
+#include "kr210/control/fail_safe.hpp"
 #include "frames_cli.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/points.hpp"
@@ -81,16 +81,16 @@ kinematics::JointVector measured_joints(const PointsOptions& opt,
   }
   cfg.telemetry.enabled = false;
   // The drive bus runs in real time; the others are read on the caller's thread.
-  const bool realtime = cfg.backend == "can";
+  const bool realtime = cfg.backend == "can" || cfg.backend == "rsi";
   BackendContext context;
   context.robot = &robot;
   context.clock = realtime ? ClockMode::realtime : ClockMode::stepped;
   context.period_s = cfg.period_s();
   context.scene_path = config::default_scene_path();
   context.can_path = opt.can_path;
-  FailSafe fail_safe;
+  // A crash: the drives are stopped (control/fail_safe.hpp: the Controller arms its backend).
+  control::install_fail_safe();
   auto hw = make_backend(cfg.backend, context);
-  const FailSafe::Armed armed = fail_safe.arm(*hw);
   control::Controller controller(robot, cfg, *hw);
   controller.configure();
   controller.activate();
