@@ -15,7 +15,7 @@ using kinematics::Pose;
 constexpr double kMaxFrameOffsetM = 50.0;  // a work object beyond this is a unit mistake
 constexpr double kMaxFrameAngleDeg = 360.0;
 
-constexpr double kMaxPayloadKg = 1000.0;  // the KR210 carries 210 kg
+constexpr double kMaxPayloadKg = 1000.0;       // the KR210 carries 210 kg
 constexpr double kMaxPayloadInertia = 1000.0;  // [kg m^2]
 
 Payload read_payload(const YamlNode& node) {
@@ -146,13 +146,11 @@ ToolBase select_frames(const FramesConfig& frames, const RobotConfig& robot,
                        const std::string& tool, const std::string& base) {
   const NamedFrame* t = frames.tool(tool);
   if (t == nullptr) {
-    throw std::invalid_argument("unknown tool '" + tool + "' (known: " + names(frames.tools) +
-                                ")");
+    throw std::invalid_argument("unknown tool '" + tool + "' (known: " + names(frames.tools) + ")");
   }
   const NamedFrame* b = frames.base(base);
   if (b == nullptr) {
-    throw std::invalid_argument("unknown base '" + base + "' (known: " + names(frames.bases) +
-                                ")");
+    throw std::invalid_argument("unknown base '" + base + "' (known: " + names(frames.bases) + ")");
   }
   Pose gripper_in_flange = Pose::Identity();
   gripper_in_flange.translation() = robot.urdf_joints[6].origin_m;

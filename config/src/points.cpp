@@ -109,15 +109,15 @@ std::vector<TaughtPoint> load_points(const std::string& path) {
   return read_points(YamlNode::load_file(path, kPointsKeys));
 }
 
-std::vector<TaughtPoint> load_points_from_string(const std::string& text,
-                                                 const std::string& name) {
+std::vector<TaughtPoint> load_points_from_string(const std::string& text, const std::string& name) {
   return read_points(YamlNode::load_string(text, name, kPointsKeys));
 }
 
 std::string points_text(const std::vector<TaughtPoint>& points) {
   std::string out =
       "# kr210ctl taught points (docs/programming.md): joints [rad] and the TCP pose of `tool` in\n"
-      "# `base` they give (xyz [m], URDF roll-pitch-yaw [rad]). Written by `kr210ctl points save`.\n"
+      "# `base` they give (xyz [m], URDF roll-pitch-yaw [rad]). Written by `kr210ctl points "
+      "save`.\n"
       "points:\n";
   if (points.empty()) {
     return out + "  []\n";

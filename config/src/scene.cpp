@@ -190,6 +190,9 @@ SceneConfig read_scene(const YamlNode& root, const kinematics::JointLimits* limi
 
 std::vector<AlignedBox> ShelfConfig::boxes() const {
   std::vector<AlignedBox> out;
+  if (uprights_y_m.empty()) {
+    return out;  // a default-constructed scene (no shelf loaded): nothing to build on
+  }
   const double depth = back_x_m - front_x_m;
   const double center_x = 0.5 * (front_x_m + back_x_m);
   const double y_min = uprights_y_m.front()[0];

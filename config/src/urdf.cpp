@@ -101,8 +101,8 @@ void inertial(std::string& out, double mass_kg, const Eigen::Vector3d& com_m,
 void fixed_joint(std::string& out, const std::string& name, const std::string& parent,
                  const std::string& child, const Eigen::Isometry3d& pose) {
   out += "  <joint name=\"" + escape(name) + "\" type=\"fixed\">\n    <parent link=\"" +
-         escape(parent) + "\"/>\n    <child link=\"" + escape(child) + "\"/>\n    " +
-         origin(pose) + "\n  </joint>\n";
+         escape(parent) + "\"/>\n    <child link=\"" + escape(child) + "\"/>\n    " + origin(pose) +
+         "\n  </joint>\n";
 }
 
 }  // namespace
@@ -152,9 +152,8 @@ std::string urdf_text(const RobotConfig& robot, const FramesConfig& frames) {
       g.finger_mass_kg / 12.0 *
       Eigen::Vector3d(b.y() * b.y() + b.z() * b.z(), b.x() * b.x() + b.z() * b.z(),
                       b.x() * b.x() + b.y() * b.y());
-  for (const auto& [side, part, sign] :
-       {std::tuple{"right", RobotPart::finger_right, 1.0},
-        std::tuple{"left", RobotPart::finger_left, -1.0}}) {
+  for (const auto& [side, part, sign] : {std::tuple{"right", RobotPart::finger_right, 1.0},
+                                         std::tuple{"left", RobotPart::finger_left, -1.0}}) {
     const std::string link = std::string(side) + "_gripper_finger_link";
     const Shape& shape = shapes[static_cast<std::size_t>(part)];
     Shape local = shape;

@@ -23,8 +23,8 @@ struct CartesianPath {
 };
 
 /// printf of up to five doubles into a string (refusal reasons).
-std::string format(const char* fmt, double a = 0.0, double b = 0.0, double c = 0.0,
-                   double d = 0.0, double e = 0.0);
+std::string format(const char* fmt, double a = 0.0, double b = 0.0, double c = 0.0, double d = 0.0,
+                   double e = 0.0);
 LinPlan refuse(PlanStatus status, std::string reason, double fraction);
 
 /// The refusal of non-finite inputs, a speed fraction outside (0, 1], a period outside (0, 1] s

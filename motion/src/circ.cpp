@@ -36,15 +36,17 @@ struct ArcPath final : detail::CartesianPath {
 }  // namespace
 
 LinPlan plan_circ(const RobotModel& model, const JointVector& start_q, const Eigen::Vector3d& via,
-                  const Pose& target, double speed_fraction, double period_s,
-                  const LinLimits& ll, const Pose& tcp_in_gripper) {
+                  const Pose& target, double speed_fraction, double period_s, const LinLimits& ll,
+                  const Pose& tcp_in_gripper) {
   if (auto refusal =
           detail::check_cartesian_inputs(model, start_q, target, speed_fraction, period_s)) {
     return std::move(*refusal);
   }
   if (!via.allFinite() || !tcp_in_gripper.matrix().allFinite()) {
-    return detail::refuse(PlanStatus::invalid_input, "the auxiliary point or the tool frame is "
-                          "not finite", 0.0);
+    return detail::refuse(PlanStatus::invalid_input,
+                          "the auxiliary point or the tool frame is "
+                          "not finite",
+                          0.0);
   }
   const Pose start_tcp = kinematics::forward(model, start_q) * tcp_in_gripper;
   const Eigen::Vector3d p0 = start_tcp.translation();
@@ -63,8 +65,8 @@ LinPlan plan_circ(const RobotModel& model, const JointVector& start_q, const Eig
         0.0);
   }
   // Circumcentre relative to p0: ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2).
-  const Eigen::Vector3d c = (u.squaredNorm() * v - v.squaredNorm() * u).cross(w) /
-                            (2.0 * w.squaredNorm());
+  const Eigen::Vector3d c =
+      (u.squaredNorm() * v - v.squaredNorm() * u).cross(w) / (2.0 * w.squaredNorm());
   ArcPath path;
   path.noun = "arc";
   path.center = p0 + c;
@@ -85,8 +87,7 @@ LinPlan plan_circ(const RobotModel& model, const JointVector& start_q, const Eig
   }
   path.length_m = path.radius_m * path.sweep_rad;
   path.angle_rad = path.r0.angularDistance(path.r1);
-  return detail::plan_cartesian(model, start_q, path, tcp_in_gripper, speed_fraction, period_s,
-                                ll);
+  return detail::plan_cartesian(model, start_q, path, tcp_in_gripper, speed_fraction, period_s, ll);
 }
 
 }  // namespace kr210::motion

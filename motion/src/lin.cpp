@@ -153,16 +153,18 @@ Pass sample_path(const RobotModel& model, const JointVector& start_q, const Grip
         // what to change rather than where.
         pass.reason =
             "the " + path.tcp.noun +
-            format(" starts at a singularity (manipulability %.2e at the start joints, joint 5 = "
-                   "%.3f rad): move joint 5 away from 0 first (e.g. plan ptp to the start joints "
-                   "with joint 5 = 0.5 rad, or --from with such joints), then plan from there",
-                   w_start, start_q[4]);
+            format(
+                " starts at a singularity (manipulability %.2e at the start joints, joint 5 = "
+                "%.3f rad): move joint 5 away from 0 first (e.g. plan ptp to the start joints "
+                "with joint 5 = 0.5 rad, or --from with such joints), then plan from there",
+                w_start, start_q[4]);
       } else {
         pass.reason =
-            at + format(" is at a singularity (manipulability %.2e): choose a target or a start "
-                        "whose path keeps joint 5 away from 0 and the wrist away from the axis "
-                        "of joint 1, or move there with plan ptp",
-                        w);
+            at + format(
+                     " is at a singularity (manipulability %.2e): choose a target or a start "
+                     "whose path keeps joint 5 away from 0 and the wrist away from the axis "
+                     "of joint 1, or move there with plan ptp",
+                     w);
       }
       pass.fail_fraction = u;
       return pass;
@@ -491,8 +493,7 @@ LinPlan plan_lin(const RobotModel& model, const JointVector& start_q, const Pose
   }
   path.length_m = (path.p1 - path.p0).norm();
   path.angle_rad = path.r0.angularDistance(path.r1);
-  return detail::plan_cartesian(model, start_q, path, tcp_in_gripper, speed_fraction, period_s,
-                                ll);
+  return detail::plan_cartesian(model, start_q, path, tcp_in_gripper, speed_fraction, period_s, ll);
 }
 
 }  // namespace kr210::motion

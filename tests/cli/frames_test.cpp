@@ -65,16 +65,15 @@ TEST(Frames, FkAndIkOfASecondTool) {
   // The probe's TCP is 0.4 - 0.11 = 0.29 m along gripper_link's x and 0.05 m along its y.
   const Eigen::Quaterniond r(a["quaternion"][3], a["quaternion"][0], a["quaternion"][1],
                              a["quaternion"][2]);
-  const Eigen::Vector3d expected = Eigen::Vector3d(a["position"][0], a["position"][1],
-                                                   a["position"][2]) +
-                                   r * Eigen::Vector3d(0.29, 0.05, 0.0);
+  const Eigen::Vector3d expected =
+      Eigen::Vector3d(a["position"][0], a["position"][1], a["position"][2]) +
+      r * Eigen::Vector3d(0.29, 0.05, 0.0);
   const Eigen::Vector3d got(b["position"][0], b["position"][1], b["position"][2]);
   EXPECT_LE((got - expected).norm(), 1e-9);
   // ik of that TCP pose with the same tool finds the joints again.
   std::vector<double> pose{got.x(), got.y(), got.z(), b["rpy"][0], b["rpy"][1], b["rpy"][2]};
-  const Output ik =
-      run_split("ik --json --tool probe --seed 0.2 0.3 -0.4 0.3 0.9 -0.2" + frames + " --" +
-                frame_test_numbers(pose));
+  const Output ik = run_split("ik --json --tool probe --seed 0.2 0.3 -0.4 0.3 0.9 -0.2" + frames +
+                              " --" + frame_test_numbers(pose));
   ASSERT_EQ(ik.status, 0) << ik.err;
   const auto solutions = parse_json(ik);
   const auto& best = solutions["solutions"][solutions["best"].get<int>()]["q"];
@@ -97,21 +96,21 @@ TEST(Frames, RotatedShiftedBaseIsTheSameMotionAsTheRobotFramePose) {
   const Eigen::Vector3d rpy_shelf(0.1, 1.2, -0.3);
   kinematics::Pose base = kinematics::Pose::Identity();
   base.translation() = Eigen::Vector3d(0.9, -0.6, 0.4);
-  base.linear() = kinematics::rotation_from_rpy(kinematics::deg_to_rad(10),
-                                                kinematics::deg_to_rad(-5),
-                                                kinematics::deg_to_rad(40));
+  base.linear() = kinematics::rotation_from_rpy(
+      kinematics::deg_to_rad(10), kinematics::deg_to_rad(-5), kinematics::deg_to_rad(40));
   kinematics::Pose in_shelf = kinematics::Pose::Identity();
   in_shelf.translation() = p_shelf;
   in_shelf.linear() = kinematics::rotation_from_rpy(rpy_shelf.x(), rpy_shelf.y(), rpy_shelf.z());
   const kinematics::Pose in_robot = base * in_shelf;
   const Eigen::Vector3d rpy_robot = kinematics::rpy_from_rotation(in_robot.linear());
   const Output shelf = run_split("plan lin --period 0.01 --base shelf" + frames + from + " --" +
-                                 frame_test_numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(), rpy_shelf.x(),
-                                          rpy_shelf.y(), rpy_shelf.z()}));
-  const Output robot = run_split(
-      "plan lin --period 0.01" + from + " --" +
-      frame_test_numbers({in_robot.translation().x(), in_robot.translation().y(),
-               in_robot.translation().z(), rpy_robot.x(), rpy_robot.y(), rpy_robot.z()}));
+                                 frame_test_numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(),
+                                                     rpy_shelf.x(), rpy_shelf.y(), rpy_shelf.z()}));
+  const Output robot =
+      run_split("plan lin --period 0.01" + from + " --" +
+                frame_test_numbers({in_robot.translation().x(), in_robot.translation().y(),
+                                    in_robot.translation().z(), rpy_robot.x(), rpy_robot.y(),
+                                    rpy_robot.z()}));
   ASSERT_EQ(shelf.status, 0) << shelf.err;
   ASSERT_EQ(robot.status, 0) << robot.err;
   const auto a = frame_test_csv(shelf.out);
@@ -127,8 +126,8 @@ TEST(Frames, RotatedShiftedBaseIsTheSameMotionAsTheRobotFramePose) {
   EXPECT_LE(worst, 1e-7);  // the CSV's 9 digits
   // And the shelf-frame target is not the robot-frame one: the base did change the motion.
   const Output naive = run_split("plan lin --period 0.01" + from + " --" +
-                                 frame_test_numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(), rpy_shelf.x(),
-                                          rpy_shelf.y(), rpy_shelf.z()}));
+                                 frame_test_numbers({p_shelf.x(), p_shelf.y(), p_shelf.z(),
+                                                     rpy_shelf.x(), rpy_shelf.y(), rpy_shelf.z()}));
   if (naive.status == 0) {
     const auto c = frame_test_csv(naive.out);
     EXPECT_GT(std::abs(c.back()[1] - a.back()[1]) + std::abs(c.back()[2] - a.back()[2]), 1e-3);
@@ -144,7 +143,8 @@ TEST(Circ, PlanCircOnTheCommandLineAndTcpSpeed) {
   const auto f = parse_json(fk);
   const double x = f["position"][0], y = f["position"][1], z = f["position"][2];
   const std::string rpy = frame_test_numbers({f["rpy"][0], f["rpy"][1], f["rpy"][2]});
-  const std::string args = " --period 0.01 --from " + q + " --" +
+  // The arc passes the shelf of the default scene: this test is of the arc, so the bare arm.
+  const std::string args = " --no-scene --period 0.01 --from " + q + " --" +
                            frame_test_numbers({x + 0.2, y + 0.2, z, x + 0.4, y, z}) + rpy;
   const Output fast = run_split("plan circ" + args);
   ASSERT_EQ(fast.status, 0) << fast.err;

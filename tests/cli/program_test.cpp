@@ -14,8 +14,8 @@ namespace {
 TEST(Program, CheckPlansEveryStepAndReportsTheRefusedOne) {
   const auto dir = scratch_dir("program");
   const std::string points = (dir / "points.yaml").string();
-  ASSERT_EQ(
-      run_split("points save P1 --joints 0.2 0.3 -0.4 0.3 0.9 -0.2 --file " + points).status, 0);
+  ASSERT_EQ(run_split("points save P1 --joints 0.2 0.3 -0.4 0.3 0.9 -0.2 --file " + points).status,
+            0);
   // P1's pose from fk, to build LIN and CIRC targets near it.
   const auto f = parse_json(run_split("fk --json -- 0.2 0.3 -0.4 0.3 0.9 -0.2"));
   const double x = f["position"][0], y = f["position"][1], z = f["position"][2];
@@ -25,17 +25,19 @@ TEST(Program, CheckPlansEveryStepAndReportsTheRefusedOne) {
   const auto xyz = [](double a, double b, double c) {
     return "[" + std::to_string(a) + ", " + std::to_string(b) + ", " + std::to_string(c) + "]";
   };
-  const std::string good = "program:\n  steps:\n"
-                           "    - {move: ptp, point: P1}\n"
-                           "    - {move: lin, xyz_m: " + xyz(x, y + 0.3, z) + ", rpy_rad: " + rpy +
-                           ", tcp_speed_m_s: 0.5}\n"
-                           "    - {move: circ, via_m: " + xyz(x + 0.15, y + 0.15, z) +
-                           ", xyz_m: " + xyz(x, y, z) + ", rpy_rad: " + rpy + "}\n"
-                           "    - {move: ptp, joints_rad: [0, 0, 0, 0, 0.5, 0], speed_pct: 50}\n";
+  const std::string good =
+      "program:\n  steps:\n"
+      "    - {move: ptp, point: P1}\n"
+      "    - {move: lin, xyz_m: " +
+      xyz(x, y + 0.3, z) + ", rpy_rad: " + rpy +
+      ", tcp_speed_m_s: 0.5}\n"
+      "    - {move: circ, via_m: " +
+      xyz(x + 0.15, y + 0.15, z) + ", xyz_m: " + xyz(x, y, z) + ", rpy_rad: " + rpy +
+      "}\n"
+      "    - {move: ptp, joints_rad: [0, 0, 0, 0, 0.5, 0], speed_pct: 50}\n";
   const auto good_path = dir / "good.yaml";
   std::ofstream(good_path) << good;
-  const Output ok =
-      run_split("program check --json --points " + points + " " + good_path.string());
+  const Output ok = run_split("program check --json --points " + points + " " + good_path.string());
   ASSERT_EQ(ok.status, 0) << ok.out << ok.err;
   const auto report = parse_json(ok);
   EXPECT_EQ(report["ok"], true);
@@ -53,10 +55,11 @@ TEST(Program, CheckPlansEveryStepAndReportsTheRefusedOne) {
   const auto bad_path = dir / "bad.yaml";
   std::ofstream(bad_path) << "program:\n  steps:\n"
                              "    - {move: ptp, point: P1}\n"
-                             "    - {move: lin, xyz_m: [6, 0, 1], rpy_rad: " + rpy + "}\n"
-                             "    - {move: ptp, joints_rad: [0, 0, 0, 0, 0.5, 0]}\n";
-  const Output refused =
-      run_split("program check --points " + points + " " + bad_path.string());
+                             "    - {move: lin, xyz_m: [6, 0, 1], rpy_rad: " +
+                                 rpy +
+                                 "}\n"
+                                 "    - {move: ptp, joints_rad: [0, 0, 0, 0, 0.5, 0]}\n";
+  const Output refused = run_split("program check --points " + points + " " + bad_path.string());
   EXPECT_EQ(refused.status, 1);
   EXPECT_TRUE(contains(refused.out, "step 2 lin  refused (unreachable)")) << refused.out;
   EXPECT_TRUE(contains(refused.out, "steps 3..3 not checked")) << refused.out;

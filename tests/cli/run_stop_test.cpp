@@ -75,7 +75,11 @@ TEST(Kr210ctlRunStop, OutputIntoHeadOneCompletesTheRunItsStopAndItsTelemetry) {
                               telemetry.string() + "' 2>&1; echo $? > '" + status.string() +
                               "' ) | head -1 > /dev/null";
   ASSERT_EQ(std::system(command.c_str()), 0);
-  EXPECT_EQ(slurp_file(status), "0\n") << "run ended early (141: SIGPIPE)";
+  // Never 141 (killed by SIGPIPE): the run goes on to its stop. Its exit status is 0, or 1 where
+  // the closed pipe lost its JSON result (a result that cannot be written is a failure, as for
+  // `> /dev/full`); which one depends on whether head had read the result before it exited.
+  const std::string rc = slurp_file(status);
+  EXPECT_TRUE(rc == "0\n" || rc == "1\n") << "run ended with " << rc << " (141: SIGPIPE)";
   const long rows = csv_rows(telemetry);
   EXPECT_GT(rows, 500) << "the move there and back at 1 kHz takes well over 0.5 s";
   expect_last_row_at_rest(telemetry);

@@ -99,12 +99,14 @@ TEST(Frames, AToolMayCarryAPayload) {
   EXPECT_EQ(p.inertia_diag_kg_m2, Eigen::Vector3d(0.2, 0.3, 0.3));
   EXPECT_EQ(frames.tool(kDefaultTool)->payload.mass_kg, 0.0);  // the gripper carries none
   // Bases carry no payload; a negative mass is refused.
-  EXPECT_TRUE(frames_error("frames:\n  bases:\n    - {name: b, xyz_m: [0, 0, 0], rpy_deg: [0, 0, "
-                           "0], payload: {mass_kg: 1, cog_m: [0, 0, 0], inertia_diag_kg_m2: [0, "
-                           "0, 0]}}\n"));
-  EXPECT_TRUE(frames_error("frames:\n  tools:\n    - {name: t, xyz_m: [0, 0, 0], rpy_deg: [0, 0, "
-                           "0], payload: {mass_kg: -1, cog_m: [0, 0, 0], inertia_diag_kg_m2: [0, "
-                           "0, 0]}}\n"));
+  EXPECT_TRUE(
+      frames_error("frames:\n  bases:\n    - {name: b, xyz_m: [0, 0, 0], rpy_deg: [0, 0, "
+                   "0], payload: {mass_kg: 1, cog_m: [0, 0, 0], inertia_diag_kg_m2: [0, "
+                   "0, 0]}}\n"));
+  EXPECT_TRUE(
+      frames_error("frames:\n  tools:\n    - {name: t, xyz_m: [0, 0, 0], rpy_deg: [0, 0, "
+                   "0], payload: {mass_kg: -1, cog_m: [0, 0, 0], inertia_diag_kg_m2: [0, "
+                   "0, 0]}}\n"));
 }
 
 TEST(Frames, MistakesAreRefusedWithTheirLine) {

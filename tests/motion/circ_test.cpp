@@ -53,8 +53,8 @@ ArcCheck check_arc(const RobotModel& model, const JointVector& start_q, const Ei
   const JointLimits& lim = model.limits;
   for (const JointState& s : plan.trajectory.table()) {
     const Eigen::Vector3d x = (kinematics::forward(model, s.q) * tool).translation();
-    out.worst_radius_error_m = std::max(out.worst_radius_error_m, std::abs((x - centre).norm() -
-                                                                           radius));
+    out.worst_radius_error_m =
+        std::max(out.worst_radius_error_m, std::abs((x - centre).norm() - radius));
     out.worst_plane_error_m = std::max(out.worst_plane_error_m, std::abs((x - centre).dot(normal)));
     out.closest_to_via_m = std::min(out.closest_to_via_m, (x - via).norm());
     for (int i = 0; i < kNumJoints; ++i) {
@@ -65,8 +65,9 @@ ArcCheck check_arc(const RobotModel& model, const JointVector& start_q, const Ei
   }
   const Pose end = kinematics::forward(model, plan.trajectory.end_state().q) * tool;
   EXPECT_LE((end.translation() - p2).norm(), 1e-9);
-  EXPECT_LE(Eigen::Quaterniond(end.rotation()).angularDistance(Eigen::Quaterniond(target.rotation())),
-            1e-9);
+  EXPECT_LE(
+      Eigen::Quaterniond(end.rotation()).angularDistance(Eigen::Quaterniond(target.rotation())),
+      1e-9);
   return out;
 }
 
@@ -98,8 +99,9 @@ TEST(Circ, RandomArcsStayOnTheirCircles) {
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int planned = 0;
   for (int n = 0; n < 12; ++n) {
-    const JointVector start_q = joints(0.5 * unit(rng), 0.2 + 0.2 * unit(rng), -0.3 + 0.2 * unit(rng),
-                                       0.5 * unit(rng), 0.8 + 0.3 * unit(rng), 0.5 * unit(rng));
+    const JointVector start_q =
+        joints(0.5 * unit(rng), 0.2 + 0.2 * unit(rng), -0.3 + 0.2 * unit(rng), 0.5 * unit(rng),
+               0.8 + 0.3 * unit(rng), 0.5 * unit(rng));
     const Pose start = kinematics::forward(model, start_q);
     const Eigen::Vector3d via =
         start.translation() + 0.3 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
@@ -164,9 +166,9 @@ TEST(Lin, SecondToolReachesThePoseWithItsTcp) {
   const JointVector end_q = plan.trajectory.end_state().q;
   const Pose reached = kinematics::forward(model, end_q) * tool;
   EXPECT_LE((reached.translation() - target.translation()).norm(), 1e-9);
-  EXPECT_LE(Eigen::Quaterniond(reached.rotation())
-                .angularDistance(Eigen::Quaterniond(target.rotation())),
-            1e-9);
+  EXPECT_LE(
+      Eigen::Quaterniond(reached.rotation()).angularDistance(Eigen::Quaterniond(target.rotation())),
+      1e-9);
   // The TCP, not gripper_link, moves on the line.
   const Eigen::Vector3d p0 = start_tcp.translation();
   const Eigen::Vector3d d = (target.translation() - p0).normalized();

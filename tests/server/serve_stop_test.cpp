@@ -206,7 +206,8 @@ TEST(ServeStop, EnableRacingDisableNeverRunsTwoControllers) {
   cfg.realtime.fifo_priority = 0;
   cfg.realtime.prefault_stack_bytes = 0;
   cfg.overrun.max_consecutive = 1'000'000;
-  const config::SceneConfig scene;
+  // The shipped scene: the server's motion check is built from it (an empty one has no shelf).
+  const config::SceneConfig& scene = kr210::testing::shipped::scene();
   CountingHardware hw;
   SessionBackend backend(hw);
   ASSERT_TRUE(backend.configure().ok);

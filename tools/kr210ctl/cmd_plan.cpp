@@ -48,9 +48,9 @@ struct PlanOptions {
   double speed_pct = 100.0;
   double period_s = 1e-3;
   std::string config = config::default_robot_path();
-  std::vector<double> via;  // circ: the auxiliary point X Y Z [m] (in the base frame)
-  FrameOptions frames;      // lin, circ
-  double tcp_speed_m_s = 0.0;       // > 0: the TCP speed (lin, circ) instead of --speed
+  std::vector<double> via;            // circ: the auxiliary point X Y Z [m] (in the base frame)
+  FrameOptions frames;                // lin, circ
+  double tcp_speed_m_s = 0.0;         // > 0: the TCP speed (lin, circ) instead of --speed
   double tcp_turn_speed_rad_s = 0.0;  // > 0: the orientation rate (lin, circ)
   SceneOption scene;
 };
@@ -137,10 +137,10 @@ int run_plan(const PlanOptions& opt, bool lin) {
     }
     const char* name = circ ? "circ" : "lin";
     const motion::LinPlan plan =
-        circ ? motion::plan_circ(model, from,
-                                 frames.base_in_robot *
-                                     Eigen::Vector3d(opt.via[0], opt.via[1], opt.via[2]),
-                                 target, speed, opt.period_s, limits, frames.tcp_in_gripper)
+        circ ? motion::plan_circ(
+                   model, from,
+                   frames.base_in_robot * Eigen::Vector3d(opt.via[0], opt.via[1], opt.via[2]),
+                   target, speed, opt.period_s, limits, frames.tcp_in_gripper)
              : motion::plan_lin(model, from, target, speed, opt.period_s, limits,
                                 frames.tcp_in_gripper);
     if (plan.status != motion::PlanStatus::ok) {
@@ -181,8 +181,8 @@ int run_plan(const PlanOptions& opt, bool lin) {
     const control::Carry open = control::carry_at_opening(
         robot, robot.gripper.gap_at_zero_m - 2.0 * robot.gripper.open_command_m);
     if (const auto hit = check->check_path(traj, open, control::StartWithin::may_leave)) {
-      std::fprintf(stderr, "kr210ctl plan %s: refused: %s\n", lin ? "lin" : "ptp",
-                   hit->describe().c_str());
+      std::fprintf(stderr, "kr210ctl plan %s: refused: %s\n",
+                   !lin ? "ptp" : (opt.via.empty() ? "lin" : "circ"), hit->describe().c_str());
       return kExitFailure;
     }
   }

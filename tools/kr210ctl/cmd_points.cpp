@@ -17,13 +17,13 @@
 #include "backend_registry.hpp"
 #include "cli_util.hpp"
 #include "command.hpp"
-#include "kr210/control/fail_safe.hpp"
 #include "frames_cli.hpp"
 #include "kr210/config/controller.hpp"
 #include "kr210/config/points.hpp"
 #include "kr210/config/robot.hpp"
 #include "kr210/config/scene.hpp"
 #include "kr210/control/controller.hpp"
+#include "kr210/control/fail_safe.hpp"
 #include "kr210/kinematics/kinematics.hpp"
 
 #include <chrono>
@@ -216,7 +216,8 @@ const Registrar cmd_points_registrar{
           ->expected(6)
           ->check(joint_value());
       save->controller_path = config::default_controller_path();
-      save_app->add_option("--backend", save->backend, "sim | can | loopback (default: the config's)");
+      save_app->add_option("--backend", save->backend,
+                           "sim | can | loopback (default: the config's)");
       save_app->add_option("--controller", save->controller_path, "controller file")
           ->capture_default_str();
       add_robot_config(*save_app, save->robot_path);

@@ -49,7 +49,7 @@ struct ProgramStepResult {
 };
 
 kinematics::Pose program_pose(const config::YamlNode& step, const char* xyz_key,
-                           const char* rpy_key) {
+                              const char* rpy_key) {
   const auto xyz = step[xyz_key].items(3);
   const auto rpy = step[rpy_key].items(3);
   kinematics::Pose pose = kinematics::Pose::Identity();
@@ -64,7 +64,7 @@ kinematics::Pose program_pose(const config::YamlNode& step, const char* xyz_key,
 }
 
 const config::TaughtPoint& program_point(const std::vector<config::TaughtPoint>& points,
-                                      const config::YamlNode& node, const std::string& file) {
+                                         const config::YamlNode& node, const std::string& file) {
   const std::string name = node.as_string();
   for (const config::TaughtPoint& p : points) {
     if (p.name == name) {
@@ -75,10 +75,11 @@ const config::TaughtPoint& program_point(const std::vector<config::TaughtPoint>&
 }
 
 /// Plans one step from `q` (at rest). Throws ConfigError for a malformed step.
-ProgramStepResult plan_program_step(const config::YamlNode& step, int number, const kinematics::JointVector& q,
-                     const ProgramOptions& opt, const config::RobotConfig& robot,
-                     const config::FramesConfig& frames,
-                     const std::vector<config::TaughtPoint>& points) {
+ProgramStepResult plan_program_step(const config::YamlNode& step, int number,
+                                    const kinematics::JointVector& q, const ProgramOptions& opt,
+                                    const config::RobotConfig& robot,
+                                    const config::FramesConfig& frames,
+                                    const std::vector<config::TaughtPoint>& points) {
   step.expect_keys({"move", "joints_rad", "point", "xyz_m", "rpy_rad", "via_m", "tool", "base",
                     "speed_pct", "tcp_speed_m_s"});
   ProgramStepResult r;
@@ -116,12 +117,12 @@ ProgramStepResult plan_program_step(const config::YamlNode& step, int number, co
     }
   } else {
     // A point's pose is of the point's tool in its base; otherwise the step's (or the default).
-    const std::string tool =
-        point != nullptr ? point->tool
-                         : (step.has("tool") ? step["tool"].as_string() : std::string(opt.frames.tool));
-    const std::string base =
-        point != nullptr ? point->base
-                         : (step.has("base") ? step["base"].as_string() : std::string(opt.frames.base));
+    const std::string tool = point != nullptr ? point->tool
+                                              : (step.has("tool") ? step["tool"].as_string()
+                                                                  : std::string(opt.frames.tool));
+    const std::string base = point != nullptr ? point->base
+                                              : (step.has("base") ? step["base"].as_string()
+                                                                  : std::string(opt.frames.base));
     const config::ToolBase tb = config::select_frames(frames, robot, tool, base);
     const kinematics::Pose target = config::tcp_in_robot(
         tb, point != nullptr ? point->pose : program_pose(step, "xyz_m", "rpy_rad"));
@@ -159,8 +160,8 @@ int run_program_check(const ProgramOptions& opt) {
   const config::RobotConfig robot = config::load_robot(opt.config);
   const config::FramesConfig frames = load_frame_options(opt.frames, robot);
   const std::vector<config::TaughtPoint> points = config::load_points(opt.points_file);
-  kinematics::JointVector q =
-      opt.from.empty() ? kinematics::JointVector::Zero() : joints_from(opt.from, opt.degrees, "--from");
+  kinematics::JointVector q = opt.from.empty() ? kinematics::JointVector::Zero()
+                                               : joints_from(opt.from, opt.degrees, "--from");
   check_joint_limits(robot.model, q, opt.degrees, "--from");
   constexpr std::string_view kProgramKeys[] = {"program"};
   const config::YamlNode root = config::YamlNode::load_file(opt.file, kProgramKeys);

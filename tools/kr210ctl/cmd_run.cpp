@@ -95,7 +95,8 @@ int run_run(const RunOptions& opt) {
   // where the user meant 1 deg.
   const bool old_spelling = !opt.old_target.empty();
   if (opt.kuka && (opt.degrees || opt.rad || old_spelling)) {
-    throw UsageError("--kuka values are KUKA axis angles in degrees: not with --deg, --rad or --target");
+    throw UsageError(
+        "--kuka values are KUKA axis angles in degrees: not with --deg, --rad or --target");
   }
   const bool degrees = old_spelling ? !opt.rad : opt.degrees;
   const std::string joints_name = old_spelling ? "--target" : "--joints";

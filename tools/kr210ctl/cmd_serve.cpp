@@ -282,7 +282,7 @@ const Registrar cmd_serve_registrar(
                    "test only: moves are not checked against the scene before they run");
       app.add_option("--recovery-speed", opt->recovery_speed_pct,
                      "speed cap [%] after an acknowledged collision, until the arm is clear")
-          ->check(CLI::Range(1.0, 100.0))
+          ->check(speed_percent())
           ->capture_default_str();
       app.add_option("--port-file", opt->port_file, "write the bound port here");
       app.add_option("--max-body", opt->max_body, "largest request body [bytes]")

@@ -45,8 +45,7 @@ inline config::FramesConfig load_frame_options(const FrameOptions& opt,
 }
 
 /// The selected tool and base (an unknown name is bad input: exit 2, naming the known ones).
-inline config::ToolBase selected_frames(const FrameOptions& opt,
-                                        const config::RobotConfig& robot) {
+inline config::ToolBase selected_frames(const FrameOptions& opt, const config::RobotConfig& robot) {
   return config::select_frames(load_frame_options(opt, robot), robot, opt.tool, opt.base);
 }
 

@@ -51,8 +51,7 @@ struct FramesConfig {
 /// payload: {mass_kg, cog_m: [x, y, z], inertia_diag_kg_m2: [ixx, iyy, izz]}). A name used twice,
 /// or a file that redefines `gripper` or `robot`, is a ConfigError.
 [[nodiscard]] FramesConfig load_frames(const std::string& path, const RobotConfig& robot);
-[[nodiscard]] FramesConfig load_frames_from_string(const std::string& text,
-                                                   const std::string& name,
+[[nodiscard]] FramesConfig load_frames_from_string(const std::string& text, const std::string& name,
                                                    const RobotConfig& robot);
 /// config/frames.yaml in default_config_dir().
 [[nodiscard]] std::string default_frames_path();

@@ -14,8 +14,8 @@ namespace kr210::config {
 struct TaughtPoint {
   std::string name;
   kinematics::JointVector joints_rad = kinematics::JointVector::Zero();
-  std::string tool;   ///< the tool frame the pose is of
-  std::string base;   ///< the base frame the pose is in
+  std::string tool;                                      ///< the tool frame the pose is of
+  std::string base;                                      ///< the base frame the pose is in
   kinematics::Pose pose = kinematics::Pose::Identity();  ///< TCP in the base frame
 };
 

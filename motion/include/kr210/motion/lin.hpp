@@ -9,9 +9,10 @@
 namespace kr210::motion {
 
 /// Cartesian limits of a LIN (and a CIRC) at 100 % speed. A TCP speed in m/s is these limits
-/// with velocity_m_s (and angular_velocity_rad_s) lowered and speed fraction 1. The path parameter u in [0, 1] follows a 1-D
-/// jerk-limited profile whose limits are the tighter of translation (over the line length) and
-/// rotation (over the slerp angle), so neither the gripper point nor its orientation exceeds them.
+/// with velocity_m_s (and angular_velocity_rad_s) lowered and speed fraction 1. The path parameter
+/// u in [0, 1] follows a 1-D jerk-limited profile whose limits are the tighter of translation (over
+/// the line length) and rotation (over the slerp angle), so neither the gripper point nor its
+/// orientation exceeds them.
 struct LinLimits {
   double velocity_m_s = 2.0;  ///< gripper point speed along the line
   double acceleration_m_s2 = 5.0;
