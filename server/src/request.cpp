@@ -76,6 +76,18 @@ std::string string_at(const Json& body, const char* key) {
   return it->get<std::string>();
 }
 
+/// A method or path for an error message, before the request gate has validated it: printable
+/// ASCII kept, every other byte shown as '?', so the message is valid UTF-8 whatever came in.
+std::string printable_ascii(std::string_view text) {
+  std::string out(text.substr(0, 200));
+  for (char& c : out) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u > 0x7e) {
+      c = '?';
+    }
+  }
+  return out;
+}
 }  // namespace
 
 const std::vector<Route>& routes() {
@@ -122,8 +134,8 @@ const Route* match_route(std::string_view method, std::string_view path, std::st
     }
   }
   if (path_known) {
-    throw RequestError(405,
-                       "method " + std::string(method) + " not allowed on " + std::string(path));
+    throw RequestError(
+        405, "method " + printable_ascii(method) + " not allowed on " + printable_ascii(path));
   }
   return nullptr;
 }

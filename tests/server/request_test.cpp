@@ -125,6 +125,19 @@ TEST(ServerRequest, RoutesMatchWith404And405) {
   EXPECT_EQ(match_route("GET", "/api/v1/jobs/1/2", id), nullptr);
   EXPECT_EQ(status_of([&] { (void)match_route("DELETE", "/api/v1/status", id); }), 405);
   EXPECT_EQ(status_of([&] { (void)match_route("GET", "/api/v1/move", id); }), 405);
+  // Found by the fuzzer: a 405 named the raw method and path, so an invalid UTF-8 byte in them
+  // made a message no JSON writer could carry. The message shows such bytes as '?'.
+  try {
+    (void)match_route("GETl",
+                      "/api/v1/jobs/\x97"
+                      "2",
+                      id);
+    ADD_FAILURE() << "a method no route has is 405";
+  } catch (const RequestError& e) {
+    EXPECT_EQ(e.status(), 405);
+    EXPECT_TRUE(valid_utf8(e.what())) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/api/v1/jobs/?2"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ServerRequest, AccessNeedsTheTokenFromNonLocalPeersOnly) {
