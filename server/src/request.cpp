@@ -273,7 +273,8 @@ double parse_stream_rate(std::string_view query, double max_hz) {
   char* end = nullptr;
   const double hz = std::strtod(text.c_str(), &end);
   if (end == text.c_str() || *end != '\0' || !std::isfinite(hz) || hz <= 0.0) {
-    throw RequestError(400, "rate=" + text + ": give a positive number of Hz (up to " +
+    throw RequestError(400, "rate=" + printable_ascii(text) +
+                                ": give a positive number of Hz (up to " +
                                 std::to_string(static_cast<int>(max_hz)) + ")");
   }
   return std::clamp(hz, 1.0, max_hz);

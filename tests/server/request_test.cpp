@@ -138,6 +138,17 @@ TEST(ServerRequest, RoutesMatchWith404And405) {
     EXPECT_TRUE(valid_utf8(e.what())) << e.what();
     EXPECT_NE(std::string(e.what()).find("/api/v1/jobs/?2"), std::string::npos) << e.what();
   }
+  // The same for a stream rate that is not a number (also found by the fuzzer).
+  try {
+    (void)parse_stream_rate(
+        "rate=250\xa8"
+        "4",
+        1000.0);
+    ADD_FAILURE() << "rate=250<byte>4 is not a number";
+  } catch (const RequestError& e) {
+    EXPECT_EQ(e.status(), 400);
+    EXPECT_TRUE(valid_utf8(e.what())) << e.what();
+  }
 }
 
 TEST(ServerRequest, AccessNeedsTheTokenFromNonLocalPeersOnly) {
