@@ -302,15 +302,58 @@ ParseError once(bool& seen) noexcept {
   return ParseError::none;
 }
 
+/// The bounds both packets share before any parsing: not empty, not longer than one packet.
+ParseError check_size(std::string_view text) noexcept {
+  if (text.empty()) {
+    return ParseError::empty;
+  }
+  return text.size() > kMaxPacketBytes ? ParseError::too_long : ParseError::none;
+}
+
+/// The bounded walk over a root's children, written once for <Rob> and <Sen>: `visit(e)` takes
+/// one child and returns its error; more than kMaxElements children is too_many.
+template <typename Visit>
+ParseError for_each_child(Cursor& c, std::string_view root, Visit&& visit) noexcept {
+  for (int n = 0;; ++n) {
+    if (n > kMaxElements) {
+      return ParseError::too_many;
+    }
+    Element e;
+    bool end = false;
+    if (const ParseError r = read_child(c, root, e, end); r != ParseError::none) {
+      return r;
+    }
+    if (end) {
+      return ParseError::none;
+    }
+    if (const ParseError r = visit(e); r != ParseError::none) {
+      return r;
+    }
+  }
+}
+
+/// A six-value element (RIst, AIPos, AK, ...) that may come once.
+ParseError read_six_once(const Element& e, bool& seen, const std::array<std::string_view, 6>& names,
+                         Axes& out) noexcept {
+  const ParseError r = once(seen);
+  return r == ParseError::none ? read_six(e, names, out) : r;
+}
+
+/// An element whose text is an unsigned integer (IPOC) that may come once.
+ParseError read_u64_once(const Element& e, bool& seen, std::uint64_t& value) noexcept {
+  const ParseError r = once(seen);
+  if (r == ParseError::none && !to_u64(e.text, value)) {
+    return ParseError::bad_number;
+  }
+  return r;
+}
+
 }  // namespace
 
 ParseError parse_rob(std::string_view text, RobPacket& out) noexcept {
   out = RobPacket{};
-  if (text.empty()) {
-    return ParseError::empty;
-  }
-  if (text.size() > kMaxPacketBytes) {
-    return ParseError::too_long;
+  if (const ParseError e = check_size(text); e != ParseError::none) {
+    return e;
   }
   Cursor c(text);
   Element root;
@@ -318,65 +361,45 @@ ParseError parse_rob(std::string_view text, RobPacket& out) noexcept {
     return e;
   }
   bool has_ipoc = false;
-  for (int n = 0;; ++n) {
-    if (n > kMaxElements) {
-      return ParseError::too_many;
-    }
-    Element e;
-    bool end = false;
-    if (const ParseError r = read_child(c, "Rob", e, end); r != ParseError::none) {
-      return r;
-    }
-    if (end) {
-      break;
-    }
-    ParseError r = ParseError::none;
+  const ParseError r = for_each_child(c, "Rob", [&](const Element& e) noexcept {
     if (e.name == "RIst") {
-      r = once(out.has_rist);
-      if (r == ParseError::none)
-        r = read_six(e, kFrameNames, out.rist);
-    } else if (e.name == "RSol") {
-      r = once(out.has_rsol);
-      if (r == ParseError::none)
-        r = read_six(e, kFrameNames, out.rsol);
-    } else if (e.name == "AIPos") {
-      r = once(out.has_aipos);
-      if (r == ParseError::none)
-        r = read_six(e, kAxisNames, out.aipos_deg);
-    } else if (e.name == "ASPos") {
-      r = once(out.has_aspos);
-      if (r == ParseError::none)
-        r = read_six(e, kAxisNames, out.aspos_deg);
-    } else if (e.name == "Delay") {
-      r = once(out.has_delay);
-      if (r == ParseError::none) {
-        const Attribute* d = find(e, "D");
-        if (d == nullptr) {
-          r = ParseError::missing_attribute;
-        } else if (!to_u64(d->value, out.delay)) {
-          r = ParseError::bad_number;
-        }
-      }
-    } else if (e.name == "IPOC") {
-      r = once(has_ipoc);
-      if (r == ParseError::none && !to_u64(e.text, out.ipoc)) {
-        r = ParseError::bad_number;
-      }
+      return read_six_once(e, out.has_rist, kFrameNames, out.rist);
     }
-    if (r != ParseError::none) {
-      return r;
+    if (e.name == "RSol") {
+      return read_six_once(e, out.has_rsol, kFrameNames, out.rsol);
     }
+    if (e.name == "AIPos") {
+      return read_six_once(e, out.has_aipos, kAxisNames, out.aipos_deg);
+    }
+    if (e.name == "ASPos") {
+      return read_six_once(e, out.has_aspos, kAxisNames, out.aspos_deg);
+    }
+    if (e.name == "Delay") {
+      const ParseError once_r = once(out.has_delay);
+      if (once_r != ParseError::none) {
+        return once_r;
+      }
+      const Attribute* d = find(e, "D");
+      if (d == nullptr) {
+        return ParseError::missing_attribute;
+      }
+      return to_u64(d->value, out.delay) ? ParseError::none : ParseError::bad_number;
+    }
+    if (e.name == "IPOC") {
+      return read_u64_once(e, has_ipoc, out.ipoc);
+    }
+    return ParseError::none;  // an element the SEND list may add: skipped
+  });
+  if (r != ParseError::none) {
+    return r;
   }
   return has_ipoc ? ParseError::none : ParseError::missing_ipoc;
 }
 
 ParseError parse_sen(std::string_view text, SenPacket& out) noexcept {
   out = SenPacket{};
-  if (text.empty()) {
-    return ParseError::empty;
-  }
-  if (text.size() > kMaxPacketBytes) {
-    return ParseError::too_long;
+  if (const ParseError e = check_size(text); e != ParseError::none) {
+    return e;
   }
   Cursor c(text);
   Element root;
@@ -394,39 +417,26 @@ ParseError parse_sen(std::string_view text, SenPacket& out) noexcept {
   out.type[type->value.size()] = '\0';
   bool has_ipoc = false;
   bool has_stop = false;
-  for (int n = 0;; ++n) {
-    if (n > kMaxElements) {
-      return ParseError::too_many;
-    }
-    Element e;
-    bool end = false;
-    if (const ParseError r = read_child(c, "Sen", e, end); r != ParseError::none) {
-      return r;
-    }
-    if (end) {
-      break;
-    }
-    ParseError r = ParseError::none;
+  const ParseError r = for_each_child(c, "Sen", [&](const Element& e) noexcept {
     if (e.name == "AK") {
-      r = once(out.has_ak);
-      if (r == ParseError::none)
-        r = read_six(e, kAxisNames, out.ak_deg);
-    } else if (e.name == "IPOC") {
-      r = once(has_ipoc);
-      if (r == ParseError::none && !to_u64(e.text, out.ipoc)) {
-        r = ParseError::bad_number;
-      }
-    } else if (e.name == "Stop") {
-      r = once(has_stop);
+      return read_six_once(e, out.has_ak, kAxisNames, out.ak_deg);
+    }
+    if (e.name == "IPOC") {
+      return read_u64_once(e, has_ipoc, out.ipoc);
+    }
+    if (e.name == "Stop") {
       std::uint64_t v = 0;
-      if (r == ParseError::none && (!to_u64(e.text, v) || v > 1)) {
-        r = ParseError::bad_number;
-      }
+      const ParseError stop_r = read_u64_once(e, has_stop, v);
       out.stop = v == 1;
+      if (stop_r != ParseError::none) {
+        return stop_r;
+      }
+      return v > 1 ? ParseError::bad_number : ParseError::none;
     }
-    if (r != ParseError::none) {
-      return r;
-    }
+    return ParseError::none;
+  });
+  if (r != ParseError::none) {
+    return r;
   }
   return has_ipoc ? ParseError::none : ParseError::missing_ipoc;
 }
